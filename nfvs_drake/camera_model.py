@@ -1,0 +1,97 @@
+"""Pinhole camera model of the paper: intrinsics A (eqs. 9, 56), projection (eqs. 4, 7–8)
+and the extended-coordinate matrix A_e (eq. 15).
+
+Units: pixel coordinates in px, Euclidean coordinates in m, focal length in mm and
+scaling factors in px/mm (so f·k is in px).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def intrinsic_matrix(
+    f_mm: float = 12.5,
+    ku_px_per_mm: float = 101.4,
+    kv_px_per_mm: float = 101.4,
+    u0_px: float = 257.0,
+    v0_px: float = 253.0,
+    phi_rad: float = np.pi / 2,
+) -> np.ndarray:
+    """Calibration matrix A of eq. (56) (defaults: the paper's camera, section 5).
+
+    A = [[f k_u, −f k_u cot φ, u0], [0, f k_v / sin φ, v0], [0, 0, 1]].
+    """
+    if f_mm <= 0 or ku_px_per_mm <= 0 or kv_px_per_mm <= 0:
+        raise ValueError("intrinsic_matrix: focal length and pixel scale factors must be positive")
+    if not 0.0 < phi_rad < np.pi:
+        raise ValueError("intrinsic_matrix: the angle φ between the camera axes must lie in (0, π) rad")
+    cot_phi = np.cos(phi_rad) / np.sin(phi_rad)
+    if abs(cot_phi) < 1e-15:
+        cot_phi = 0.0
+    return np.array(
+        [
+            [f_mm * ku_px_per_mm, -f_mm * ku_px_per_mm * cot_phi, u0_px],
+            [0.0, f_mm * kv_px_per_mm / np.sin(phi_rad), v0_px],
+            [0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def check_intrinsics(A) -> np.ndarray:
+    """Validate the upper-triangular form of eq. (9); return A as a float array."""
+    A = np.asarray(A, dtype=float)
+    if A.shape != (3, 3) or not np.all(np.isfinite(A)):
+        raise ValueError(f"camera intrinsics must be a finite 3×3 matrix, got shape {A.shape}")
+    if abs(A[1, 0]) + abs(A[2, 0]) + abs(A[2, 1]) > 0 or A[2, 2] != 1.0:
+        raise ValueError("camera intrinsics must have the form of eq. (9): [[a1,a2,a4],[0,a3,a5],[0,0,1]]")
+    if A[0, 0] <= 0 or A[1, 1] <= 0:
+        raise ValueError("camera intrinsics: a1 and a3 (focal lengths in px) must be positive")
+    return A
+
+
+def project_points(A, points_in_camera, min_depth_m: float = 1e-9) -> np.ndarray:
+    """Pixel coordinates p_i = A m_i, m_i = m̄_i / z_i (eqs. 4, 8).
+
+    ``points_in_camera`` is (N, 3) in m, expressed in the camera frame (+z forward).
+    Returns (N, 2) in px. Raises ``ValueError`` when a point lies at or behind the
+    camera's image plane (z ≤ ``min_depth_m``).
+    """
+    P = np.asarray(points_in_camera, dtype=float).reshape(-1, 3)
+    z = P[:, 2]
+    if np.any(~np.isfinite(P)):
+        raise ValueError("project_points: point coordinates contain NaN or inf")
+    if np.any(z <= min_depth_m):
+        bad = np.flatnonzero(z <= min_depth_m).tolist()
+        raise ValueError(
+            f"project_points: target point(s) {bad} at depth {z[bad]} m are at or behind the "
+            "camera; move the camera in front of the target plane"
+        )
+    m = P / z[:, None]
+    p = m @ np.asarray(A, dtype=float).T
+    return p[:, :2]
+
+
+def normalized_coordinates(A, pixels) -> np.ndarray:
+    """m_i = A⁻¹ p_i (eq. 8) for (N, 2) pixels; returns (N, 3) with third entry 1."""
+    p = np.asarray(pixels, dtype=float).reshape(-1, 2)
+    ph = np.column_stack([p, np.ones(len(p))])
+    return np.linalg.solve(np.asarray(A, dtype=float), ph.T).T
+
+
+def a_e(A, u: float, v: float) -> np.ndarray:
+    """A_e(u, v) = A − [[0,0,u],[0,0,v],[0,0,0]] of eq. (15) (invertible for a1, a3 > 0)."""
+    Ae = np.array(A, dtype=float, copy=True)
+    Ae[0, 2] -= u
+    Ae[1, 2] -= v
+    return Ae
+
+
+def stack_features(pixels) -> np.ndarray:
+    """(4, 2) pixel array → feature vector p̄ = [u1 v1 … u4 v4] (8,), section 3."""
+    return np.asarray(pixels, dtype=float).reshape(-1)
+
+
+def unstack_features(features) -> np.ndarray:
+    """Feature vector p̄ (8,) → (4, 2) pixel array."""
+    return np.asarray(features, dtype=float).reshape(-1, 2)

@@ -1,0 +1,48 @@
+"""Export the block diagrams of the built diagrams as Graphviz (.dot, and .svg with `dot`)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+from .free_flying_diagram import build_free_flying_loop
+from .scenario import builtin_scenarios
+
+_ID_PATTERN = re.compile(r"(\bs|cluster|digraph _)(\d+)")
+
+
+def normalized_graphviz(diagram, max_depth: int = 1) -> str:
+    """``diagram.GetGraphvizString`` with its process-dependent system ids renumbered in
+    order of appearance, so the export is reproducible (and can be checked for staleness)."""
+    text = diagram.GetGraphvizString(max_depth=max_depth)
+    ids: dict[str, str] = {}
+
+    def renumber(match):
+        ids.setdefault(match.group(2), str(len(ids)))
+        return match.group(1) + ids[match.group(2)]
+
+    return _ID_PATTERN.sub(renumber, text)
+
+
+def diagram_builders() -> dict:
+    """name → function returning a freshly built Diagram (without loggers)."""
+    scenarios = builtin_scenarios()
+    return {"free_flying": lambda: build_free_flying_loop(scenarios["task1"], log=False).diagram}
+
+
+def export_diagrams(out_dir: str | Path = "diagrams") -> list[Path]:
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    dot_exe = shutil.which("dot")
+    for name, build in diagram_builders().items():
+        dot_path = out / f"{name}.dot"
+        dot_path.write_text(normalized_graphviz(build()))
+        written.append(dot_path)
+        if dot_exe:
+            svg_path = out / f"{name}.svg"
+            subprocess.run([dot_exe, "-Tsvg", str(dot_path), "-o", str(svg_path)], check=True)
+            written.append(svg_path)
+    return written

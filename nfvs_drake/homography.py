@@ -1,0 +1,252 @@
+"""Homography estimation and decomposition from pixels alone (section 2, eqs. 5, 6, 10).
+
+Given the four goal-image pixels p_i* and current pixels p_i, this module computes
+- the projective homography G with p_i = α_i G p_i* (eq. 10) by the normalised DLT
+  (Hartley & Zisserman, alg. 4.2),
+- the Euclidean homography H = A⁻¹ G A, scaled so that H = R + (x_f/d*) n*ᵀ (eq. 5),
+  i.e. with unit middle singular value and positive depth ratios,
+- the depth ratios α_i = z_i*/z_i (eq. 5) and the distance ratio γ = d/d* = det H (eq. 55),
+- the decomposition of H into (R, x_f/d*, n*) (Faugeras; Ma, Soatto, Košecká & Sastry,
+  "An Invitation to 3-D Vision", sec. 5.3.3). Of the four algebraic solutions the ones
+  that put every point in front of both cameras are kept; of those (normally two) the one
+  whose n* is closest to a prior normal is returned (paper, footnote 2).
+
+Units: pixels in px; x_f/d* is dimensionless; rotations map goal-frame to current-frame
+coordinates (eq. 1).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from itertools import combinations
+
+import numpy as np
+
+from .camera_model import check_intrinsics, normalized_coordinates
+
+_DEGENERATE_AREA = 1e-6  # normalised triangle area below which 3 points count as collinear
+_PURE_ROTATION_GAP = 1e-10  # σ1² − σ3² below which H is treated as a pure rotation
+
+
+def _cross(a, b) -> np.ndarray:
+    """a × b for 3-vectors (np.cross is slow on single vectors)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _as_pixels(name: str, pixels) -> np.ndarray:
+    try:
+        p = np.asarray(pixels, dtype=float)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"{name}: pixel coordinates must be numbers ({err})") from None
+    if p.ndim == 1 and p.size % 2 == 0:
+        p = p.reshape(-1, 2)
+    if p.ndim != 2 or p.shape[1] != 2:
+        raise ValueError(f"{name}: expected an (N, 2) array of pixel coordinates, got shape {p.shape}")
+    if p.shape[0] < 4:
+        raise ValueError(f"{name}: a homography needs at least 4 points, got {p.shape[0]}")
+    if not np.all(np.isfinite(p)):
+        raise ValueError(f"{name}: pixel coordinates contain NaN or inf (a marker was not detected?)")
+    return p
+
+
+def _normalising_transform(p: np.ndarray) -> np.ndarray:
+    """Similarity T moving the centroid to 0 and the mean distance to √2 (Hartley)."""
+    c = p.mean(axis=0)
+    d = np.mean(np.linalg.norm(p - c, axis=1))
+    if d <= 0.0:
+        raise ValueError("homography: all points coincide")
+    s = np.sqrt(2.0) / d
+    return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
+
+
+def _check_general_position(name: str, pn: np.ndarray) -> None:
+    for i, j, k in combinations(range(len(pn)), 3):
+        a = pn[j] - pn[i]
+        b = pn[k] - pn[i]
+        if abs(a[0] * b[1] - a[1] * b[0]) < _DEGENERATE_AREA:
+            raise ValueError(
+                f"{name}: points {i}, {j}, {k} are (nearly) collinear; the homography of eq. (10) "
+                "needs four coplanar points with no three on a line"
+            )
+
+
+def estimate_projective_homography(goal_pixels, pixels) -> np.ndarray:
+    """Projective homography G with p_i ∝ G p_i* (eq. 10), by the normalised DLT.
+
+    ``goal_pixels`` p_i* and ``pixels`` p_i are (N ≥ 4, 2) arrays in px with row i of
+    each belonging to the same target point. G is returned with ‖G‖_F = 1 (its scale is
+    fixed later by :func:`euclidean_homography`). Raises ``ValueError`` for fewer than 4
+    points, NaN/inf, or three (nearly) collinear points in either image.
+    """
+    ps = _as_pixels("goal_pixels", goal_pixels)
+    p = _as_pixels("pixels", pixels)
+    if ps.shape != p.shape:
+        raise ValueError(f"homography: {ps.shape[0]} goal points but {p.shape[0]} current points")
+    Ts, T = _normalising_transform(ps), _normalising_transform(p)
+    xs = np.column_stack([ps, np.ones(len(ps))]) @ Ts.T
+    x = np.column_stack([p, np.ones(len(p))]) @ T.T
+    _check_general_position("goal_pixels", xs[:, :2])
+    _check_general_position("pixels", x[:, :2])
+    rows = []
+    for (u, v, w), X in zip(x, xs):
+        rows.append(np.concatenate([np.zeros(3), -w * X, v * X]))
+        rows.append(np.concatenate([w * X, np.zeros(3), -u * X]))
+    _, _, Vt = np.linalg.svd(np.asarray(rows))
+    Gn = Vt[-1].reshape(3, 3)
+    G = np.linalg.solve(T, Gn @ Ts)
+    return G / np.linalg.norm(G)
+
+
+def euclidean_homography(G, A, goal_normalized) -> tuple[np.ndarray, np.ndarray]:
+    """H = A⁻¹ G A (eq. 10) scaled to H = R + (x_f/d*) n*ᵀ, and the depth ratios α_i.
+
+    The scale is fixed by the unit middle singular value of a Euclidean homography and the
+    sign by α_i = z_i*/z_i > 0 (eq. 5): α_i = 1 / (H m_i*)_z. ``goal_normalized`` holds
+    the m_i* = A⁻¹ p_i* as (N, 3). Raises ``ValueError`` if the signs of (H m_i*)_z
+    disagree, which means a point is behind a camera or the correspondences are wrong.
+    """
+    A = check_intrinsics(A)
+    H = np.linalg.solve(A, np.asarray(G, dtype=float) @ A)
+    sv = np.linalg.svd(H, compute_uv=False)
+    if not np.all(np.isfinite(sv)) or sv[1] <= 0.0:
+        raise ValueError("euclidean_homography: degenerate homography (rank < 2)")
+    H = H / sv[1]
+    q = np.asarray(goal_normalized, dtype=float) @ H.T
+    zq = q[:, 2]
+    if np.all(zq < 0):
+        H, zq = -H, -zq
+    if not np.all(zq > 0):
+        raise ValueError(
+            "euclidean_homography: the points cannot all be in front of the camera "
+            "(inconsistent depth-ratio signs); check the correspondences and that no point "
+            "is behind the camera"
+        )
+    return H, 1.0 / zq
+
+
+@dataclasses.dataclass(frozen=True)
+class HomographySolution:
+    """One physically valid decomposition H = R + t n*ᵀ (eq. 5), t = x_f/d*."""
+
+    R: np.ndarray  # rotation, goal → current frame (eq. 1)
+    t: np.ndarray  # x_f / d*, dimensionless
+    n_star: np.ndarray  # unit plane normal in the goal frame, n*ᵀ m_i* > 0
+
+
+def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> list[HomographySolution]:
+    """All physically valid solutions (R, x_f/d*, n*) of H = R + (x_f/d*) n*ᵀ.
+
+    Implements the SVD construction of Ma et al. (2004, sec. 5.3.3) and keeps the
+    solutions with n*ᵀ m_i* > 0 (points in front of the goal camera) and
+    (R n*)ᵀ m_i > 0 (in front of the current camera). For a pure rotation (σ1 = σ3 = 1)
+    a single solution with t = 0 and n* = NaN (undetermined) is returned.
+    """
+    H = np.asarray(H, dtype=float)
+    ms = np.asarray(goal_normalized, dtype=float)
+    m = np.asarray(current_normalized, dtype=float)
+    evals, V = np.linalg.eigh(H.T @ H)
+    order = np.argsort(evals)[::-1]
+    s1, _, s3 = np.clip(evals[order], 0.0, None)
+    V = V[:, order]
+    if s1 - s3 < _PURE_ROTATION_GAP:
+        U, _, Wt = np.linalg.svd(H)
+        R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Wt)]) @ Wt
+        return [HomographySolution(R=R, t=np.zeros(3), n_star=np.full(3, np.nan))]
+    v1, v2, v3 = V[:, 0], V[:, 1], V[:, 2]
+    a = np.sqrt(max(1.0 - s3, 0.0))
+    b = np.sqrt(max(s1 - 1.0, 0.0))
+    c = np.sqrt(s1 - s3)
+    Hv2 = H @ v2
+    solutions = []
+    for u in ((a * v1 + b * v3) / c, (a * v1 - b * v3) / c):
+        N = _cross(v2, u)
+        U = np.column_stack([v2, u, N])
+        Hu = H @ u
+        W = np.column_stack([Hv2, Hu, _cross(Hv2, Hu)])
+        R = W @ U.T
+        N = N / np.sqrt(N @ N)
+        T = (H - R) @ N
+        for sign in (1.0, -1.0):
+            n, t = sign * N, sign * T
+            if np.all(ms @ n > 0.0) and np.all(m @ (R @ n) > 0.0):
+                solutions.append(HomographySolution(R=R, t=t, n_star=n))
+    return solutions
+
+
+@dataclasses.dataclass(frozen=True)
+class HomographyEstimate:
+    """Everything the paper extracts from one image pair (section 2)."""
+
+    G: np.ndarray  # projective homography (eq. 10), ‖G‖_F = 1
+    H: np.ndarray  # Euclidean homography (eq. 5)
+    alphas: np.ndarray  # depth ratios α_i = z_i*/z_i (eq. 5)
+    R: np.ndarray  # rotation goal → current
+    t: np.ndarray  # x_f / d*
+    n_star: np.ndarray  # plane normal in the goal frame (prior when t = 0)
+    gamma: float  # distance ratio d/d* (eq. 55) = det H
+    solutions: tuple[HomographySolution, ...]  # all physically valid candidates
+
+
+def select_solution(solutions, n_prior) -> HomographySolution:
+    """Pick the solution whose n* is closest to ``n_prior`` (paper, footnote 2)."""
+    n_prior = np.asarray(n_prior, dtype=float)
+    if not solutions:
+        raise ValueError(
+            "homography decomposition: no physically valid solution (points not in front of both "
+            "cameras); check the correspondences and the camera intrinsics"
+        )
+    if len(solutions) == 1 and np.any(np.isnan(solutions[0].n_star)):
+        s = solutions[0]
+        return HomographySolution(R=s.R, t=s.t, n_star=n_prior / np.linalg.norm(n_prior))
+    return max(solutions, key=lambda s: float(s.n_star @ n_prior))
+
+
+def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimate:
+    """Estimate G, H, α_i, R, x_f/d*, n* and γ from the two images of the 4 points.
+
+    ``pixels``/``goal_pixels``: (4, 2) or (8,) in px; ``A``: intrinsics (eq. 9);
+    ``n_prior``: best guess of n* (goal frame) used to pick between the two physically
+    valid decompositions. Raises ``ValueError`` on degenerate input.
+    """
+    A = check_intrinsics(A)
+    n_prior = np.asarray(n_prior, dtype=float).reshape(3)
+    if not np.all(np.isfinite(n_prior)) or np.linalg.norm(n_prior) == 0.0:
+        raise ValueError("homography_from_pixels: the prior normal n* must be a finite non-zero 3-vector")
+    p = _as_pixels("pixels", pixels)
+    ps = _as_pixels("goal_pixels", goal_pixels)
+    G = estimate_projective_homography(ps, p)
+    ms = normalized_coordinates(A, ps)
+    m = normalized_coordinates(A, p)
+    H, alphas = euclidean_homography(G, A, ms)
+    sols = decompose_euclidean_homography(H, ms, m)
+    best = select_solution(sols, n_prior)
+    return HomographyEstimate(
+        G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
+        gamma=float(np.linalg.det(H)), solutions=tuple(sols),
+    )
+
+
+class HomographyTracker:
+    """Stateful decomposition that keeps the chosen solution continuous over time.
+
+    Each call picks the valid solution whose n* is closest to the previously chosen one
+    (initially ``n_prior``), so the selected branch cannot jump between the two
+    physically valid solutions while the true n* is constant.
+    """
+
+    def __init__(self, goal_pixels, A, n_prior):
+        self.goal_pixels = _as_pixels("goal_pixels", goal_pixels)
+        self.A = check_intrinsics(A)
+        self.n_previous = np.asarray(n_prior, dtype=float) / np.linalg.norm(n_prior)
+
+    def update(self, pixels) -> HomographyEstimate:
+        est = homography_from_pixels(pixels, self.goal_pixels, self.A, self.n_previous)
+        if np.linalg.norm(est.t) > 0.0:
+            self.n_previous = est.n_star
+        return est
+
+
+__all__ = [
+    "HomographyEstimate", "HomographySolution", "HomographyTracker", "decompose_euclidean_homography",
+    "estimate_projective_homography", "euclidean_homography", "homography_from_pixels", "select_solution",
+]

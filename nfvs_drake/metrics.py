@@ -1,0 +1,95 @@
+"""Metrics of a run (metrics.json), computed from logged signals and ground truth."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.math import RigidTransform
+
+from .rotations import axis_angle_from_rotation
+from .scenario import Scenario
+from .tracking_law import lyapunov_v2
+
+
+def _finite_or_none(x):
+    if x is None:
+        return None
+    x = float(x)
+    return x if math.isfinite(x) else None
+
+
+def max_relative_increase(values) -> float:
+    """Largest increase between consecutive samples divided by the initial value (≥ 0)."""
+    v = np.asarray(values, dtype=float).reshape(-1)
+    if len(v) < 2:
+        return 0.0
+    inc = float(max(np.max(np.diff(v)), 0.0))
+    return inc / max(abs(v[0]), 1e-300)
+
+
+def time_to_converge(t, error, threshold) -> float | None:
+    """First time after which ``error`` stays below ``threshold`` (None if never)."""
+    above = np.flatnonzero(np.asarray(error) >= threshold)
+    if len(above) == 0:
+        return float(t[0])
+    if above[-1] == len(t) - 1:
+        return None
+    return float(t[above[-1] + 1])
+
+
+def pose_errors(X_WC: RigidTransform, X_WG: RigidTransform) -> tuple[float, float]:
+    """(rotation angle rad, translation m) between the camera and goal poses."""
+    X_GC = X_WG.inverse().multiply(X_WC)
+    return (float(np.linalg.norm(axis_angle_from_rotation(X_GC.rotation().matrix()))),
+            float(np.linalg.norm(X_GC.translation())))
+
+
+def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
+    from .systems.camera_kinematics import CameraKinematics
+
+    t = logs["t"]
+    goal = s.goal_features()
+    feat = logs["features"]
+    err = np.max(np.abs(feat - goal[None, :]), axis=1)
+    final_err = float(err[-1])
+    ttc = time_to_converge(t, err, s.convergence_threshold_px)
+    X_WC = CameraKinematics.vector_to_pose(logs["camera_pose"][-1])
+    rot_err, trans_err = pose_errors(X_WC, s.X_WG())
+    z1_true = s.z1_star_true_m()
+    V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], z1_true, logs["z1_hat"][:, 0], s.gains.k2)
+    twist = logs["camera_twist"]
+    sim_t = run_info["sim_time_s"]
+    wall = run_info["wall_time_s"]
+    metrics = {
+        "scenario": s.name,
+        "status": None,
+        "sim_time_s": sim_t,
+        "wall_time_s": wall,
+        "realtime_factor": sim_t / wall if wall > 0 else None,
+        "integrator_steps": run_info["integrator_steps"],
+        "derivative_evaluations": run_info["derivative_evaluations"],
+        "features_always_in_fov": run_info["fov_event"] is None and run_info["min_border_margin_px"] > 0,
+        "min_border_margin_px": _finite_or_none(run_info["min_border_margin_px"]),
+        "fov_event": run_info["fov_event"],
+        "final_feature_error_px": final_err,
+        "time_to_converge_s": ttc,
+        "final_rotation_error_rad": rot_err,
+        "final_translation_error_m": trans_err,
+        "z1_hat_final_m": float(logs["z1_hat"][-1, 0]),
+        "z1_true_m": z1_true,
+        "peak_camera_linear_speed_mps": float(np.max(np.linalg.norm(twist[:, :3], axis=1))),
+        "peak_camera_angular_speed_radps": float(np.max(np.linalg.norm(twist[:, 3:], axis=1))),
+        # Without time scaling the planner reports v_cd per metre of z1* (eq. B.3).
+        "peak_desired_linear_speed_mps": float(np.max(np.linalg.norm(logs["desired_camera_twist"][:, :3], axis=1))
+                                               * run_info.get("desired_speed_scale_m", 1.0)),
+        "peak_desired_angular_speed_radps": float(np.max(np.linalg.norm(logs["desired_camera_twist"][:, 3:], axis=1))),
+        "min_distance_ratio_gamma": float(np.min(logs["gamma"])),
+        "V1_max_increase": max_relative_increase(logs["phi"][:, 0]),
+        "V2_max_increase": max_relative_increase(V2),
+        "V1_initial": float(logs["phi"][0, 0]),
+        "V2_initial": float(V2[0]),
+    }
+    metrics["converged"] = bool(metrics["features_always_in_fov"] and ttc is not None
+                                and final_err < s.convergence_threshold_px)
+    return metrics

@@ -1,0 +1,96 @@
+"""The paper's figure set (Figs. 2–8) plus φ and V2, as matplotlib PNG files."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .scenario import Scenario  # noqa: E402
+from .tracking_law import lyapunov_v2  # noqa: E402
+
+_COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
+
+
+def plot_image_trajectory(ax, features, goal, bounds, title):
+    p = features.reshape(len(features), 4, 2)
+    for i in range(4):
+        ax.plot(p[:, i, 0], p[:, i, 1], color=_COLORS[i], lw=1.2, label=f"point {i + 1}")
+        ax.plot(p[0, i, 0], p[0, i, 1], "o", color=_COLORS[i], mfc="none")
+        ax.plot(goal[2 * i], goal[2 * i + 1], "*", color=_COLORS[i], ms=10)
+    ax.add_patch(plt.Rectangle((bounds.u_min, bounds.v_min), bounds.u_max - bounds.u_min, bounds.v_max - bounds.v_min,
+                               fill=False, ls="--", color="gray"))
+    ax.set_xlim(bounds.u_min - 10, bounds.u_max + 10)
+    ax.set_ylim(bounds.v_max + 10, bounds.v_min - 10)  # image v axis points down
+    ax.set_aspect("equal")
+    ax.set_xlabel("u [px]")
+    ax.set_ylabel("v [px]")
+    ax.set_title(title)
+    ax.legend(loc="lower right", fontsize=7)
+
+
+def _time_plot(path, t, data, labels, ylabel, title):
+    fig, axes = plt.subplots(len(labels), 1, figsize=(6, 1.6 * len(labels) + 0.6), sharex=True)
+    for k, ax in enumerate(np.atleast_1d(axes)):
+        ax.plot(t, data[:, k], lw=1.2)
+        ax.set_ylabel(labels[k])
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[-1].set_xlabel("time [s]")
+    fig.suptitle(f"{title} ({ylabel})")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def save_figures(s: Scenario, logs: dict, out_dir: Path) -> list[Path]:
+    """Write the figure set to ``out_dir``; returns the files written."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    bounds = s.image_bounds.to_bounds()
+    goal = s.goal_features()
+    t = logs["t"]
+    files = []
+
+    for key, name, title in [("desired_features", "fig2_desired_image_trajectory.png", "Desired image trajectory"),
+                             ("features", "fig3_actual_image_trajectory.png", "Actual image trajectory")]:
+        fig, ax = plt.subplots(figsize=(5.5, 5.5))
+        plot_image_trajectory(ax, logs[key], goal, bounds, f"{title} — {s.name}")
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        files.append(out / name)
+
+    specs = [
+        ("fig4_translational_error.png", logs["e_v"], ["e_v1 [px]", "e_v2 [px]", "e_v3 [-]"], "e_v (eq. 37)",
+         "Translational tracking error"),
+        ("fig5_rotational_error.png", logs["e_omega"], ["e_ω1", "e_ω2", "e_ω3"], "rad, eq. 36", "Rotational tracking error"),
+        ("fig6_z1_hat.png", np.column_stack([logs["z1_hat"][:, 0], np.full(len(t), s.z1_star_true_m())]),
+         ["ẑ1* [m]", "z1* true [m]"], "m, eq. 42", "Depth estimate"),
+        ("fig7_angular_velocity.png", logs["camera_twist"][:, 3:], ["ω_c1", "ω_c2", "ω_c3"], "rad/s, eq. 40",
+         "Angular velocity input"),
+        ("fig8_linear_velocity.png", logs["camera_twist"][:, :3], ["v_c1", "v_c2", "v_c3"], "m/s, eq. 41",
+         "Linear velocity input"),
+    ]
+    for name, data, labels, unit, title in specs:
+        _time_plot(out / name, t, data, labels, unit, f"{title} — {s.name}")
+        files.append(out / name)
+
+    V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], s.z1_star_true_m(), logs["z1_hat"][:, 0], s.gains.k2)
+    fig, axes = plt.subplots(2, 1, figsize=(6, 4.2), sharex=True)
+    axes[0].plot(t, logs["phi"][:, 0])
+    axes[0].set_ylabel("φ = V1 (eq. 31)")
+    axes[1].semilogy(t, np.maximum(V2, 1e-300))
+    axes[1].set_ylabel("V2 (eq. 47)")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Lyapunov functions — {s.name}")
+    fig.tight_layout()
+    fig.savefig(out / "fig9_lyapunov.png", dpi=110)
+    plt.close(fig)
+    files.append(out / "fig9_lyapunov.png")
+    return files

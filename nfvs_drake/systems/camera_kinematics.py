@@ -1,0 +1,98 @@
+"""CameraKinematics: a free-flying camera driven by its own twist (eq. 14, Appendix A)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.eigen_geometry import Quaternion
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..camera_model import check_intrinsics
+
+
+def _quat_multiply(a, b):
+    aw, ax, ay, az = a
+    bw, bx, by, bz = b
+    return np.array([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ])
+
+
+class CameraKinematics(LeafSystem):
+    """Pose X_WC of a free-flying camera and the pinhole image of the target points.
+
+    The input twist (v_c m/s, ω_c rad/s) is expressed in the camera frame C (the paper's F):
+    ṗ_WC = R_WC v_c and Ṙ_WC = R_WC [ω_c]ₓ. A point fixed in the world then moves in C as
+    ṁ̄ = −v_c + [m̄]ₓ ω_c (Appendix A), and R = R_CG obeys Ṙ = −[ω_c]ₓ R (eq. 14).
+
+    Ports:
+      input ``camera_twist`` (6: v_c then ω_c).
+      outputs ``features`` (8, px: p_i = A m̄_i / z_i, eq. 8), ``camera_pose`` (7: unit
+      quaternion w,x,y,z of R_WC then p_WC in m), ``point_depths`` (4, z_i in m).
+    State: continuous (7) quaternion + position; the quaternion is renormalised on read
+    and a stabilising term keeps its norm at 1.
+    """
+
+    def __init__(self, A, target_points_W, X_WC_initial: RigidTransform):
+        super().__init__()
+        self.A = check_intrinsics(A)
+        self.points_W = np.asarray(target_points_W, dtype=float).reshape(-1, 3)
+        self._twist = self.DeclareVectorInputPort("camera_twist", 6)
+        self.X_WC_initial = X_WC_initial
+        self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
+        st = {self.xc_ticket()}
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self.features(self.pose(c))),
+                                     prerequisites_of_calc=st)
+        self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._state(c)), prerequisites_of_calc=st)
+        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self.points_in_camera(self.pose(c))[:, 2]),
+                                     prerequisites_of_calc=st)
+
+    @staticmethod
+    def pose_to_vector(X_WC: RigidTransform) -> np.ndarray:
+        q = X_WC.rotation().ToQuaternion()
+        return np.concatenate([[q.w(), q.x(), q.y(), q.z()], X_WC.translation()])
+
+    @staticmethod
+    def vector_to_pose(x) -> RigidTransform:
+        x = np.asarray(x, dtype=float)
+        q = x[:4] / np.linalg.norm(x[:4])
+        return RigidTransform(RotationMatrix(Quaternion(q)), x[4:7])
+
+    def set_pose(self, context, X_WC: RigidTransform):
+        context.SetContinuousState(self.pose_to_vector(X_WC))
+
+    def _state(self, context):
+        x = context.get_continuous_state_vector().CopyToVector()
+        x[:4] /= np.linalg.norm(x[:4])
+        return x
+
+    def pose(self, context) -> RigidTransform:
+        return self.vector_to_pose(context.get_continuous_state_vector().CopyToVector())
+
+    def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
+        """m̄_i (4, 3), m, target points expressed in the camera frame."""
+        return X_WC.inverse().multiply(self.points_W.T).T
+
+    def features(self, X_WC: RigidTransform) -> np.ndarray:
+        """p̄ (8,), px. A point at or behind the camera yields NaN (the run monitor stops
+        the simulation before such a value is used)."""
+        P = self.points_in_camera(X_WC)
+        z = P[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = P / np.where(z > 0, z, np.nan)[:, None]
+        return (m @ self.A.T)[:, :2].reshape(8)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        q = x[:4]
+        twist = self._twist.Eval(context)
+        v, w = twist[:3], twist[3:]
+        R_WC = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        q_dot = 0.5 * _quat_multiply(q, np.concatenate([[0.0], w])) + 2.0 * (1.0 - q @ q) * q
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([q_dot, R_WC @ v]))
+
+
+__all__ = ["CameraKinematics"]

@@ -1,0 +1,121 @@
+"""NavigationFunctionPlanner: the image-space path planner of section 3 (eqs. 19–29)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..camera_model import check_intrinsics
+from ..navigation_function import NavigationFunction
+from ..pose_image_map import PoseImageMap
+from ..time_scaling import SpeedLimits, desired_camera_twist, time_scaling_factor
+from ..tracking_law import measured_pose
+from .cached_value import declare_object_cache
+
+
+@dataclasses.dataclass(frozen=True)
+class PlannerEvaluation:
+    upsilon_d: np.ndarray
+    upsilon_d_dot: np.ndarray
+    features: np.ndarray
+    phi: float
+    scale: float
+    v_cd: np.ndarray
+    omega_cd: np.ndarray
+
+
+class NavigationFunctionPlanner(LeafSystem):
+    """Desired camera pose generator Υ̇_d = −s(Υ_d) K(Υ_d) L_Υdᵀ ∇φ (eq. 28).
+
+    K(Υ_d) = k1 (L_ΥdᵀL_Υd)⁻¹, L_Υd from eqs. (24)–(25), ∇φ from Appendix C. The output
+    p̄_d = Π(Υ_d) (eq. 19) satisfies the rigid-body constraints by construction, and
+    V1 = φ(p̄_d) (eq. 31) is non-increasing: V̇1 = −s k1 (Lᵀ∇φ)ᵀ(LᵀL)⁻¹(Lᵀ∇φ) ≤ 0 (eq. 33).
+
+    Time scaling (optional ``speed_limits``): s(Υ_d) = min(1, v_max/‖v_cd‖, ω_max/‖ω_cd‖)
+    with (v_cd, ω_cd) the desired camera twist of eq. (B.3). Because s > 0 is a scalar
+    factor, Υ̇_d keeps its direction: the solution of the scaled system is the unscaled
+    solution re-parametrised in time (dτ/dt = s), so the image-space path is unchanged, V̇1
+    is multiplied by s > 0 and stays ≤ 0, and Theorem 1's argument holds verbatim.
+    (B.3) needs z_d1 = z1*/α_d1; the planner uses the bound ``speed_limits.z1_star_max_m``
+    for z1*, which overestimates ‖v_cd‖ and so errs on the safe (slower) side.
+
+    Ports:
+      input ``features`` (8, px): measured image, read once at initialisation (p̄_d(0) = p̄(0)).
+      outputs ``upsilon_d`` (6: px, px, 1, rad), ``upsilon_d_dot`` (6, per s),
+      ``desired_features`` (8, px), ``navigation_function`` (1, φ = V1),
+      ``time_scaling`` (1, s), ``desired_camera_twist`` (6: v_cd m/s, ω_cd rad/s),
+      ``n_star`` (3, the plane normal used by Π).
+    State: continuous Υ_d (6); discrete n* (3), set at initialisation from the first
+    image's homography decomposition (or the prior when that is a pure rotation).
+    """
+
+    def __init__(self, A, goal_features, n_star_prior, navigation_function: NavigationFunction, k1: float,
+                 speed_limits: SpeedLimits | None = None):
+        super().__init__()
+        if not k1 > 0:
+            raise ValueError(f"planner gain k1 must be positive, got {k1}")
+        self.A = check_intrinsics(A)
+        self.goal_features = np.asarray(goal_features, dtype=float).reshape(8)
+        self.n_star_prior = np.asarray(n_star_prior, dtype=float).reshape(3)
+        self.nav = navigation_function
+        self.k1 = float(k1)
+        self.speed_limits = speed_limits
+        self._maps: dict[tuple, PoseImageMap] = {}
+        self._features_in = self.DeclareVectorInputPort("features", 8)
+        self.DeclareContinuousState(6)
+        self._n_index = self.DeclareDiscreteState(self.n_star_prior / np.linalg.norm(self.n_star_prior))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        state = {self.xc_ticket(), self.xd_ticket()}
+        self._eval = declare_object_cache(self, "planner evaluation", self.evaluate_context, state)
+        for name, size, field in [
+            ("upsilon_d", 6, "upsilon_d"), ("upsilon_d_dot", 6, "upsilon_d_dot"),
+            ("desired_features", 8, "features"), ("navigation_function", 1, "phi"), ("time_scaling", 1, "scale"),
+        ]:
+            self.DeclareVectorOutputPort(name, size, self._make_output(field), prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort(
+            "desired_camera_twist", 6,
+            lambda c, o: o.SetFromVector(np.concatenate([self._eval.Eval(c).v_cd, self._eval.Eval(c).omega_cd])),
+            prerequisites_of_calc=state)
+        self.DeclareVectorOutputPort(
+            "n_star", 3, lambda c, o: o.SetFromVector(c.get_discrete_state(self._n_index).value()),
+            prerequisites_of_calc={self.xd_ticket()})
+
+    def _make_output(self, field):
+        def calc(context, output: BasicVector):
+            output.SetFromVector(np.atleast_1d(getattr(self._eval.Eval(context), field)))
+        return calc
+
+    def pose_image_map(self, n_star) -> PoseImageMap:
+        key = tuple(np.round(np.asarray(n_star, dtype=float), 15))
+        if key not in self._maps:
+            self._maps[key] = PoseImageMap(self.A, self.goal_features, n_star)
+        return self._maps[key]
+
+    def _initialize(self, context, state):
+        features = self._features_in.Eval(context)
+        upsilon, est = measured_pose(features, self.goal_features, self.A, self.n_star_prior)
+        state.get_mutable_continuous_state().SetFromVector(upsilon)
+        state.get_mutable_discrete_state(self._n_index).SetFromVector(est.n_star)
+
+    def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
+        """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*."""
+        pim = self.pose_image_map(n_star)
+        img = pim.image(upsilon_d)
+        L = pim.jacobian(upsilon_d, img)
+        phi, grad = self.nav.value_and_gradient(img.features)
+        y_dot = -self.k1 * np.linalg.solve(L.T @ L, L.T @ grad)  # (28)
+        v_cd, w_cd = desired_camera_twist(pim, upsilon_d, y_dot, img,
+                                          self.speed_limits.z1_star_max_m if self.speed_limits else None)
+        s = time_scaling_factor(v_cd, w_cd, self.speed_limits)
+        return PlannerEvaluation(upsilon_d=np.asarray(upsilon_d, float).copy(), upsilon_d_dot=s * y_dot,
+                                 features=img.features, phi=phi, scale=s,
+                                 v_cd=s * v_cd, omega_cd=s * w_cd)
+
+    def evaluate_context(self, context) -> PlannerEvaluation:
+        y = context.get_continuous_state_vector().CopyToVector()
+        return self.evaluate(y, context.get_discrete_state(self._n_index).value())
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context).upsilon_d_dot)
