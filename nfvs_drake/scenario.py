@@ -174,6 +174,10 @@ def validate(s: Scenario) -> Scenario:
     if np.any(np.abs(pts[:, 2]) > 1e-12):
         fail("target.points must lie on the target plane z = 0 (they are coplanar by assumption, section 2)")
     try:
+        estimate_projective_homography(pts[:, :2], pts[:, :2])
+    except ValueError as err:
+        fail(f"target.points: {err}")
+    try:
         s.A()
     except ValueError as err:
         fail(f"camera: {err}")

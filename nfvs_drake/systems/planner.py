@@ -64,7 +64,8 @@ class NavigationFunctionPlanner(LeafSystem):
         self.speed_limits = speed_limits
         self._maps: dict[tuple, PoseImageMap] = {}
         self._features_in = self.DeclareVectorInputPort("features", 8)
-        self.DeclareContinuousState(6)
+        # Until the initialisation event reads the first image, Υ_d holds the goal pose Υ*.
+        self.DeclareContinuousState(BasicVector(np.concatenate([self.goal_features[:2], np.zeros(4)])))
         self._n_index = self.DeclareDiscreteState(self.n_star_prior / np.linalg.norm(self.n_star_prior))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         state = {self.xc_ticket(), self.xd_ticket()}

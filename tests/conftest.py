@@ -1,0 +1,36 @@
+import numpy as np
+import pytest
+
+from nfvs_drake.camera_model import intrinsic_matrix, project_points
+from nfvs_drake.rotations import rotation_from_axis_angle
+
+
+@pytest.fixture
+def A():
+    return intrinsic_matrix()
+
+
+def random_rotation(rng, scale=1.0):
+    return rotation_from_axis_angle(rng.normal(size=3) * scale)
+
+
+class PlanarTarget:
+    """Ground-truth geometry: a 4-point planar target seen from a goal camera."""
+
+    def __init__(self, rng, A, tilt=0.3):
+        self.A = A
+        pts = np.array([[-0.05, -0.045, 0], [0.055, -0.04, 0], [0.05, 0.05, 0], [-0.04, 0.055, 0]])
+        pts[:, :2] += rng.normal(size=(4, 2)) * 0.005
+        self.R_goal = rotation_from_axis_angle(rng.normal(size=3) * tilt)
+        self.points_goal = pts @ self.R_goal.T + np.array([0.0, 0.0, 0.5])  # m̄_i* (goal frame)
+        n = self.R_goal @ np.array([0.0, 0.0, 1.0])
+        if n @ self.points_goal[0] < 0:
+            n = -n
+        self.n_star = n
+        self.d_star = float(n @ self.points_goal[0])
+        self.goal_pixels = project_points(A, self.points_goal)
+
+    def view(self, R, x_f):
+        """Current-frame points m̄_i = x_f + R m̄_i* (eq. 1) and their pixels."""
+        P = self.points_goal @ R.T + x_f
+        return P, (project_points(self.A, P) if np.all(P[:, 2] > 0) else None)

@@ -1,0 +1,151 @@
+import numpy as np
+import pytest
+from conftest import PlanarTarget, random_rotation
+
+from nfvs_drake.camera_model import normalized_coordinates
+from nfvs_drake.homography import (HomographyTracker, decompose_euclidean_homography, estimate_projective_homography,
+                                   homography_from_pixels)
+from nfvs_drake.rotations import axis_angle_from_rotation
+
+
+def _random_views(A, n, seed):
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        tgt = PlanarTarget(rng, A)
+        R = random_rotation(rng, 0.25)
+        x_f = rng.normal(size=3) * np.array([0.05, 0.05, 0.15])
+        P, p = tgt.view(R, x_f)
+        if p is None or np.any(P[:, 2] < 0.1):
+            continue
+        out.append((tgt, R, x_f, P, p))
+    return out
+
+
+def test_decomposition_against_ground_truth_on_500_random_poses(A):
+    worst = np.zeros(5)
+    for tgt, R, x_f, P, p in _random_views(A, 500, seed=11):
+        est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
+        rot_err = np.linalg.norm(axis_angle_from_rotation(est.R @ R.T))
+        alpha_err = np.max(np.abs(est.alphas / (tgt.points_goal[:, 2] / P[:, 2]) - 1.0))
+        t_err = np.linalg.norm(est.t - x_f / tgt.d_star)
+        n_err = np.linalg.norm(est.n_star - tgt.n_star)
+        d = (R @ tgt.n_star) @ P[0]  # distance of the current camera to the plane
+        gamma_err = abs(est.gamma - d / tgt.d_star)
+        worst = np.maximum(worst, [rot_err, alpha_err, t_err, n_err, gamma_err])
+    assert worst[0] < 1e-6, f"rotation error {worst[0]:.2e} rad"
+    assert worst[1] < 1e-6, f"depth-ratio relative error {worst[1]:.2e}"
+    assert worst[2] < 1e-6 and worst[3] < 1e-6 and worst[4] < 1e-6, worst
+
+
+def test_prior_picks_the_true_one_of_the_two_valid_solutions(A):
+    """Both valid solutions reproduce H; a prior 15° off the true n* selects the true one
+    whenever the two candidate normals are more than 30° apart."""
+    from nfvs_drake.rotations import rotation_from_axis_angle
+
+    rng = np.random.default_rng(5)
+    two = checked = 0
+    for tgt, R, x_f, P, p in _random_views(A, 200, seed=12):
+        est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
+        if len(est.solutions) != 2:
+            continue
+        two += 1
+        n_a, n_b = (s.n_star for s in est.solutions)
+        if np.degrees(np.arccos(np.clip(n_a @ n_b, -1, 1))) <= 30.0:
+            continue
+        axis = np.cross(tgt.n_star, rng.normal(size=3))
+        prior = rotation_from_axis_angle(axis / np.linalg.norm(axis) * np.radians(15)) @ tgt.n_star
+        est2 = homography_from_pixels(p, tgt.goal_pixels, A, prior)
+        np.testing.assert_allclose(est2.R, R, atol=1e-6)
+        checked += 1
+    assert two > 100 and checked > 50  # the ambiguity is real and the test exercised it
+
+
+def test_against_opencv_peer_oracle(A):
+    cv2 = pytest.importorskip("cv2")
+    for tgt, R, x_f, P, p in _random_views(A, 60, seed=13):
+        G = estimate_projective_homography(tgt.goal_pixels, p)
+        G_cv, _ = cv2.findHomography(tgt.goal_pixels, p, 0)
+        np.testing.assert_allclose(G / G[2, 2], G_cv / G_cv[2, 2], rtol=1e-4, atol=1e-7)
+        # decompose the same G with OpenCV (its findHomography is only ~1e-6 accurate)
+        ok, Rs, ts, ns = cv2.decomposeHomographyMat(G / G[2, 2], A)
+        est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
+        # our (R, x_f/d*, n*) is one of OpenCV's solutions
+        match = [np.allclose(Rc, est.R, atol=1e-6) and np.allclose(tc.ravel(), est.t, atol=1e-6)
+                 and np.allclose(nc.ravel(), est.n_star, atol=1e-6) for Rc, tc, nc in zip(Rs, ts, ns)]
+        assert any(match)
+        # every physically valid solution of ours is an OpenCV solution too
+        for sol in est.solutions:
+            assert any(np.allclose(Rc, sol.R, atol=1e-6) and np.allclose(nc.ravel(), sol.n_star, atol=1e-6)
+                       for Rc, nc in zip(Rs, ns))
+
+
+def test_pure_rotation_uses_the_prior_normal(A):
+    rng = np.random.default_rng(6)
+    tgt = PlanarTarget(rng, A)
+    R = random_rotation(rng, 0.1)
+    _, p = tgt.view(R, np.zeros(3))
+    est = homography_from_pixels(p, tgt.goal_pixels, A, [0.0, 0.0, 1.0])
+    np.testing.assert_allclose(est.R, R, atol=1e-9)
+    np.testing.assert_allclose(est.t, 0.0, atol=1e-9)
+    np.testing.assert_allclose(est.gamma, 1.0, atol=1e-9)
+
+
+def test_tracker_stays_on_one_branch_along_a_trajectory(A):
+    rng = np.random.default_rng(7)
+    tgt = PlanarTarget(rng, A)
+    tracker = HomographyTracker(tgt.goal_pixels, A, tgt.n_star + np.array([0.2, -0.1, 0.0]))
+    for s in np.linspace(1.0, 0.0, 60):  # approach the goal
+        R = random_rotation(np.random.default_rng(8), 0.3 * s)
+        _, p = tgt.view(R, np.array([0.05, -0.03, 0.1]) * s)
+        est = tracker.update(p)
+        np.testing.assert_allclose(est.R, R, atol=1e-6)
+
+
+@pytest.mark.parametrize("bad, match", [
+    (lambda p: p[:3], "at least 4"),
+    (lambda p: np.where(np.arange(8).reshape(4, 2) == 5, np.nan, p), "NaN"),
+    (lambda p: np.array([[100, 100], [200, 200], [300, 300], [150, 400.0]]), "collinear"),
+])
+def test_degenerate_input_raises_value_error(A, bad, match):
+    rng = np.random.default_rng(9)
+    tgt = PlanarTarget(rng, A)
+    _, p = tgt.view(np.eye(3), np.array([0.01, 0.0, 0.05]))
+    with pytest.raises(ValueError, match=match):
+        homography_from_pixels(bad(p), tgt.goal_pixels, A, tgt.n_star)
+
+
+def test_point_behind_the_camera_raises(A):
+    """A target point behind the camera (z < 0) still projects, through the centre; the
+    depth-ratio signs of the exact homography then disagree."""
+    from nfvs_drake.rotations import rotation_from_axis_angle
+
+    rng = np.random.default_rng(10)
+    tgt = PlanarTarget(rng, A, tilt=0.0)
+    found = 0
+    for _ in range(50):
+        R = rotation_from_axis_angle(rng.normal(size=3) * 0.2 + [0.0, 1.3, 0.0])  # looking along the plane
+        x_f = rng.normal(size=3) * 0.02
+        P = tgt.points_goal @ R.T + x_f
+        z = np.sort(P[:, 2])
+        P[:, 2] -= 0.5 * (z[0] + z[1])  # shift so that exactly the nearest point is behind the camera
+        x_f[2] -= 0.5 * (z[0] + z[1])
+        if np.min(np.abs(P[:, 2])) < 0.005:
+            continue
+        assert np.sum(P[:, 2] < 0) == 1
+        p = ((P / P[:, 2:3]) @ A.T)[:, :2]
+        with pytest.raises(ValueError, match="in front|behind"):
+            homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
+        found += 1
+    assert found > 10
+
+
+def test_decompose_keeps_only_physical_solutions(A):
+    rng = np.random.default_rng(14)
+    for tgt, R, x_f, P, p in _random_views(A, 50, seed=15):
+        est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
+        ms = normalized_coordinates(A, tgt.goal_pixels)
+        m = normalized_coordinates(A, p)
+        for sol in decompose_euclidean_homography(est.H, ms, m):
+            assert np.all(ms @ sol.n_star > 0) and np.all(m @ (sol.R @ sol.n_star) > 0)
+            np.testing.assert_allclose(sol.R + np.outer(sol.t, sol.n_star), est.H, atol=1e-9)

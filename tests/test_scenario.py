@@ -1,0 +1,88 @@
+import copy
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nfvs_drake.scenario import (ScenarioError, builtin_scenarios, dump_scenario, get_scenario, load_scenario,
+                                 max_y_rotation_deg, validate)
+
+SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+
+
+@pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4"])
+def test_yaml_files_equal_the_builtins(name):
+    """examples/scenarios/*.yaml are up to date (regenerate with `nfvs-drake scenarios`)."""
+    loaded = load_scenario(SCENARIO_DIR / f"{name}.yaml")
+    assert dump_scenario(loaded) == dump_scenario(builtin_scenarios()[name])
+
+
+def test_tasks_follow_section5():
+    s = builtin_scenarios()
+    A = s["task1"].A()
+    np.testing.assert_allclose(A, [[1267.5, 0, 257], [0, 1267.5, 253], [0, 0, 1]], atol=1e-9)
+    assert [t.gains.k1 for t in s.values()] == [4e5, 1e4, 1e6, 2e5]
+    assert [t.gains.k2 for t in s.values()] == [0.04, 0.0004, 0.04, 0.004]
+    for t in s.values():
+        assert t.gains.kappa == 8 and t.gains.K_v == [1, 1, 1] and t.gains.K_omega == [0.3, 0.3, 0.3]
+        assert t.image_bounds.to_bounds().border_margin(t.goal_features()) > 100  # well inside 512×512
+    X = {k: v.initial_camera_in_goal.GetDeterministicValue() for k, v in s.items()}
+    # task 1: pure rotation ≥ 90° about the optical axis
+    assert np.allclose(X["task1"].translation(), 0)
+    aa = X["task1"].rotation().ToAngleAxis()
+    assert aa.angle() >= np.radians(90) - 1e-9 and abs(abs(aa.axis()[2]) - 1) < 1e-12
+    # task 2: translation along the optical axis, initial depth ≥ 1.5× goal depth
+    assert np.allclose(X["task2"].rotation().matrix(), np.eye(3))
+    assert np.allclose(X["task2"].translation()[:2], 0)
+    P0 = s["task2"].points_in_camera(s["task2"].X_WC_initial())
+    assert np.min(P0[:, 2]) >= 1.5 * 0.4 - 1e-9
+    # task 3: pure rotation about camera y, as large as keeps ≥ 10 px margin
+    b = s["task3"].image_bounds.to_bounds()
+    assert np.allclose(X["task3"].translation(), 0)
+    assert b.border_margin(s["task3"].initial_features()) >= 10
+    t3 = copy.deepcopy(s["task3"])
+    bigger = max_y_rotation_deg(t3) + 0.1
+    from nfvs_drake.scenario import _transform
+    t3.initial_camera_in_goal = _transform([0, 0, 0], [0, bigger, 0])
+    assert b.border_margin(t3.initial_features()) < 10
+    # task 4: translation and a rotation about an oblique axis
+    aa4 = X["task4"].rotation().ToAngleAxis()
+    assert np.linalg.norm(X["task4"].translation()) > 0.05 and np.min(np.abs(aa4.axis())) > 0.05
+
+
+def test_unknown_field_is_a_clear_error(tmp_path):
+    f = tmp_path / "bad.yaml"
+    f.write_text("name: x\nduration: 3\n")
+    with pytest.raises(ScenarioError, match="duration"):
+        load_scenario(f)
+    with pytest.raises(ScenarioError, match="does not exist"):
+        load_scenario(tmp_path / "missing.yaml")
+    with pytest.raises(ScenarioError, match="unknown scenario"):
+        get_scenario("task9")
+
+
+def _modified(**changes):
+    s = copy.deepcopy(builtin_scenarios()["task1"])
+    for k, v in changes.items():
+        obj = s
+        *path, last = k.split("__")
+        for p in path:
+            obj = getattr(obj, p)
+        setattr(obj, last, v)
+    return s
+
+
+@pytest.mark.parametrize("changes, match", [
+    ({"target__points": [[-0.03, -0.03, 0], [0, 0, 0], [0.03, 0.03, 0], [-0.03, 0.03, 0]]}, "collinear"),
+    ({"target__points": [[0, 0, 0], [0.05, 0, 0], [0.05, 0.05, 0]]}, "4 points"),
+    ({"target__points": [[0, 0, 0], [0.05, 0, 0.01], [0.05, 0.05, 0], [0, 0.05, 0]]}, "plane"),
+    ({"goal_camera_pose__translation": [0.0, 0.0, -0.4]}, "behind"),
+    ({"goal_camera_pose__translation": [0.3, 0.0, 0.4]}, "outside the image"),
+    ({"gains__K": [1.0] * 7}, "8 positive"),
+    ({"gains__k1": -1.0}, "k1"),
+    ({"z1_hat_initial_m": 0.0}, "z1_hat"),
+    ({"duration_s": 0.0}, "duration"),
+])
+def test_invalid_scenarios_are_rejected_with_a_reason(changes, match):
+    with pytest.raises(ScenarioError, match=match):
+        validate(_modified(**changes))
