@@ -23,7 +23,17 @@ def normalized_graphviz(diagram, max_depth: int = 1) -> str:
         ids.setdefault(match.group(2), str(len(ids)))
         return match.group(1) + ids[match.group(2)]
 
-    return _ID_PATTERN.sub(renumber, text)
+    lines = _ID_PATTERN.sub(renumber, text).splitlines()
+    # Drake orders edges by system address; sort each run of edge lines for a stable file.
+    out, edges = [], []
+    for line in lines + [""]:
+        if " -> " in line:
+            edges.append(line)
+            continue
+        out.extend(sorted(edges))
+        edges = []
+        out.append(line)
+    return "\n".join(out[:-1]) + "\n"
 
 
 def diagram_builders() -> dict:

@@ -1,0 +1,56 @@
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from nfvs_drake.cli import main
+from nfvs_drake.diagram_export import diagram_builders, normalized_graphviz
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.mark.parametrize("name", sorted(diagram_builders()))
+def test_committed_diagram_exports_are_up_to_date(name):
+    committed = ROOT / "diagrams" / f"{name}.dot"
+    assert committed.exists(), "run `nfvs-drake diagrams` and commit diagrams/"
+    assert committed.read_text() == normalized_graphviz(diagram_builders()[name]()), \
+        "diagrams/ is stale: run `nfvs-drake diagrams` and commit the result"
+
+
+def test_diagram_export_is_reproducible_within_a_process():
+    build = diagram_builders()["free_flying"]
+    assert normalized_graphviz(build()) == normalized_graphviz(build())
+
+
+def test_diagrams_command_writes_dot_and_svg_when_dot_exists(tmp_path):
+    assert main(["diagrams", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "free_flying.dot").exists()
+    if shutil.which("dot"):
+        assert (tmp_path / "free_flying.svg").read_text().lstrip().startswith("<?xml")
+
+
+def test_run_command_writes_metrics_log_and_figures(tmp_path):
+    out = tmp_path / "t2"
+    code = main(["run", "task2", "--out", str(out), "--duration", "1.0", "--quiet"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert code == 1 and metrics["status"] == "timeout"  # 1 s is too short to converge
+    for key in ["scenario", "status", "sim_time_s", "wall_time_s", "features_always_in_fov", "min_border_margin_px",
+                "final_feature_error_px", "time_to_converge_s", "final_rotation_error_rad",
+                "final_translation_error_m", "z1_hat_final_m", "z1_true_m", "peak_camera_linear_speed_mps",
+                "peak_camera_angular_speed_radps", "min_distance_ratio_gamma", "V1_max_increase", "V2_max_increase"]:
+        assert key in metrics
+    assert metrics["sim_time_s"] == pytest.approx(1.0)
+    log = np.load(out / "log.npz")
+    assert {"t", "features", "desired_features", "e_v", "e_omega", "z1_hat", "camera_twist", "phi"} <= set(log.files)
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert len(pngs) == 8 and pngs[0].startswith("fig2")
+
+
+def test_run_command_reports_bad_scenarios(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: bad\ntarget:\n  points: [[0, 0, 0]]\n")
+    assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "4 points" in capsys.readouterr().err
+    assert main(["run", "nonexistent"]) == 2
