@@ -70,6 +70,31 @@ def _check_general_position(name: str, pn: np.ndarray) -> None:
             )
 
 
+def _prepare(name: str, pixels):
+    """Validated pixels, their Hartley transform and normalised homogeneous points."""
+    p = _as_pixels(name, pixels)
+    T = _normalising_transform(p)
+    x = np.column_stack([p, np.ones(len(p))]) @ T.T
+    _check_general_position(name, x[:, :2])
+    return p, T, x
+
+
+def _dlt(prepared_goal, prepared_current) -> np.ndarray:
+    _, Ts, xs = prepared_goal
+    _, T, x = prepared_current
+    if xs.shape != x.shape:
+        raise ValueError(f"homography: {xs.shape[0]} goal points but {x.shape[0]} current points")
+    n = len(x)
+    M = np.zeros((2 * n, 9))
+    M[0::2, 3:6] = -x[:, 2:3] * xs
+    M[0::2, 6:9] = x[:, 1:2] * xs
+    M[1::2, 0:3] = x[:, 2:3] * xs
+    M[1::2, 6:9] = -x[:, 0:1] * xs
+    _, _, Vt = np.linalg.svd(M)
+    G = np.linalg.solve(T, Vt[-1].reshape(3, 3) @ Ts)
+    return G / np.linalg.norm(G)
+
+
 def estimate_projective_homography(goal_pixels, pixels) -> np.ndarray:
     """Projective homography G with p_i ∝ G p_i* (eq. 10), by the normalised DLT.
 
@@ -78,23 +103,7 @@ def estimate_projective_homography(goal_pixels, pixels) -> np.ndarray:
     fixed later by :func:`euclidean_homography`). Raises ``ValueError`` for fewer than 4
     points, NaN/inf, or three (nearly) collinear points in either image.
     """
-    ps = _as_pixels("goal_pixels", goal_pixels)
-    p = _as_pixels("pixels", pixels)
-    if ps.shape != p.shape:
-        raise ValueError(f"homography: {ps.shape[0]} goal points but {p.shape[0]} current points")
-    Ts, T = _normalising_transform(ps), _normalising_transform(p)
-    xs = np.column_stack([ps, np.ones(len(ps))]) @ Ts.T
-    x = np.column_stack([p, np.ones(len(p))]) @ T.T
-    _check_general_position("goal_pixels", xs[:, :2])
-    _check_general_position("pixels", x[:, :2])
-    rows = []
-    for (u, v, w), X in zip(x, xs):
-        rows.append(np.concatenate([np.zeros(3), -w * X, v * X]))
-        rows.append(np.concatenate([w * X, np.zeros(3), -u * X]))
-    _, _, Vt = np.linalg.svd(np.asarray(rows))
-    Gn = Vt[-1].reshape(3, 3)
-    G = np.linalg.solve(T, Gn @ Ts)
-    return G / np.linalg.norm(G)
+    return _dlt(_prepare("goal_pixels", goal_pixels), _prepare("pixels", pixels))
 
 
 def euclidean_homography(G, A, goal_normalized) -> tuple[np.ndarray, np.ndarray]:
@@ -164,6 +173,9 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
         Hu = H @ u
         W = np.column_stack([Hv2, Hu, _cross(Hv2, Hu)])
         R = W @ U.T
+        if np.abs(R.T @ R - np.eye(3)).max() > 1e-9:  # inconsistent data: project onto SO(3)
+            Ur, _, Vr = np.linalg.svd(R)
+            R = Ur @ np.diag([1.0, 1.0, np.linalg.det(Ur @ Vr)]) @ Vr
         N = N / np.sqrt(N @ N)
         T = (H - R) @ N
         for sign in (1.0, -1.0):
@@ -201,6 +213,34 @@ def select_solution(solutions, n_prior) -> HomographySolution:
     return max(solutions, key=lambda s: float(s.n_star @ n_prior))
 
 
+class HomographyEstimator:
+    """Homography estimation against a fixed goal image (the goal-side work done once).
+
+    ``estimate(pixels)`` returns the :class:`HomographyEstimate` of
+    :func:`homography_from_pixels` for the current pixels.
+    """
+
+    def __init__(self, goal_pixels, A, n_prior):
+        self.A = check_intrinsics(A)
+        n_prior = np.asarray(n_prior, dtype=float).reshape(3)
+        if not np.all(np.isfinite(n_prior)) or np.linalg.norm(n_prior) == 0.0:
+            raise ValueError("homography: the prior normal n* must be a finite non-zero 3-vector")
+        self.n_prior = n_prior
+        self._goal = _prepare("goal_pixels", goal_pixels)
+        self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
+        self._A_inv = np.linalg.inv(self.A)
+
+    def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
+        current = _prepare("pixels", pixels)
+        G = _dlt(self._goal, current)
+        m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self._A_inv.T
+        H, alphas = euclidean_homography(G, self.A, self.goal_normalized)
+        sols = decompose_euclidean_homography(H, self.goal_normalized, m)
+        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
+        return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
+                                  gamma=float(np.linalg.det(H)), solutions=tuple(sols))
+
+
 def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimate:
     """Estimate G, H, α_i, R, x_f/d*, n* and γ from the two images of the 4 points.
 
@@ -208,22 +248,7 @@ def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimat
     ``n_prior``: best guess of n* (goal frame) used to pick between the two physically
     valid decompositions. Raises ``ValueError`` on degenerate input.
     """
-    A = check_intrinsics(A)
-    n_prior = np.asarray(n_prior, dtype=float).reshape(3)
-    if not np.all(np.isfinite(n_prior)) or np.linalg.norm(n_prior) == 0.0:
-        raise ValueError("homography_from_pixels: the prior normal n* must be a finite non-zero 3-vector")
-    p = _as_pixels("pixels", pixels)
-    ps = _as_pixels("goal_pixels", goal_pixels)
-    G = estimate_projective_homography(ps, p)
-    ms = normalized_coordinates(A, ps)
-    m = normalized_coordinates(A, p)
-    H, alphas = euclidean_homography(G, A, ms)
-    sols = decompose_euclidean_homography(H, ms, m)
-    best = select_solution(sols, n_prior)
-    return HomographyEstimate(
-        G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
-        gamma=float(np.linalg.det(H)), solutions=tuple(sols),
-    )
+    return HomographyEstimator(goal_pixels, A, n_prior).estimate(pixels)
 
 
 class HomographyTracker:
@@ -235,18 +260,17 @@ class HomographyTracker:
     """
 
     def __init__(self, goal_pixels, A, n_prior):
-        self.goal_pixels = _as_pixels("goal_pixels", goal_pixels)
-        self.A = check_intrinsics(A)
+        self._estimator = HomographyEstimator(goal_pixels, A, n_prior)
         self.n_previous = np.asarray(n_prior, dtype=float) / np.linalg.norm(n_prior)
 
     def update(self, pixels) -> HomographyEstimate:
-        est = homography_from_pixels(pixels, self.goal_pixels, self.A, self.n_previous)
+        est = self._estimator.estimate(pixels, self.n_previous)
         if np.linalg.norm(est.t) > 0.0:
             self.n_previous = est.n_star
         return est
 
 
 __all__ = [
-    "HomographyEstimate", "HomographySolution", "HomographyTracker", "decompose_euclidean_homography",
+    "HomographyEstimate", "HomographyEstimator", "HomographySolution", "HomographyTracker", "decompose_euclidean_homography",
     "estimate_projective_homography", "euclidean_homography", "homography_from_pixels", "select_solution",
 ]

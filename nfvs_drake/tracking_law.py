@@ -13,7 +13,7 @@ import dataclasses
 import numpy as np
 
 from .camera_model import a_e, check_intrinsics, normalized_coordinates
-from .homography import HomographyEstimate, homography_from_pixels
+from .homography import HomographyEstimate, HomographyEstimator, homography_from_pixels
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -46,15 +46,22 @@ class TrackingResult:
     homography: HomographyEstimate
 
 
-def measured_pose(features, goal_features, A, n_prior) -> tuple[np.ndarray, HomographyEstimate]:
-    """Υ = [u_1, v_1, −ln α_1, Θᵀ]ᵀ (eqs. 11–13) from pixels, via the homography."""
-    est = homography_from_pixels(features, goal_features, A, n_prior)
+def measured_pose(features, goal_features, A, n_prior, estimator: HomographyEstimator | None = None
+                  ) -> tuple[np.ndarray, HomographyEstimate]:
+    """Υ = [u_1, v_1, −ln α_1, Θᵀ]ᵀ (eqs. 11–13) from pixels, via the homography.
+
+    ``estimator`` (optional) is a prepared :class:`HomographyEstimator` for the same goal
+    image, A and prior; it gives the same result faster."""
+    if estimator is None:
+        est = homography_from_pixels(features, goal_features, A, n_prior)
+    else:
+        est = estimator.estimate(features)
     theta = axis_angle_from_rotation(est.R)
     return PoseImageMap.upsilon_from(features, est.alphas[0], theta), est
 
 
 def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, z1_hat: float,
-                 gains: TrackingGains) -> TrackingResult:
+                 gains: TrackingGains, estimator: HomographyEstimator | None = None) -> TrackingResult:
     """Evaluate ω_c (40), v_c (41) and ż1* (42).
 
     ω_c = L_ω⁻¹ (K_ω e_ω − Θ̇_d)
@@ -66,7 +73,7 @@ def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, 
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
-    upsilon, est = measured_pose(features, goal_features, A, n_prior)
+    upsilon, est = measured_pose(features, goal_features, A, n_prior, estimator)
     p = np.asarray(features, dtype=float).reshape(-1)
     e_v = upsilon[:3] - y_d[:3]  # (37)
     e_w = upsilon[3:] - y_d[3:]  # (36)

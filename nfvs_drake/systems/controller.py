@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..camera_model import check_intrinsics
+from ..homography import HomographyEstimator
 from ..tracking_law import TrackingGains, tracking_law
 from .cached_value import declare_object_cache
 
@@ -49,6 +50,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.goal_features = np.asarray(goal_features, dtype=float).reshape(8)
         self.n_star_prior = np.asarray(n_star_prior, dtype=float).reshape(3)
         self.gains = gains
+        self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_star_prior)
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._features = self.DeclareVectorInputPort("features", 8)
         self._yd = self.DeclareVectorInputPort("upsilon_d", 6)
@@ -75,7 +77,7 @@ class AdaptiveHomographyController(LeafSystem):
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
         law = tracking_law(self._features.Eval(context), self.goal_features, self.A, self.n_star_prior,
-                           self._yd.Eval(context), self._yd_dot.Eval(context), z1_hat, self.gains)
+                           self._yd.Eval(context), self._yd_dot.Eval(context), z1_hat, self.gains, self._estimator)
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 
