@@ -34,3 +34,18 @@ class PlanarTarget:
         """Current-frame points m̄_i = x_f + R m̄_i* (eq. 1) and their pixels."""
         P = self.points_goal @ R.T + x_f
         return P, (project_points(self.A, P) if np.all(P[:, 2] > 0) else None)
+
+
+def random_views(A, n, seed, rotation_scale=0.25):
+    """n random (target, R, x_f, m̄_i, pixels) with every point at least 0.1 m in front."""
+    rng = np.random.default_rng(seed)
+    out = []
+    while len(out) < n:
+        tgt = PlanarTarget(rng, A)
+        R = random_rotation(rng, rotation_scale)
+        x_f = rng.normal(size=3) * np.array([0.05, 0.05, 0.15])
+        P, p = tgt.view(R, x_f)
+        if p is None or np.any(P[:, 2] < 0.1):
+            continue
+        out.append((tgt, R, x_f, P, p))
+    return out

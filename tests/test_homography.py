@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from conftest import PlanarTarget, random_rotation
+from conftest import PlanarTarget, random_rotation, random_views
 
 from nfvs_drake.camera_model import normalized_coordinates
 from nfvs_drake.homography import (HomographyTracker, decompose_euclidean_homography, estimate_projective_homography,
@@ -9,17 +9,7 @@ from nfvs_drake.rotations import axis_angle_from_rotation
 
 
 def _random_views(A, n, seed):
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        tgt = PlanarTarget(rng, A)
-        R = random_rotation(rng, 0.25)
-        x_f = rng.normal(size=3) * np.array([0.05, 0.05, 0.15])
-        P, p = tgt.view(R, x_f)
-        if p is None or np.any(P[:, 2] < 0.1):
-            continue
-        out.append((tgt, R, x_f, P, p))
-    return out
+    return random_views(A, n, seed)
 
 
 def test_decomposition_against_ground_truth_on_500_random_poses(A):
@@ -141,7 +131,6 @@ def test_point_behind_the_camera_raises(A):
 
 
 def test_decompose_keeps_only_physical_solutions(A):
-    rng = np.random.default_rng(14)
     for tgt, R, x_f, P, p in _random_views(A, 50, seed=15):
         est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
         ms = normalized_coordinates(A, tgt.goal_pixels)

@@ -1,5 +1,5 @@
 import numpy as np
-from conftest import PlanarTarget, random_rotation
+from conftest import PlanarTarget, random_views
 
 from nfvs_drake.homography import homography_from_pixels
 from nfvs_drake.pose_image_map import PoseImageMap
@@ -8,16 +8,7 @@ from nfvs_drake.tracking_law import measured_pose
 
 
 def _views(A, n, seed):
-    rng = np.random.default_rng(seed)
-    while n:
-        tgt = PlanarTarget(rng, A)
-        R = random_rotation(rng, 0.3)
-        x_f = rng.normal(size=3) * np.array([0.05, 0.05, 0.15])
-        P, p = tgt.view(R, x_f)
-        if p is None or np.any(P[:, 2] < 0.1):
-            continue
-        n -= 1
-        yield tgt, R, x_f, P, p
+    return random_views(A, n, seed, rotation_scale=0.3)
 
 
 def test_pi_of_a_true_pose_reproduces_its_image(A):

@@ -1,9 +1,7 @@
 """The LeafSystems on their own: ports, state, initialisation, Lyapunov V1, time scaling."""
 
-import copy
 
 import numpy as np
-import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
