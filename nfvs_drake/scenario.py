@@ -118,8 +118,8 @@ class Scenario:
     # Drake integrator settings (error-controlled RK3 by default).
     simulator: SimulatorConfig = dc.field(default_factory=lambda: SimulatorConfig(
         integration_scheme="runge_kutta3", accuracy=1e-4, max_step_size=0.05, use_error_control=True))
-    # Period of the logged signals, s.
-    log_period_s: float = 0.01
+    # Period of the logged signals, s; 0 logs at every integrator step (no extra steps).
+    log_period_s: float = 0.0
     # Feature error (px, max over the 8 coordinates) under which the run counts as converged.
     convergence_threshold_px: float = 1.0
 
@@ -193,8 +193,10 @@ def validate(s: Scenario) -> Scenario:
             fail(f"gains.{name} must be positive")
     if not s.z1_hat_initial_m > 0:
         fail("z1_hat_initial_m must be a positive depth in m")
-    if not s.duration_s > 0 or not s.log_period_s > 0:
-        fail("duration_s and log_period_s must be positive")
+    if not s.duration_s > 0:
+        fail("duration_s must be positive")
+    if not s.log_period_s >= 0:
+        fail("log_period_s must be >= 0 (0 logs every integrator step)")
     n = np.asarray(s.n_star_prior, dtype=float)
     if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
         fail("n_star_prior must be a non-zero 3-vector")

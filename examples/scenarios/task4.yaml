@@ -57,5 +57,5 @@ simulator:
   start_time: 0.0
   target_realtime_rate: 0.0
   publish_every_time_step: false
-log_period_s: 0.01
+log_period_s: 0.0
 convergence_threshold_px: 1.0
