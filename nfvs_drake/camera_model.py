@@ -85,13 +85,3 @@ def a_e(A, u: float, v: float) -> np.ndarray:
     Ae[0, 2] -= u
     Ae[1, 2] -= v
     return Ae
-
-
-def stack_features(pixels) -> np.ndarray:
-    """(4, 2) pixel array → feature vector p̄ = [u1 v1 … u4 v4] (8,), section 3."""
-    return np.asarray(pixels, dtype=float).reshape(-1)
-
-
-def unstack_features(features) -> np.ndarray:
-    """Feature vector p̄ (8,) → (4, 2) pixel array."""
-    return np.asarray(features, dtype=float).reshape(-1, 2)
