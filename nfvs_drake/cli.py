@@ -25,12 +25,46 @@ def _cmd_run(args) -> int:
             print("error: --duration must be positive (s)", file=sys.stderr)
             return 2
         scenario.duration_s = args.duration
+    if args.robot is not None:
+        if args.robot == "iiwa" and scenario.robot.kind != "iiwa" and f"iiwa_{scenario.name}" in _builtin_names():
+            print(f"note: --robot iiwa on built-in '{scenario.name}': running 'iiwa_{scenario.name}' (board on the "
+                  "table, time scaling on)", file=sys.stderr)
+            scenario = get_scenario(f"iiwa_{scenario.name}")
+        scenario.robot.kind = args.robot
+    if args.robot_model is not None:
+        scenario.robot.model_url = args.robot_model
+    for spec in args.robot_package or []:
+        name, sep, folder = spec.partition("=")
+        if not sep:
+            print(f"error: --robot-package expects NAME=DIR, got '{spec}'", file=sys.stderr)
+            return 2
+        scenario.robot.packages[name] = folder
+    if args.html and scenario.robot.kind != "iiwa":
+        print("error: --html records the arm with Meshcat; use it with robot kind 'iiwa'", file=sys.stderr)
+        return 2
     out = Path(args.out or f"out/{scenario.name}")
     out.mkdir(parents=True, exist_ok=True)
-    result = run(scenario, progress=not args.quiet)
+    meshcat = None
+    if args.html:
+        from pydrake.geometry import Meshcat, MeshcatParams
+        meshcat = Meshcat(MeshcatParams(host="localhost"))
+    try:
+        if meshcat is not None:
+            meshcat.StartRecording(frames_per_second=30.0)
+        result = run(scenario, progress=not args.quiet, meshcat=meshcat)
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    if meshcat is not None:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        Path(args.html).parent.mkdir(parents=True, exist_ok=True)
+        Path(args.html).write_text(meshcat.StaticHtml())
+        print(f"  wrote Meshcat replay {args.html}")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     np.savez_compressed(out / "log.npz", **result.logs)
-    files = save_figures(scenario, result.logs, out) if len(result.logs.get("t", [])) > 1 else []
+    limits = result.loop.extras.get("limits") if result.loop is not None else None
+    files = save_figures(scenario, result.logs, out, limits) if len(result.logs.get("t", [])) > 1 else []
     m = result.metrics
     print(f"{scenario.name}: {result.status}  final feature error {m['final_feature_error_px']:.3g} px  "
           f"time to converge {m['time_to_converge_s']} s  wall {m['wall_time_s']:.1f} s "
@@ -39,6 +73,11 @@ def _cmd_run(args) -> int:
         print(f"  {result.message}")
     print(f"  wrote {out / 'metrics.json'}, {out / 'log.npz'} and {len(files)} figures to {out}/")
     return 0 if result.status == "converged" else 1
+
+
+def _builtin_names():
+    from .scenario import builtin_scenarios
+    return set(builtin_scenarios())
 
 
 def _cmd_diagrams(args) -> int:
@@ -75,10 +114,16 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="nfvs-drake", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="simulate a scenario and write metrics, log and figures")
-    p.add_argument("scenario", help="built-in name (task1..task4) or path to a scenario YAML")
+    p.add_argument("scenario", help="built-in name (task1..4, iiwa_task1..4) or path to a scenario YAML")
     p.add_argument("--out", help="output folder (default out/SCENARIO)")
     p.add_argument("--duration", type=float, help="simulated time in s (overrides the scenario)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.add_argument("--robot", choices=["free_flying", "iiwa"], help="what carries the camera (overrides robot.kind)")
+    p.add_argument("--robot-model", metavar="URL", help="robot model URL (package:// or file://), e.g. "
+                   "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf")
+    p.add_argument("--robot-package", metavar="NAME=DIR", action="append",
+                   help="folder of a package the robot model uses (repeatable), e.g. drake_models=/path/drake_models")
+    p.add_argument("--html", metavar="FILE", help="record the run with Meshcat and write a self-contained HTML replay")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)")
     p.add_argument("--out", default="diagrams")

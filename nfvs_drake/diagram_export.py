@@ -39,7 +39,10 @@ def normalized_graphviz(diagram, max_depth: int = 1) -> str:
 def diagram_builders() -> dict:
     """name → function returning a freshly built Diagram (without loggers)."""
     scenarios = builtin_scenarios()
-    return {"free_flying": lambda: build_free_flying_loop(scenarios["task1"], log=False).diagram}
+    from .iiwa_diagram import build_iiwa_loop
+
+    return {"free_flying": lambda: build_free_flying_loop(scenarios["task1"], log=False).diagram,
+            "iiwa": lambda: build_iiwa_loop(scenarios["iiwa_task1"], log=False).diagram}
 
 
 def export_diagrams(out_dir: str | Path = "diagrams") -> list[Path]:

@@ -44,10 +44,15 @@ class ServoLoop:
     camera: object  # CameraKinematics or the robot-side camera system
     loggers: dict[str, VectorLogSink]
     scenario: Scenario
+    # Further named handles of robot loops (plant, arm controller, limits, postures, ...).
+    extras: dict = dataclasses.field(default_factory=dict)
 
 
 def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> NavigationFunctionPlanner:
+    """The scenario's planner; ``speed_limits`` defaults to the scenario's time scaling."""
     A = s.A()
+    if speed_limits is None:
+        speed_limits = s.speed_limits.planner_limits()
     nav = NavigationFunction(s.goal_features(), s.gains.K, s.gains.kappa, s.image_bounds.to_bounds())
     planner = NavigationFunctionPlanner(A, s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits)
     planner.set_name("planner")
@@ -55,6 +60,9 @@ def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> Naviga
 
 
 def make_controller(s: Scenario, v_max=None, omega_max=None) -> AdaptiveHomographyController:
+    """The scenario's controller; the twist saturation defaults to the scenario's."""
+    if v_max is None and omega_max is None:
+        v_max, omega_max = s.speed_limits.twist_limits()
     gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2)
     c = AdaptiveHomographyController(s.A(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m, v_max, omega_max)
     c.set_name("controller")

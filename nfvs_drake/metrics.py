@@ -90,6 +90,36 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         "V1_initial": float(logs["phi"][0, 0]),
         "V2_initial": float(V2[0]),
     }
+    if "joint_state" in logs and run_info.get("joint_limits") is not None:
+        metrics.update(arm_metrics(logs, run_info["joint_limits"]))
     metrics["converged"] = bool(metrics["features_always_in_fov"] and ttc is not None
                                 and final_err < s.convergence_threshold_px)
     return metrics
+
+
+def arm_metrics(logs: dict, limits) -> dict:
+    """Joint-space metrics of a robot run: speed, limit margin and torque use, and how well the
+    realised camera twist tracked the commanded one."""
+    n = len(limits.velocity_radps)
+    q, qd = logs["joint_state"][:, :n], logs["joint_state"][:, n:2 * n]
+    margin = np.minimum(q - limits.lower_rad[None, :], limits.upper_rad[None, :] - q)
+    tau = logs["joint_torque"]
+    err = logs["camera_twist"] - logs["realised_camera_twist"]
+    ev, ew = np.linalg.norm(err[:, :3], axis=1), np.linalg.norm(err[:, 3:], axis=1)
+    t = logs["t"]
+    after = t >= t[0] + 0.1  # the arm starts at rest while the first command is not zero
+    return {
+        "peak_joint_speed_fraction": float(np.max(np.abs(qd) / limits.velocity_radps[None, :])),
+        "peak_joint_speed_fraction_per_joint": (np.max(np.abs(qd), axis=0) / limits.velocity_radps).tolist(),
+        "peak_requested_joint_speed_fraction": float(np.max(logs["requested_joint_speed_fraction"])),
+        "min_task_scale": float(np.min(logs["task_scale"])),
+        "min_joint_limit_margin_rad": float(np.min(margin)),
+        "joint_limit_reached": bool(np.min(margin) <= 0.0),
+        "max_joint_torque_fraction": float(np.max(np.abs(tau) / limits.effort_nm[None, :])),
+        "twist_tracking_error_max_mps": float(np.max(ev)),
+        "twist_tracking_error_max_radps": float(np.max(ew)),
+        "twist_tracking_error_rms_mps": float(np.sqrt(np.mean(ev ** 2))),
+        "twist_tracking_error_rms_radps": float(np.sqrt(np.mean(ew ** 2))),
+        "twist_tracking_error_max_after_0p1s_mps": float(np.max(ev[after])) if after.any() else None,
+        "twist_tracking_error_max_after_0p1s_radps": float(np.max(ew[after])) if after.any() else None,
+    }

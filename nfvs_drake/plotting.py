@@ -46,7 +46,7 @@ def _time_plot(path, t, data, labels, ylabel, title):
     plt.close(fig)
 
 
-def save_figures(s: Scenario, logs: dict, out_dir: Path) -> list[Path]:
+def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Path]:
     """Write the figure set to ``out_dir``; returns the files written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -93,4 +93,48 @@ def save_figures(s: Scenario, logs: dict, out_dir: Path) -> list[Path]:
     fig.savefig(out / "fig9_lyapunov.png", dpi=110)
     plt.close(fig)
     files.append(out / "fig9_lyapunov.png")
+    if "joint_state" in logs and limits is not None:
+        files += save_joint_figures(s, logs, limits, out)
+    return files
+
+
+def save_joint_figures(s: Scenario, logs: dict, limits, out: Path) -> list[Path]:
+    """Joint positions and velocities with their limits, and commanded vs realised twist."""
+    t = logs["t"]
+    n = len(limits.velocity_radps)
+    files = []
+    for name, data, lo, hi, unit, title in [
+            ("fig10_joint_positions.png", logs["joint_state"][:, :n], limits.lower_rad, limits.upper_rad, "rad",
+             "Joint positions"),
+            ("fig11_joint_velocities.png", logs["joint_state"][:, n:2 * n], -limits.velocity_radps,
+             limits.velocity_radps, "rad/s", "Joint velocities")]:
+        fig, axes = plt.subplots(n, 1, figsize=(6, 1.25 * n + 0.6), sharex=True)
+        for k, ax in enumerate(axes):
+            ax.plot(t, data[:, k], lw=1.2)
+            for b in (lo[k], hi[k]):
+                ax.axhline(b, color="tab:red", ls="--", lw=0.8)
+            pad = 0.08 * (hi[k] - lo[k])
+            ax.set_ylim(lo[k] - pad, hi[k] + pad)
+            ax.set_ylabel(f"q{k + 1}" if unit == "rad" else f"q̇{k + 1}")
+            ax.grid(alpha=0.3)
+        axes[-1].set_xlabel("time [s]")
+        fig.suptitle(f"{title} [{unit}] with limits (red) — {s.name}")
+        fig.tight_layout()
+        fig.savefig(out / name, dpi=110)
+        plt.close(fig)
+        files.append(out / name)
+    fig, axes = plt.subplots(6, 1, figsize=(6, 8.2), sharex=True)
+    labels = ["v1 [m/s]", "v2 [m/s]", "v3 [m/s]", "ω1 [rad/s]", "ω2 [rad/s]", "ω3 [rad/s]"]
+    for k, ax in enumerate(axes):
+        ax.plot(t, logs["camera_twist"][:, k], lw=1.2, label="commanded")
+        ax.plot(t, logs["realised_camera_twist"][:, k], lw=1.0, ls="--", label="realised")
+        ax.set_ylabel(labels[k])
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=7)
+    axes[-1].set_xlabel("time [s]")
+    fig.suptitle(f"Camera twist, commanded vs realised by the arm — {s.name}")
+    fig.tight_layout()
+    fig.savefig(out / "fig12_twist_tracking.png", dpi=110)
+    plt.close(fig)
+    files.append(out / "fig12_twist_tracking.png")
     return files

@@ -94,6 +94,63 @@ class GainsConfig:
 
 
 @dc.dataclass
+class SpeedLimitsConfig:
+    """Speed bounds for running on a robot (0 = off). See ``nfvs_drake.time_scaling``."""
+
+    # Time scaling of the planner (eq. 28 times s > 0): bound on the desired camera twist
+    # of eq. (B.3), m/s and rad/s.
+    planner_v_max_mps: float = 0.0
+    planner_omega_max_radps: float = 0.0
+    # Upper bound of the unknown goal depth z1* (m) used to evaluate eq. (B.3).
+    z1_star_max_m: float = 1.0
+    # Whole-vector saturation of the controller's commanded twist (direction kept), m/s, rad/s.
+    twist_v_max_mps: float = 0.0
+    twist_omega_max_radps: float = 0.0
+
+    def planner_limits(self):
+        from .time_scaling import SpeedLimits
+        if self.planner_v_max_mps <= 0 and self.planner_omega_max_radps <= 0:
+            return None
+        return SpeedLimits(self.planner_v_max_mps if self.planner_v_max_mps > 0 else math.inf,
+                           self.planner_omega_max_radps if self.planner_omega_max_radps > 0 else math.inf,
+                           self.z1_star_max_m)
+
+    def twist_limits(self) -> tuple[float | None, float | None]:
+        return (self.twist_v_max_mps if self.twist_v_max_mps > 0 else None,
+                self.twist_omega_max_radps if self.twist_omega_max_radps > 0 else None)
+
+
+@dc.dataclass
+class RobotConfig:
+    """What carries the camera. World frame W = the robot base frame for ``iiwa``."""
+
+    # ``free_flying``: the camera moves with its commanded twist (eq. 14);
+    # ``iiwa``: the camera rides a simulated KUKA LBR iiwa 14 (nfvs_drake.iiwa_diagram).
+    kind: str = "free_flying"
+    # Robot model URL; the default ships with nfvs-drake and loads offline.
+    model_url: str = "package://nfvs_drake_models/iiwa14/iiwa14.sdf"
+    # Extra packages for model_url: name -> folder holding its package.xml.
+    packages: dict[str, str] = dc.field(default_factory=dict)
+    # X_L7C: the camera frame relative to iiwa_link_7 (flange), m / deg: 6 cm along the
+    # flange axis, optical axis = z_L7, image x axis = -x_L7.
+    camera_mount: Transform = dc.field(default_factory=lambda: Transform(
+        translation=[0.0, 0.0, 0.06], rotation=Rotation(value=Rotation.Rpy(deg=[0.0, 0.0, 180.0]))))
+    # Period of the camera-twist -> joint-velocity conversion (zero-order hold), s.
+    control_period_s: float = 0.005
+    # Joint PD gains of Drake's InverseDynamicsController (1/s^2 and 1/s).
+    kp: float = 400.0
+    kd: float = 40.0
+    # Fraction of the model's joint-velocity limits that commands may use.
+    joint_velocity_fraction: float = 1.0
+    # Commands keep every joint this far inside its position limits, rad.
+    joint_limit_margin_rad: float = 0.05
+    # Null-space pull of the redundant arm towards the goal posture, 1/s.
+    posture_gain: float = 1.0
+    # Seed posture for the inverse kinematics of the goal pose, deg (7 joints).
+    ik_seed_deg: list[float] = dc.field(default_factory=lambda: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0])
+
+
+@dc.dataclass
 class Scenario:
     """One visual-servo run (see the module docstring for frames and units)."""
 
@@ -122,6 +179,10 @@ class Scenario:
     log_period_s: float = 0.0
     # Feature error (px, max over the 8 coordinates) under which the run counts as converged.
     convergence_threshold_px: float = 1.0
+    # Speed limits (time scaling of the planner, saturation of the commanded twist).
+    speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
+    # What carries the camera (free-flying or the iiwa arm).
+    robot: RobotConfig = dc.field(default_factory=RobotConfig)
 
     # ----- derived quantities -----
     def A(self) -> np.ndarray:
@@ -197,6 +258,22 @@ def validate(s: Scenario) -> Scenario:
         fail("duration_s must be positive")
     if not s.log_period_s >= 0:
         fail("log_period_s must be >= 0 (0 logs every integrator step)")
+    lim = s.speed_limits
+    if min(lim.planner_v_max_mps, lim.planner_omega_max_radps, lim.twist_v_max_mps, lim.twist_omega_max_radps) < 0:
+        fail("speed_limits: bounds must be >= 0 (0 switches a bound off)")
+    if not lim.z1_star_max_m > 0:
+        fail("speed_limits.z1_star_max_m must be a positive depth bound in m")
+    r = s.robot
+    if r.kind not in ("free_flying", "iiwa"):
+        fail(f"robot.kind must be 'free_flying' or 'iiwa', got '{r.kind}'")
+    if not (r.control_period_s > 0 and r.kp > 0 and r.kd > 0):
+        fail("robot.control_period_s, robot.kp and robot.kd must be positive")
+    if not 0 < r.joint_velocity_fraction <= 1:
+        fail("robot.joint_velocity_fraction must be in (0, 1]")
+    if not r.joint_limit_margin_rad >= 0:
+        fail("robot.joint_limit_margin_rad must be >= 0")
+    if len(r.ik_seed_deg) != 7:
+        fail("robot.ik_seed_deg must have 7 joint angles (deg)")
     n = np.asarray(s.n_star_prior, dtype=float)
     if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
         fail("n_star_prior must be a non-zero 3-vector")
@@ -297,7 +374,45 @@ def builtin_scenarios() -> dict[str, Scenario]:
               "looks at the target centre from 0.5 m. Paper gains of section 5.4.",
               _transform([-0.011, 0.132, -0.082], [12, -10, 45]), 2e5, 0.004, _K_A, 10.0),
     ]
+    tasks += [iiwa_variant(t) for t in tasks]
     return {s.name: s for s in sorted(tasks, key=lambda s: s.name)}
+
+
+# Eye-in-hand on the iiwa: the board lies on the table 0.6 m in front of the robot base
+# (the world frame W is the base frame), the goal camera looks straight down from 0.4 m.
+IIWA_TARGET_XYZ_M = [0.6, 0.0, 0.0]
+# The whole free-flying task (board and cameras) is turned by this yaw about the vertical
+# through the board, so that the paths' lateral excursions run across the robot's reach
+# rather than towards its base (where the elbow would have to fold past its limit). Task 4
+# keeps yaw 0: turned, its initial pose (0.13 m off the goal) would be out of reach.
+IIWA_TASK_YAW_DEG = {"task1": 90.0, "task2": 90.0, "task3": 90.0, "task4": 0.0}
+# Desired camera speed bounds of the time-scaled planner and the twist saturation: at the
+# tasks' postures these keep every joint below its velocity limit (see tests/test_iiwa.py).
+IIWA_PLANNER_LIMITS = dict(planner_v_max_mps=0.15, planner_omega_max_radps=0.4)
+IIWA_TWIST_LIMITS = dict(twist_v_max_mps=0.3, twist_omega_max_radps=0.8)
+# Adaptation gain divisor on the arm: with the paper's k2 the e_v-z~ adaptation loop rings at
+# about 100 rad/s, faster than the arm's joint loop and the control period can follow.
+IIWA_K2_DIVISOR = 100.0
+
+
+def iiwa_variant(t: Scenario) -> Scenario:
+    """The free-flying task ``t`` on the iiwa: same relative poses, camera and planner gains,
+    board on the table, time scaling and twist saturation on, k2 / IIWA_K2_DIVISOR."""
+    s = copy.deepcopy(t)
+    yaw = IIWA_TASK_YAW_DEG.get(t.name, 0.0)
+    s.name = f"iiwa_{t.name}"
+    s.description = (f"{t.description} On the KUKA iiwa 14: board on the table at {IIWA_TARGET_XYZ_M} m in the base "
+                     f"frame turned {yaw:g} deg about the vertical, camera 0.4 m above it looking down; planner time-scaled to "
+                     f"{IIWA_PLANNER_LIMITS['planner_v_max_mps']} m/s and {IIWA_PLANNER_LIMITS['planner_omega_max_radps']}"
+                     f" rad/s; adaptation gain k2 = paper / {IIWA_K2_DIVISOR:g}.")
+    s.target.pose = _transform(IIWA_TARGET_XYZ_M, [0.0, 0.0, yaw])
+    s.goal_camera_pose = _transform([IIWA_TARGET_XYZ_M[0], IIWA_TARGET_XYZ_M[1], GOAL_DEPTH_M],
+                                    [180.0, 0.0, yaw])
+    s.gains.k2 = t.gains.k2 / IIWA_K2_DIVISOR
+    s.speed_limits = SpeedLimitsConfig(z1_star_max_m=1.5 * GOAL_DEPTH_M, **IIWA_PLANNER_LIMITS, **IIWA_TWIST_LIMITS)
+    s.robot = RobotConfig(kind="iiwa", control_period_s=0.01, joint_velocity_fraction=0.95)
+    s.duration_s = 15.0
+    return s
 
 
 def get_scenario(name_or_path: str) -> Scenario:

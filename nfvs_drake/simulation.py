@@ -76,15 +76,23 @@ def collect_logs(loop: ServoLoop, context) -> dict[str, np.ndarray]:
     return logs
 
 
+def build_loop(scenario: Scenario, **kwargs) -> ServoLoop:
+    """The scenario's diagram: free-flying camera or the iiwa (``scenario.robot.kind``)."""
+    if scenario.robot.kind == "iiwa":
+        from .iiwa_diagram import build_iiwa_loop
+        return build_iiwa_loop(scenario, **kwargs)
+    return build_free_flying_loop(scenario, **kwargs)
+
+
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True,
-        build=build_free_flying_loop) -> RunResult:
+        build=build_loop, meshcat=None) -> RunResult:
     """Build the scenario's diagram, simulate it and compute its metrics.
 
     Never raises for a failing run: the status is ``converged``, ``features_left_fov``,
     ``timeout`` (not converged within the duration) or ``error`` (with the message).
     Invalid scenarios raise :class:`~nfvs_drake.scenario.ScenarioError` before simulating.
     """
-    loop = build(scenario)
+    loop = build(scenario, meshcat=meshcat) if meshcat is not None else build(scenario)
     duration = scenario.duration_s if duration is None else float(duration)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -111,6 +119,8 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         "fov_event": monitor.event,
         "desired_speed_scale_m": 1.0 if loop.planner.speed_limits else scenario.z1_star_true_m(),
     }
+    if "limits" in loop.extras:
+        run_info["joint_limits"] = loop.extras["limits"]
     metrics = compute_metrics(scenario, logs, run_info)
     if failed:
         status = "error"

@@ -10,15 +10,28 @@ from nfvs_drake.scenario import (ScenarioError, builtin_scenarios, dump_scenario
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
-@pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4"])
+@pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4",
+                                  "iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"])
 def test_yaml_files_equal_the_builtins(name):
     """examples/scenarios/*.yaml are up to date (regenerate with `nfvs-drake scenarios`)."""
     loaded = load_scenario(SCENARIO_DIR / f"{name}.yaml")
     assert dump_scenario(loaded) == dump_scenario(builtin_scenarios()[name])
 
 
-def test_tasks_follow_section5():
+def test_iiwa_tasks_are_the_free_flying_tasks_on_the_arm():
     s = builtin_scenarios()
+    for i in range(1, 5):
+        ff, arm = s[f"task{i}"], s[f"iiwa_task{i}"]
+        assert arm.robot.kind == "iiwa" and ff.robot.kind == "free_flying"
+        # Same image task: same goal and initial images, same planner gains.
+        np.testing.assert_allclose(arm.goal_features(), ff.goal_features(), atol=1e-9)
+        np.testing.assert_allclose(arm.initial_features(), ff.initial_features(), atol=1e-9)
+        assert arm.gains.k1 == ff.gains.k1 and arm.gains.K == ff.gains.K
+        assert arm.speed_limits.planner_limits() is not None and ff.speed_limits.planner_limits() is None
+
+
+def test_tasks_follow_section5():
+    s = {k: v for k, v in builtin_scenarios().items() if v.robot.kind == "free_flying"}
     A = s["task1"].A()
     np.testing.assert_allclose(A, [[1267.5, 0, 257], [0, 1267.5, 253], [0, 0, 1]], atol=1e-9)
     assert [t.gains.k1 for t in s.values()] == [4e5, 1e4, 1e6, 2e5]

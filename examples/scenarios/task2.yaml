@@ -58,3 +58,24 @@ simulator:
   publish_every_time_step: false
 log_period_s: 0.0
 convergence_threshold_px: 1.0
+speed_limits:
+  planner_v_max_mps: 0.0
+  planner_omega_max_radps: 0.0
+  z1_star_max_m: 1.0
+  twist_v_max_mps: 0.0
+  twist_omega_max_radps: 0.0
+robot:
+  kind: free_flying
+  model_url: package://nfvs_drake_models/iiwa14/iiwa14.sdf
+  packages: {}
+  camera_mount:
+    translation: [0.0, 0.0, 0.06]
+    rotation: !Rpy
+      deg: [0.0, 0.0, 180.0]
+  control_period_s: 0.005
+  kp: 400.0
+  kd: 40.0
+  joint_velocity_fraction: 1.0
+  joint_limit_margin_rad: 0.05
+  posture_gain: 1.0
+  ik_seed_deg: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0]

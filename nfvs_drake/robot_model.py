@@ -1,0 +1,129 @@
+"""The KUKA LBR iiwa 14 that carries the camera: model loading, camera mount, joint limits.
+
+The default model ships with the package (``nfvs_drake/models/iiwa14/iiwa14.sdf``) and loads
+offline as ``package://nfvs_drake_models/iiwa14/iiwa14.sdf`` once :func:`register_models`
+has added the package to a Drake ``PackageMap``. Any compatible model (joints
+``iiwa_joint_1..7``, a body ``iiwa_link_7``, a base body ``iiwa_link_0``), e.g. Drake's
+``package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf``, loads instead
+through ``model_url`` (register its package with ``extra_packages``).
+
+Frames: the world W is the robot base frame (``iiwa_link_0`` welded at the origin). The
+camera frame C is rigidly attached to ``iiwa_link_7`` by X_L7C (the flange-to-camera
+transform, default: 6 cm along the flange axis z_L7, optical axis = z_L7, turned 180° about it).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.parsing import PackageMap, Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex
+
+MODELS_DIR = Path(__file__).resolve().parent / "models"
+PACKAGE_NAME = "nfvs_drake_models"
+DEFAULT_IIWA_URL = f"package://{PACKAGE_NAME}/iiwa14/iiwa14.sdf"
+JOINT_NAMES = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
+# Flange-to-camera transform X_L7C: 6 cm beyond the link-7 frame along its z axis, turned
+# 180 deg about it (so that at q7 = 0 with the camera looking down, image x = world x).
+DEFAULT_X_L7C = RigidTransform(RotationMatrix.MakeZRotation(np.pi), [0.0, 0.0, 0.06])
+
+
+class RobotModelError(ValueError):
+    """A robot model that cannot be loaded or lacks the expected joints/bodies."""
+
+
+def register_models(package_map: PackageMap, extra_packages: dict[str, str] | None = None) -> PackageMap:
+    """Add ``nfvs_drake_models`` (and ``extra_packages``: name → folder) to ``package_map``."""
+    if not package_map.Contains(PACKAGE_NAME):
+        package_map.Add(PACKAGE_NAME, str(MODELS_DIR))
+    for name, folder in (extra_packages or {}).items():
+        if not (Path(folder) / "package.xml").exists():
+            raise RobotModelError(f"package '{name}': folder '{folder}' has no package.xml")
+        if package_map.Contains(name):  # e.g. drake_models, which Drake would otherwise download
+            package_map.Remove(name)
+        package_map.Add(name, str(Path(folder).resolve()))
+    return package_map
+
+
+@dataclasses.dataclass(frozen=True)
+class JointLimits:
+    """Per-joint limits of the arm (7 entries each): positions (rad), velocity (rad/s),
+    effort (N·m)."""
+
+    lower_rad: np.ndarray
+    upper_rad: np.ndarray
+    velocity_radps: np.ndarray
+    effort_nm: np.ndarray
+
+
+@dataclasses.dataclass
+class ArmHandles:
+    """What :func:`add_iiwa` put into a plant."""
+
+    model: ModelInstanceIndex
+    link7: Frame
+    camera_frame: Frame
+    X_L7C: RigidTransform
+
+
+def add_iiwa(plant: MultibodyPlant, *, model_url: str = DEFAULT_IIWA_URL, X_L7C: RigidTransform | None = None,
+             extra_packages: dict[str, str] | None = None) -> ArmHandles:
+    """Load the arm into ``plant``, weld ``iiwa_link_0`` to the world and add the camera frame
+    ``camera`` on ``iiwa_link_7`` at X_L7C (m). Call before ``plant.Finalize()``."""
+    parser = Parser(plant)
+    register_models(parser.package_map(), extra_packages)
+    try:
+        models = parser.AddModels(url=model_url)
+    except Exception as err:  # parse errors come as RuntimeError with Drake's message
+        msg = str(err).splitlines()[0]
+        raise RobotModelError(f"cannot load robot model '{model_url}': {msg} Use a package:// or file:// URL of an "
+                              "iiwa14 SDF/URDF and give the folder of its package (robot.packages in the scenario, "
+                              "--robot-package NAME=DIR on the command line); nothing is downloaded.") from None
+    model = models[0]
+    for name in JOINT_NAMES + ("iiwa_link_0", "iiwa_link_7"):
+        has = plant.HasJointNamed(name, model) if name.startswith("iiwa_joint") else plant.HasBodyNamed(name, model)
+        if not has:
+            raise RobotModelError(f"robot model '{model_url}' has no '{name}'; nfvs-drake needs joints "
+                                  f"{', '.join(JOINT_NAMES)} and bodies iiwa_link_0, iiwa_link_7")
+    plant.WeldFrames(plant.world_frame(), plant.GetFrameByName("iiwa_link_0", model))
+    X = X_L7C if X_L7C is not None else DEFAULT_X_L7C
+    link7 = plant.GetFrameByName("iiwa_link_7", model)
+    camera = plant.AddFrame(FixedOffsetFrame("camera", link7, X))
+    return ArmHandles(model=model, link7=link7, camera_frame=camera, X_L7C=X)
+
+
+def joint_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> JointLimits:
+    """Limits of the seven arm joints, in joint order 1..7, read from the model."""
+    joints = [plant.GetJointByName(n, model) for n in JOINT_NAMES]
+    effort = []
+    for j in joints:
+        actuators = [plant.get_joint_actuator(i) for i in plant.GetJointActuatorIndices(model)
+                     if plant.get_joint_actuator(i).joint().index() == j.index()]
+        effort.append(actuators[0].effort_limit() if actuators else np.inf)
+    lim = JointLimits(
+        lower_rad=np.array([j.position_lower_limits()[0] for j in joints]),
+        upper_rad=np.array([j.position_upper_limits()[0] for j in joints]),
+        velocity_radps=np.array([j.velocity_upper_limits()[0] for j in joints]),
+        effort_nm=np.array(effort),
+    )
+    if not (np.all(np.isfinite(lim.velocity_radps)) and np.all(lim.velocity_radps > 0)):
+        raise RobotModelError("the robot model must give a finite positive velocity limit for every arm joint")
+    return lim
+
+
+def make_arm_plant(*, model_url: str = DEFAULT_IIWA_URL, X_L7C: RigidTransform | None = None,
+                   time_step: float = 0.0, extra_packages: dict[str, str] | None = None):
+    """A finalised stand-alone plant with the arm (for IK, Jacobians and tests).
+    Returns (plant, ArmHandles)."""
+    plant = MultibodyPlant(time_step)
+    handles = add_iiwa(plant, model_url=model_url, X_L7C=X_L7C, extra_packages=extra_packages)
+    plant.Finalize()
+    return plant, handles
+
+
+__all__ = ["DEFAULT_IIWA_URL", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa",
+           "joint_limits", "make_arm_plant", "register_models"]

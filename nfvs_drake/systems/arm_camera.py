@@ -1,0 +1,72 @@
+"""ArmCamera: the ideal pinhole camera rigidly attached to a MultibodyPlant body (eqs. 7–9)."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.systems.framework import LeafSystem
+
+from ..camera_model import check_intrinsics
+from .camera_kinematics import CameraKinematics
+
+
+class ArmCamera(LeafSystem):
+    """Analytic image of the target seen from a camera mounted on a plant body.
+
+    X_WC = X_WB · X_BC with X_WB the body's pose from the plant's ``body_poses`` output.
+    The image is p_i = A m̄_i / z_i (eq. 8) with m̄_i the target points in C. The realised
+    camera twist, for comparing with the commanded one, is the body's spatial velocity
+    shifted to C and expressed in C, in the paper's order [v_c; ω_c].
+
+    Ports (same names as :class:`CameraKinematics` so loops and monitors are shared):
+      inputs ``body_poses`` and ``body_spatial_velocities`` (abstract, from the plant).
+      outputs ``features`` (8, px), ``camera_pose`` (7: quaternion w,x,y,z of R_WC, then
+      p_WC m), ``point_depths`` (4, m), ``camera_twist`` (6: v_c m/s, ω_c rad/s, in C).
+    No state: everything follows from the plant's state.
+    """
+
+    def __init__(self, A, target_points_W, body_index, X_BC: RigidTransform):
+        super().__init__()
+        self.A = check_intrinsics(A)
+        self.points_W = np.asarray(target_points_W, dtype=float).reshape(-1, 3)
+        self.body_index = int(body_index)
+        self.X_BC = X_BC
+        self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
+        self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
+        pose_dep = {self._poses.ticket()}
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self.features(self.pose(c))),
+                                     prerequisites_of_calc=pose_dep)
+        self.DeclareVectorOutputPort("camera_pose", 7,
+                                     lambda c, o: o.SetFromVector(CameraKinematics.pose_to_vector(self.pose(c))),
+                                     prerequisites_of_calc=pose_dep)
+        self.DeclareVectorOutputPort("point_depths", 4,
+                                     lambda c, o: o.SetFromVector(self.points_in_camera(self.pose(c))[:, 2]),
+                                     prerequisites_of_calc=pose_dep)
+        self.DeclareVectorOutputPort("camera_twist", 6, self._calc_twist,
+                                     prerequisites_of_calc={self._poses.ticket(), self._vels.ticket()})
+
+    def pose(self, context) -> RigidTransform:
+        return self._poses.Eval(context)[self.body_index].multiply(self.X_BC)
+
+    def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
+        return X_WC.inverse().multiply(self.points_W.T).T
+
+    def features(self, X_WC: RigidTransform) -> np.ndarray:
+        P = self.points_in_camera(X_WC)
+        z = P[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m = P / np.where(z > 0, z, np.nan)[:, None]
+        return (m @ self.A.T)[:, :2].reshape(8)
+
+    def _calc_twist(self, context, output):
+        X_WB = self._poses.Eval(context)[self.body_index]
+        V_WB = self._vels.Eval(context)[self.body_index]
+        p_BC_W = X_WB.rotation().multiply(self.X_BC.translation())
+        V_WC = V_WB.Shift(p_BC_W)
+        R_CW = X_WB.rotation().multiply(self.X_BC.rotation()).inverse()
+        output.SetFromVector(np.concatenate([R_CW.multiply(V_WC.translational()), R_CW.multiply(V_WC.rotational())]))
+
+
+__all__ = ["ArmCamera"]
