@@ -93,3 +93,20 @@ def test_unreachable_scenario_pose_is_a_scenario_error():
     s.goal_camera_pose = Transform(translation=[1.4, 0.0, 0.4], rotation=s.goal_camera_pose.rotation)
     with pytest.raises(ScenarioError, match="not reachable"):
         build_iiwa_loop(s)
+
+
+def test_drakes_official_model_runs_the_same_task(results):
+    from test_robot_model import OFFICIAL_URL, _official_models_dir
+
+    folder = _official_models_dir()
+    if folder is None:
+        pytest.skip("Drake's official iiwa14 model folder is not available")
+    s = get_scenario("iiwa_task4")
+    s.robot.model_url = OFFICIAL_URL
+    s.robot.packages = {"drake_models": folder}
+    m = run(s, progress=False).metrics
+    ref = results["iiwa_task4"].metrics
+    assert m["status"] == "converged", m["message"]
+    # Same kinematics and dynamics: the runs agree closely.
+    assert abs(m["time_to_converge_s"] - ref["time_to_converge_s"]) < 0.05
+    assert m["peak_joint_speed_fraction"] == pytest.approx(ref["peak_joint_speed_fraction"], rel=1e-3)
