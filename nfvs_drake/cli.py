@@ -20,17 +20,17 @@ def _cmd_run(args) -> int:
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    if args.duration is not None:
-        if not args.duration > 0:
-            print("error: --duration must be positive (s)", file=sys.stderr)
-            return 2
-        scenario.duration_s = args.duration
     if args.robot is not None:
         if args.robot == "iiwa" and scenario.robot.kind != "iiwa" and f"iiwa_{scenario.name}" in _builtin_names():
             print(f"note: --robot iiwa on built-in '{scenario.name}': running 'iiwa_{scenario.name}' (board on the "
                   "table, time scaling on)", file=sys.stderr)
             scenario = get_scenario(f"iiwa_{scenario.name}")
         scenario.robot.kind = args.robot
+    if args.duration is not None:
+        if not args.duration > 0:
+            print("error: --duration must be positive (s)", file=sys.stderr)
+            return 2
+        scenario.duration_s = args.duration
     if args.robot_model is not None:
         scenario.robot.model_url = args.robot_model
     for spec in args.robot_package or []:
@@ -39,6 +39,11 @@ def _cmd_run(args) -> int:
             print(f"error: --robot-package expects NAME=DIR, got '{spec}'", file=sys.stderr)
             return 2
         scenario.robot.packages[name] = folder
+    if args.camera is not None:
+        scenario.camera.kind = args.camera
+    if args.video and scenario.camera.kind != "rendered":
+        print("error: --video shows the rendered camera's view; use it with --camera rendered", file=sys.stderr)
+        return 2
     if args.html and scenario.robot.kind != "iiwa":
         print("error: --html records the arm with Meshcat; use it with robot kind 'iiwa'", file=sys.stderr)
         return 2
@@ -51,7 +56,8 @@ def _cmd_run(args) -> int:
     try:
         if meshcat is not None:
             meshcat.StartRecording(frames_per_second=30.0)
-        result = run(scenario, progress=not args.quiet, meshcat=meshcat)
+        record_every = max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps))) if args.video else 0
+        result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every)
     except ScenarioError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
@@ -61,6 +67,11 @@ def _cmd_run(args) -> int:
         Path(args.html).parent.mkdir(parents=True, exist_ok=True)
         Path(args.html).write_text(meshcat.StaticHtml())
         print(f"  wrote Meshcat replay {args.html}")
+    if args.video and result.loop is not None and "detector" in result.loop.extras:
+        from .video import write_camera_video
+        frames = result.loop.extras["detector"].recorded_frames
+        fps = scenario.camera.frame_rate_hz / max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps)))
+        print(f"  wrote camera video {write_camera_video(args.video, frames, result.logs, fps)} ({len(frames)} frames)")
     (out / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     np.savez_compressed(out / "log.npz", **result.logs)
     limits = result.loop.extras.get("limits") if result.loop is not None else None
@@ -123,6 +134,9 @@ def main(argv=None) -> int:
                    "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf")
     p.add_argument("--robot-package", metavar="NAME=DIR", action="append",
                    help="folder of a package the robot model uses (repeatable), e.g. drake_models=/path/drake_models")
+    p.add_argument("--camera", choices=["ideal", "rendered"], help="analytic features or RgbdSensor + marker detector")
+    p.add_argument("--video", metavar="FILE.gif", help="write the rendered camera's view with detected and desired features")
+    p.add_argument("--video-fps", type=float, default=10.0, help="frames per second of --video (default 10)")
     p.add_argument("--html", metavar="FILE", help="record the run with Meshcat and write a self-contained HTML replay")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)")

@@ -42,7 +42,13 @@ def diagram_builders() -> dict:
     from .iiwa_diagram import build_iiwa_loop
 
     return {"free_flying": lambda: build_free_flying_loop(scenarios["task1"], log=False).diagram,
-            "iiwa": lambda: build_iiwa_loop(scenarios["iiwa_task1"], log=False).diagram}
+            "iiwa": lambda: build_iiwa_loop(scenarios["iiwa_task1"], log=False).diagram,
+            "iiwa_rendered": lambda: build_iiwa_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram}
+
+
+def _rendered(s):
+    s.camera.kind = "rendered"
+    return s
 
 
 def export_diagrams(out_dir: str | Path = "diagrams") -> list[Path]:

@@ -26,6 +26,7 @@ from .camera_model import check_intrinsics, normalized_coordinates
 
 _DEGENERATE_AREA = 1e-6  # normalised triangle area below which 3 points count as collinear
 _PURE_ROTATION_GAP = 1e-10  # σ1² − σ3² below which H is treated as a pure rotation
+_NEAR_ROTATION_GAP = 1e-2  # σ1² − σ3² under which a noisy H with no valid branch is taken as a rotation
 
 
 def _cross(a, b) -> np.ndarray:
@@ -148,7 +149,9 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     Implements the SVD construction of Ma et al. (2004, sec. 5.3.3) and keeps the
     solutions with n*ᵀ m_i* > 0 (points in front of the goal camera) and
     (R n*)ᵀ m_i > 0 (in front of the current camera). For a pure rotation (σ1 = σ3 = 1)
-    a single solution with t = 0 and n* = NaN (undetermined) is returned.
+    a single solution with t = 0 and n* = NaN (undetermined) is returned; likewise when
+    σ1² − σ3² < 1e-2 (‖t‖ ≲ 0.5 % of d*) and noise has made both branches fail the visibility
+    tests.
     """
     H = np.asarray(H, dtype=float)
     ms = np.asarray(goal_normalized, dtype=float)
@@ -158,9 +161,7 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     s1, _, s3 = np.clip(evals[order], 0.0, None)
     V = V[:, order]
     if s1 - s3 < _PURE_ROTATION_GAP:
-        U, _, Wt = np.linalg.svd(H)
-        R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Wt)]) @ Wt
-        return [HomographySolution(R=R, t=np.zeros(3), n_star=np.full(3, np.nan))]
+        return [_nearest_rotation_solution(H)]
     v1, v2, v3 = V[:, 0], V[:, 1], V[:, 2]
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
@@ -182,7 +183,19 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
             n, t = sign * N, sign * T
             if np.all(ms @ n > 0.0) and np.all(m @ (R @ n) > 0.0):
                 solutions.append(HomographySolution(R=R, t=t, n_star=n))
+    if not solutions and s1 - s3 < _NEAR_ROTATION_GAP:
+        # Measured (noisy) pixels of a camera almost at the goal: the translation is below
+        # the noise and n* is undetermined, so the visibility tests can fail for both
+        # branches. Treat it as the pure rotation it nearly is.
+        return [_nearest_rotation_solution(H)]
     return solutions
+
+
+def _nearest_rotation_solution(H) -> HomographySolution:
+    """Pure-rotation solution: R = the rotation nearest to H (SVD), t = 0, n* undetermined."""
+    U, _, Wt = np.linalg.svd(H)
+    R = U @ np.diag([1.0, 1.0, np.linalg.det(U @ Wt)]) @ Wt
+    return HomographySolution(R=R, t=np.zeros(3), n_star=np.full(3, np.nan))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -21,10 +21,13 @@ from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
 
 from .camera_pose_ik import UnreachablePoseError, solve_camera_pose
+from .marker_detection import MarkerDetector
+from .rendering import add_rgbd_sensor
 from .free_flying_diagram import LOGGED_SIGNALS, ServoLoop, add_loggers, make_controller, make_planner
 from .robot_model import ArmHandles, add_iiwa, joint_limits
 from .scenario import Scenario, ScenarioError, validate
 from .systems import ArmCamera, CameraTwistToJointVelocity
+from .systems.marker_feature_detector import MarkerFeatureDetector, TwistHold
 
 ARM_LOGGED_SIGNALS = [
     ("joint_state", "plant_state", "state"),
@@ -35,13 +38,19 @@ ARM_LOGGED_SIGNALS = [
     ("realised_camera_twist", "camera", "camera_twist"),
 ]
 
+DETECTOR_LOGGED_SIGNALS = [
+    ("measured_features", "detector", "features"),
+    ("features_valid", "detector", "valid"),
+    ("marker_valid", "detector", "marker_valid"),
+    ("marker_pixel_counts", "detector", "marker_pixel_counts"),
+]
+
 # Target board: white plate under the points, one coloured disc per point (RGB 0..1).
 MARKER_COLORS = [(0.9, 0.1, 0.1), (0.1, 0.75, 0.1), (0.1, 0.2, 0.95), (0.95, 0.85, 0.1)]
-MARKER_RADIUS_M = 0.008
 BOARD_MARGIN_M = 0.03
 
 
-def add_target_board(plant: MultibodyPlant, s: Scenario, marker_radius_m: float = MARKER_RADIUS_M):
+def add_target_board(plant: MultibodyPlant, s: Scenario, marker_radius_m: float | None = None):
     """Visual geometry of the planar target: a white board and 4 coloured discs whose centres
     are the target points (for Meshcat and for rendering)."""
     X_WT = s.target.pose.GetDeterministicValue()
@@ -51,6 +60,7 @@ def add_target_board(plant: MultibodyPlant, s: Scenario, marker_radius_m: float 
     world = plant.world_body()
     plant.RegisterVisualGeometry(world, X_WT.multiply(RigidTransform(centre)), Box(*(hi - lo), 0.005), "target_board",
                                  np.array([0.95, 0.95, 0.95, 1.0]))
+    marker_radius_m = s.target.marker_radius_m if marker_radius_m is None else marker_radius_m
     for i, (p, rgb) in enumerate(zip(pts, MARKER_COLORS)):
         plant.RegisterVisualGeometry(world, X_WT.multiply(RigidTransform(p + [0, 0, 0.0001])),
                                      Cylinder(marker_radius_m, 0.0002), f"target_marker_{i + 1}", np.array([*rgb, 1.0]))
@@ -93,9 +103,15 @@ def make_arm_plants(s: Scenario, builder: DiagramBuilder | None = None):
     return plant, scene_graph, arm, control_plant, control_arm
 
 
-def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None) -> ServoLoop:
+def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_every: int = 0) -> ServoLoop:
     """The eye-in-hand loop of the module docstring. ``meshcat``: an optional
-    ``pydrake.geometry.Meshcat`` to which a ``MeshcatVisualizer`` publishes."""
+    ``pydrake.geometry.Meshcat`` to which a ``MeshcatVisualizer`` publishes.
+
+    With ``camera.kind: rendered`` the planner and controller see only what an RgbdSensor
+    on the camera frame renders (512×512 by default) and MarkerFeatureDetector measures at
+    ``camera.frame_rate_hz``; a TwistHold zeroes the commanded twist while a marker is
+    missing. The analytic ArmCamera stays in the diagram as ground truth for metrics.
+    ``record_every`` > 0 keeps every n-th camera frame for videos."""
     s = validate(scenario)
     builder = DiagramBuilder()
     plant, scene_graph, arm, control_plant, control_arm = make_arm_plants(s, builder)
@@ -123,11 +139,29 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None) -> Se
 
     builder.Connect(plant.get_body_poses_output_port(), camera.GetInputPort("body_poses"))
     builder.Connect(plant.get_body_spatial_velocities_output_port(), camera.GetInputPort("body_spatial_velocities"))
-    builder.Connect(camera.GetOutputPort("features"), planner.GetInputPort("features"))
-    builder.Connect(camera.GetOutputPort("features"), controller.GetInputPort("features"))
+    extras = {}
+    if s.camera.kind == "rendered":
+        sensor = add_rgbd_sensor(builder, scene_graph, plant.GetBodyFrameIdOrThrow(body.index()), X_BC, s.A(),
+                                 s.camera.width, s.camera.height)
+        detector = builder.AddSystem(MarkerFeatureDetector(MarkerDetector(MARKER_COLORS), s.camera.frame_rate_hz,
+                                                           s.initial_features(), record_every=record_every))
+        detector.set_name("marker_detector")
+        hold = builder.AddSystem(TwistHold())
+        hold.set_name("twist_hold")
+        builder.Connect(sensor.color_image_output_port(), detector.GetInputPort("color_image"))
+        features_port = detector.GetOutputPort("features")
+        builder.Connect(controller.GetOutputPort("camera_twist"), hold.GetInputPort("camera_twist"))
+        builder.Connect(detector.GetOutputPort("valid"), hold.GetInputPort("valid"))
+        twist_port = hold.GetOutputPort("camera_twist")
+        extras.update(sensor=sensor, detector=detector, twist_hold=hold)
+    else:
+        features_port = camera.GetOutputPort("features")
+        twist_port = controller.GetOutputPort("camera_twist")
+    builder.Connect(features_port, planner.GetInputPort("features"))
+    builder.Connect(features_port, controller.GetInputPort("features"))
     builder.Connect(planner.GetOutputPort("upsilon_d"), controller.GetInputPort("upsilon_d"))
     builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
-    builder.Connect(controller.GetOutputPort("camera_twist"), twist_to_joint.GetInputPort("camera_twist"))
+    builder.Connect(twist_port, twist_to_joint.GetInputPort("camera_twist"))
     builder.Connect(twist_to_joint.GetOutputPort("desired_state"), arm_controller.get_input_port_desired_state())
     builder.Connect(twist_to_joint.GetOutputPort("desired_acceleration"),
                     arm_controller.get_input_port_desired_acceleration())
@@ -142,14 +176,18 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None) -> Se
     systems = {"camera": camera, "planner": planner, "controller": controller, "twist_to_joint": twist_to_joint,
                "arm_controller": _PortOwner(arm_controller.get_output_port_control(), "generalized_force"),
                "plant_state": plant_state}
-    loggers = add_loggers(builder, systems, s.log_period_s, LOGGED_SIGNALS + ARM_LOGGED_SIGNALS) if log else {}
+    signals = LOGGED_SIGNALS + ARM_LOGGED_SIGNALS
+    if "detector" in extras:
+        systems["detector"] = extras["detector"]
+        signals = signals + DETECTOR_LOGGED_SIGNALS
+    loggers = add_loggers(builder, systems, s.log_period_s, signals) if log else {}
     if meshcat is not None:
         from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams
         MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, MeshcatVisualizerParams(publish_period=1 / 30))
     diagram = builder.Build()
     diagram.set_name(f"iiwa_{s.name}")
     return ServoLoop(diagram=diagram, planner=planner, controller=controller, camera=camera, loggers=loggers,
-                     scenario=s, extras={"plant": plant, "scene_graph": scene_graph, "arm": arm,
+                     scenario=s, extras={**extras, "plant": plant, "scene_graph": scene_graph, "arm": arm,
                                          "control_plant": control_plant, "twist_to_joint": twist_to_joint,
                                          "arm_controller": arm_controller, "limits": limits, "q_goal": q_goal,
                                          "q_initial": q0})

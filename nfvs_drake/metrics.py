@@ -90,6 +90,9 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         "V1_initial": float(logs["phi"][0, 0]),
         "V2_initial": float(V2[0]),
     }
+    if "measured_features" in logs:
+        metrics.update(detector_metrics(logs, s))
+        metrics["features_lost_event"] = run_info.get("features_lost_event")
     if "joint_state" in logs and run_info.get("joint_limits") is not None:
         metrics.update(arm_metrics(logs, run_info["joint_limits"]))
     metrics["converged"] = bool(metrics["features_always_in_fov"] and ttc is not None
@@ -122,4 +125,18 @@ def arm_metrics(logs: dict, limits) -> dict:
         "twist_tracking_error_rms_radps": float(np.sqrt(np.mean(ew ** 2))),
         "twist_tracking_error_max_after_0p1s_mps": float(np.max(ev[after])) if after.any() else None,
         "twist_tracking_error_max_after_0p1s_radps": float(np.max(ew[after])) if after.any() else None,
+    }
+
+
+def detector_metrics(logs: dict, s: Scenario) -> dict:
+    """Rendered-camera metrics: how often all markers were seen and how far the measured
+    (held) features were from the analytic projection (sampling delay included)."""
+    valid = logs["features_valid"][:, 0] > 0.5
+    diff = np.abs(logs["measured_features"] - logs["features"])
+    return {
+        "all_markers_valid_every_sample": bool(valid.all()),
+        "first_invalid_time_s": float(logs["t"][np.argmin(valid)]) if not valid.all() else None,
+        "max_measured_vs_analytic_px": float(np.max(diff[valid])) if valid.any() else None,
+        "final_measured_vs_analytic_px": float(np.max(diff[-1])),
+        "min_marker_pixel_count": int(np.min(logs["marker_pixel_counts"][valid])) if valid.any() else 0,
     }

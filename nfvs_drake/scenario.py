@@ -46,6 +46,13 @@ class CameraConfig:
     v0_px: float = 253.0
     # Angle φ between the image axes, deg.
     phi_deg: float = 90.0
+    # ``ideal``: features are the analytic projection (eq. 8); ``rendered``: an RgbdSensor
+    # renders the marker board and MarkerFeatureDetector measures them (robot kind iiwa).
+    kind: str = "ideal"
+    # Frame rate of the rendered camera (sample-and-hold of the detected features), Hz.
+    frame_rate_hz: float = 30.0
+    # After the detector loses a marker the arm holds for this long, then the run ends, s.
+    features_lost_hold_s: float = 0.5
 
     def intrinsic_matrix(self) -> np.ndarray:
         return intrinsic_matrix(self.focal_length_mm, self.ku_px_per_mm, self.kv_px_per_mm, self.u0_px,
@@ -74,6 +81,8 @@ class TargetConfig:
         [-0.040, -0.040, 0.0], [0.042, -0.036, 0.0], [0.045, 0.040, 0.0], [-0.036, 0.044, 0.0]])
     # Pose X_WT of the target frame in the world.
     pose: Transform = dc.field(default_factory=Transform)
+    # Radius of the coloured marker discs centred on the points (rendered camera), m.
+    marker_radius_m: float = 0.008
 
 
 @dc.dataclass
@@ -263,6 +272,26 @@ def validate(s: Scenario) -> Scenario:
         fail("speed_limits: bounds must be >= 0 (0 switches a bound off)")
     if not lim.z1_star_max_m > 0:
         fail("speed_limits.z1_star_max_m must be a positive depth bound in m")
+    c = s.camera
+    if c.kind not in ("ideal", "rendered"):
+        fail(f"camera.kind must be 'ideal' or 'rendered', got '{c.kind}'")
+    if c.kind == "rendered" and s.robot.kind != "iiwa":
+        fail("camera.kind 'rendered' needs robot.kind 'iiwa' (the RgbdSensor rides the arm)")
+    if not (c.frame_rate_hz > 0 and c.features_lost_hold_s >= 0):
+        fail("camera.frame_rate_hz must be positive and camera.features_lost_hold_s >= 0")
+    if not s.target.marker_radius_m > 0:
+        fail("target.marker_radius_m must be positive (m)")
+    if c.kind == "rendered":
+        for label, X in (("goal", s.X_WG()), ("initial", s.X_WC_initial())):
+            P = s.points_in_camera(X)
+            if np.all(P[:, 2] > 0):
+                r_px = s.A()[0, 0] * s.target.marker_radius_m / P[:, 2]
+                m_px = np.array([bounds_margin_of(s, p) for p in project_points(s.A(), P)])
+                bad = np.flatnonzero(r_px + 1.0 >= m_px)
+                if len(bad):
+                    fail(f"rendered camera: in the {label} image marker(s) {bad.tolist()} (radius about "
+                         f"{r_px.max():.0f} px) would be cut by the image border; use a smaller "
+                         "target.marker_radius_m or move the markers inside the image")
     r = s.robot
     if r.kind not in ("free_flying", "iiwa"):
         fail(f"robot.kind must be 'free_flying' or 'iiwa', got '{r.kind}'")
@@ -293,6 +322,12 @@ def validate(s: Scenario) -> Scenario:
         except ValueError as err:
             fail(f"{label} image: {err}")
     return s
+
+
+def bounds_margin_of(s: Scenario, p) -> float:
+    """Distance (px) of one pixel point to the nearest image border."""
+    b = s.image_bounds
+    return float(min(p[0] - b.u_min, b.u_max - p[0], p[1] - b.v_min, b.v_max - p[1]))
 
 
 def load_scenario(path_or_text: str | Path) -> Scenario:
@@ -411,6 +446,9 @@ def iiwa_variant(t: Scenario) -> Scenario:
     s.gains.k2 = t.gains.k2 / IIWA_K2_DIVISOR
     s.speed_limits = SpeedLimitsConfig(z1_star_max_m=1.5 * GOAL_DEPTH_M, **IIWA_PLANNER_LIMITS, **IIWA_TWIST_LIMITS)
     s.robot = RobotConfig(kind="iiwa", control_period_s=0.01, joint_velocity_fraction=0.95)
+    if t.name == "task3":
+        # Its points start 10 px from the border: 8 mm discs (25 px) would be cut there.
+        s.target.marker_radius_m = 0.0025
     s.duration_s = 15.0
     return s
 

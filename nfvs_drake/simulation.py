@@ -39,6 +39,9 @@ class _RunMonitor:
         self.event: dict | None = None
         self.next_report = 0.0
         self.t_wall = time.perf_counter()
+        self.detector = loop.extras.get("detector")
+        self.lost: dict | None = None
+        self.hold_s = loop.scenario.camera.features_lost_hold_s
 
     def __call__(self, root_context):
         t = root_context.get_time()
@@ -52,6 +55,19 @@ class _RunMonitor:
                   f"({100 * t / self.duration:3.0f} %)  wall {time.perf_counter() - self.t_wall:6.1f} s  "
                   f"border margin {margin:6.1f} px", file=sys.stderr, flush=True)
             self.next_report += self.duration / 10.0
+        if self.detector is not None:
+            det_ctx = self.detector.GetMyContextFromRoot(root_context)
+            if self.lost is None and self.detector.GetOutputPort("valid").Eval(det_ctx)[0] < 0.5:
+                ok = self.detector.GetOutputPort("marker_valid").Eval(det_ctx) > 0.5
+                frame_t = float(self.detector.GetOutputPort("frame_time").Eval(det_ctx)[0])
+                reasons = self.detector.events[-1]["reasons"] if self.detector.events else []
+                self.lost = {"time_s": frame_t, "missing_markers": np.flatnonzero(~ok).tolist(), "reasons": reasons}
+                if self.progress:
+                    print(f"[{self.loop.scenario.name}] marker(s) {self.lost['missing_markers']} lost at t = {frame_t:.3f} s "
+                          f"({reasons}); commanding zero twist", file=sys.stderr, flush=True)
+            if self.lost is not None and t >= self.lost["time_s"] + self.hold_s:
+                return EventStatus.ReachedTermination(
+                    self.loop.diagram, f"marker(s) {self.lost['missing_markers']} lost at t = {self.lost['time_s']:.3f} s")
         if np.any(depths <= 0.0) or margin <= 0.0:
             pts = np.flatnonzero((depths <= 0.0) | ~self._inside(features)).tolist()
             self.event = {"time_s": t, "points": pts, "margin_px": margin}
@@ -85,14 +101,19 @@ def build_loop(scenario: Scenario, **kwargs) -> ServoLoop:
 
 
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True,
-        build=build_loop, meshcat=None) -> RunResult:
+        build=build_loop, meshcat=None, record_every: int = 0) -> RunResult:
     """Build the scenario's diagram, simulate it and compute its metrics.
 
     Never raises for a failing run: the status is ``converged``, ``features_left_fov``,
     ``timeout`` (not converged within the duration) or ``error`` (with the message).
     Invalid scenarios raise :class:`~nfvs_drake.scenario.ScenarioError` before simulating.
     """
-    loop = build(scenario, meshcat=meshcat) if meshcat is not None else build(scenario)
+    kwargs = {}
+    if meshcat is not None:
+        kwargs["meshcat"] = meshcat
+    if record_every:
+        kwargs["record_every"] = record_every
+    loop = build(scenario, **kwargs)
     duration = scenario.duration_s if duration is None else float(duration)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
@@ -121,9 +142,14 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     }
     if "limits" in loop.extras:
         run_info["joint_limits"] = loop.extras["limits"]
+    run_info["features_lost_event"] = monitor.lost
     metrics = compute_metrics(scenario, logs, run_info)
     if failed:
         status = "error"
+    elif monitor.lost is not None:
+        status = "features_lost"
+        message = (f"marker(s) {monitor.lost['missing_markers']} lost at t = {monitor.lost['time_s']:.3f} s "
+                   f"({'; '.join(r for r in monitor.lost['reasons'] if r)}); the arm held for {scenario.camera.features_lost_hold_s} s")
     elif monitor.event is not None:
         status = "features_left_fov"
         message = f"target point(s) {monitor.event['points']} left the field of view at t = {monitor.event['time_s']:.3f} s"

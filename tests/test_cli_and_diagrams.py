@@ -54,3 +54,29 @@ def test_run_command_reports_bad_scenarios(tmp_path, capsys):
     assert main(["run", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "4 points" in capsys.readouterr().err
     assert main(["run", "nonexistent"]) == 2
+
+
+def test_run_iiwa_rendered_with_video_writes_arm_metrics_figures_and_gif(tmp_path):
+    from PIL import Image
+
+    out = tmp_path / "r4"
+    gif = tmp_path / "cam.gif"
+    code = main(["run", "task4", "--robot", "iiwa", "--camera", "rendered", "--out", str(out), "--duration", "1.0",
+                 "--quiet", "--video", str(gif), "--video-fps", "10"])
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert code == 1 and metrics["status"] == "timeout" and metrics["scenario"] == "iiwa_task4"
+    for key in ["peak_joint_speed_fraction", "min_joint_limit_margin_rad", "max_joint_torque_fraction",
+                "twist_tracking_error_max_mps", "twist_tracking_error_rms_radps", "all_markers_valid_every_sample",
+                "max_measured_vs_analytic_px"]:
+        assert key in metrics
+    pngs = sorted(p.name for p in out.glob("*.png"))
+    assert {"fig10_joint_positions.png", "fig11_joint_velocities.png", "fig12_twist_tracking.png"} <= set(pngs)
+    with Image.open(gif) as im:
+        assert im.size == (512, 512) and im.n_frames >= 10
+
+
+def test_run_rejects_inconsistent_options(capsys):
+    assert main(["run", "task1", "--camera", "rendered", "--quiet"]) == 2
+    assert "robot.kind 'iiwa'" in capsys.readouterr().err
+    assert main(["run", "task1", "--html", "x.html", "--quiet"]) == 2
+    assert main(["run", "iiwa_task1", "--video", "x.gif", "--quiet"]) == 2

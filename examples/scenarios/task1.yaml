@@ -15,6 +15,9 @@ camera:
   u0_px: 257.0
   v0_px: 253.0
   phi_deg: 90.0
+  kind: ideal
+  frame_rate_hz: 30.0
+  features_lost_hold_s: 0.5
 image_bounds:
   u_min: 0.0
   u_max: 512.0
@@ -29,6 +32,7 @@ target:
   pose:
     translation: [0.0, 0.0, 0.0]
     rotation: {}
+  marker_radius_m: 0.008
 goal_camera_pose:
   translation: [0.0, 0.0, 0.4]
   rotation: !Rpy

@@ -21,7 +21,8 @@ class CameraTwistToJointVelocity(LeafSystem):
     squares, null-space saturation, else uniform scaling); then q_{k+1} = q_k + h q̇_k. The
     box guarantees |q̇_i| ≤ limit_i and keeps q_k inside limit − margin. With ``q_nominal``
     the self-motion of the redundant arm is steered towards that posture in the null space of
-    J (gain ``posture_gain`` 1/s), which keeps the joints away from their limits.
+    J (gain ``posture_gain`` 1/s), which keeps the joints away from their limits; the pull
+    is off while the commanded twist is exactly zero, so a zero twist holds the whole arm.
 
     The joint reference is a first-order hold: over [t_k, t_k + h) the reference velocity
     goes linearly from q̇_{k−1} to q̇_k (constant reference acceleration (q̇_k − q̇_{k−1})/h),
@@ -103,7 +104,9 @@ class CameraTwistToJointVelocity(LeafSystem):
         V = self._twist.Eval(context)
         lo, hi = joint_velocity_bounds(q, self.limits.lower_rad, self.limits.upper_rad, self.v_max, self.margin,
                                        self.tau)
-        null = None if self.q_nominal is None else self.posture_gain * (self.q_nominal - q)
+        # A zero twist (e.g. the hold while a marker is lost) stops the arm completely.
+        moving = bool(np.any(V != 0.0))
+        null = self.posture_gain * (self.q_nominal - q) if self.q_nominal is not None and moving else None
         sol = solve_joint_velocity(self.camera_jacobian(q), V, lo, hi, qdot_null=null)
         requested = float(np.max(np.abs(sol.requested) / self.limits.velocity_radps))
         discrete_state.get_mutable_vector(self._state).SetFromVector(

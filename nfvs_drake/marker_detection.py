@@ -1,0 +1,139 @@
+"""Detection of the four coloured target markers in an RGB image: sub-pixel centroids (px).
+
+Pipeline for one 8-bit RGB frame (H×W×3):
+1. Coarse pass on every ``stride``-th pixel: a pixel is a marker candidate when it is
+   saturated ((max − min) > ``min_saturation`` · max, max ≥ ``min_value``); it is given
+   to the marker whose chromaticity rgb/(r+g+b) is nearest (within ``max_chroma_distance``).
+   The white board and the light background are unsaturated and never match.
+2. Fine pass, per marker, on the full-resolution window around its coarse pixels (padded
+   by 2 strides): the same classification gives a binary mask whose pixel-index mean, plus
+   ``pixel_center_offset_px`` (0.5 for RenderEngineVtk, see :mod:`nfvs_drake.rendering`),
+   is the centroid in the paper's continuous pixel coordinates, comparable with
+   p = A m̄/z (eq. 8).
+3. Validity per marker: at least ``min_pixels`` pixels; the blob does not touch the image
+   border (a cut blob has a biased centroid); the blob is a whole ellipse — its area agrees
+   with 4π√det(Σ) of its second moments within ``max_ellipse_misfit`` (rejects several
+   blobs of one colour) and no pixel lies beyond Mahalanobis distance 2 (+1.5 px) from the
+   centroid (rejects discs cut by an occluder; reliable for discs ≥ about 10 px radius).
+   An invalid marker never yields a centroid (NaN); the frame is valid only when all four are.
+
+Remaining bias: the centroid of the projected disc is not the projection of the disc's
+centre (perspective); for a disc of radius r at depth z tilted by θ the offset is of order
+f·(r/z)²·tan θ px — below 0.1 px for the scenarios' 8 mm markers at 0.3–0.6 m.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class MarkerDetection:
+    """One frame's result: ``features`` (8, px: u1, v1, …, NaN where invalid), ``valid``
+    (all four found), ``marker_valid`` (4 bool), ``pixel_counts`` (4), ``reasons`` (4 str,
+    '' when valid)."""
+
+    features: np.ndarray
+    valid: bool
+    marker_valid: np.ndarray
+    pixel_counts: np.ndarray
+    reasons: tuple[str, ...]
+
+
+class MarkerDetector:
+    """Finds the markers of colours ``colors`` (4 RGB triples in 0..1) in RGB frames."""
+
+    def __init__(self, colors, *, stride: int = 4, min_pixels: int = 20, min_saturation: float = 0.5,
+                 min_value: int = 40, max_chroma_distance: float = 0.12, max_ellipse_misfit: float = 0.2,
+                 pixel_center_offset_px: float = 0.5):
+        c = np.asarray(colors, dtype=float).reshape(-1, 3)
+        if np.any(c.sum(axis=1) <= 0):
+            raise ValueError("marker colours must not be black")
+        self.chroma = c / c.sum(axis=1, keepdims=True)
+        d = np.linalg.norm(self.chroma[:, None] - self.chroma[None], axis=2) + np.eye(len(c))
+        if d.min() < 2 * max_chroma_distance:
+            raise ValueError("marker colours are too similar to be told apart; use distinct hues")
+        self.n = len(c)
+        self.stride = int(stride)
+        self.min_pixels = int(min_pixels)
+        self.min_saturation = float(min_saturation)
+        self.min_value = int(min_value)
+        self.max_chroma_distance = float(max_chroma_distance)
+        self.max_ellipse_misfit = float(max_ellipse_misfit)
+        self.offset = float(pixel_center_offset_px)
+
+    def classify(self, rgb: np.ndarray) -> np.ndarray:
+        """Marker index (0..n−1) of every pixel of ``rgb`` (…×3 uint8), −1 for none."""
+        x = rgb.astype(np.int32)
+        mx = x.max(axis=-1)
+        mn = x.min(axis=-1)
+        cand = ((mx - mn) > self.min_saturation * mx) & (mx >= self.min_value)
+        label = np.full(mx.shape, -1, dtype=np.int32)
+        if not cand.any():
+            return label
+        px = x[cand].astype(float)
+        ch = px / px.sum(axis=1, keepdims=True)
+        d2 = ((ch[:, None, :] - self.chroma[None]) ** 2).sum(axis=2)
+        k = d2.argmin(axis=1)
+        ok = d2[np.arange(len(k)), k] <= self.max_chroma_distance ** 2
+        label[cand] = np.where(ok, k, -1)
+        return label
+
+    def detect(self, rgb: np.ndarray) -> MarkerDetection:
+        rgb = np.asarray(rgb)
+        if rgb.ndim != 3 or rgb.shape[2] < 3:
+            raise ValueError(f"marker detection needs an H×W×3 (or ×4) image, got shape {rgb.shape}")
+        rgb = rgb[:, :, :3]
+        H, W = rgb.shape[:2]
+        st = self.stride
+        coarse = self.classify(rgb[::st, ::st])
+        feats = np.full(2 * self.n, np.nan)
+        valid = np.zeros(self.n, dtype=bool)
+        counts = np.zeros(self.n, dtype=int)
+        reasons = []
+        for i in range(self.n):
+            rows, cols = np.nonzero(coarse == i)
+            if len(rows) == 0:
+                reasons.append("not found")
+                continue
+            r0, r1 = max(rows.min() * st - 2 * st, 0), min(rows.max() * st + 3 * st, H)
+            c0, c1 = max(cols.min() * st - 2 * st, 0), min(cols.max() * st + 3 * st, W)
+            mask = self.classify(rgb[r0:r1, c0:c1]) == i
+            vv, uu = np.nonzero(mask)
+            counts[i] = len(vv)
+            if len(vv) < self.min_pixels:
+                reasons.append(f"too small ({len(vv)} px)")
+                continue
+            if (r0 == 0 and vv.min() == 0) or (c0 == 0 and uu.min() == 0) or \
+                    (r1 == H and vv.max() == r1 - r0 - 1) or (c1 == W and uu.max() == c1 - c0 - 1):
+                reasons.append("touches the image border")
+                continue
+            u = uu + c0
+            v = vv + r0
+            mu, mv = u.mean(), v.mean()
+            cov = np.cov(np.vstack([u - mu, v - mv]), bias=True)
+            det = float(np.linalg.det(cov))
+            expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
+            if expected <= 0 or abs(len(u) / expected - 1.0) > self.max_ellipse_misfit:
+                reasons.append(f"not a single elliptical blob (area {len(u)} px vs {expected:.0f} px)")
+                continue
+            # Every pixel of a uniform ellipse lies within Mahalanobis distance 2 of its
+            # centroid; a cut (occluded) disc has pixels beyond (its corners: √6.6 for a half
+            # disc). Tolerance: discretisation of about 1.5 px on the semi-minor axis.
+            lam, vec = np.linalg.eigh(cov)
+            w = (np.vstack([u - mu, v - mv]).T @ vec) ** 2 / np.maximum(lam, 1e-12)
+            m2 = float(w.sum(axis=1).max())
+            r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
+            if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
+                reasons.append(f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)")
+                continue
+            feats[2 * i:2 * i + 2] = (mu + self.offset, mv + self.offset)
+            valid[i] = True
+            reasons.append("")
+        return MarkerDetection(features=feats, valid=bool(valid.all()), marker_valid=valid, pixel_counts=counts,
+                               reasons=tuple(reasons))
+
+
+__all__ = ["MarkerDetection", "MarkerDetector"]
