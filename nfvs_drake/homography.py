@@ -242,8 +242,20 @@ class HomographyEstimator:
         self._goal = _prepare("goal_pixels", goal_pixels)
         self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
         self._A_inv = np.linalg.inv(self.A)
+        self._last = None
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
+        """The estimate for ``pixels``; the last result is reused when the same pixels (and
+        prior) come again — e.g. features held between camera frames while the integrator
+        evaluates the controller several times per frame. Treat the result as read-only."""
+        key = (np.asarray(pixels, dtype=float).tobytes(), None if n_prior is None else np.asarray(n_prior).tobytes())
+        if self._last is not None and self._last[0] == key:
+            return self._last[1]
+        result = self._estimate(pixels, n_prior)
+        self._last = (key, result)
+        return result
+
+    def _estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)
         m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self._A_inv.T

@@ -27,7 +27,7 @@ from .free_flying_diagram import LOGGED_SIGNALS, ServoLoop, add_loggers, make_co
 from .robot_model import ArmHandles, add_iiwa, joint_limits
 from .scenario import Scenario, ScenarioError, validate
 from .systems import ArmCamera, CameraTwistToJointVelocity
-from .systems.marker_feature_detector import MarkerFeatureDetector, TwistHold
+from .systems.marker_feature_detector import FrameSampleHold, MarkerFeatureDetector, TwistHold
 
 ARM_LOGGED_SIGNALS = [
     ("joint_state", "plant_state", "state"),
@@ -110,7 +110,8 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, recor
     With ``camera.kind: rendered`` the planner and controller see only what an RgbdSensor
     on the camera frame renders (512×512 by default) and MarkerFeatureDetector measures at
     ``camera.frame_rate_hz``; a TwistHold zeroes the commanded twist while a marker is
-    missing. The analytic ArmCamera stays in the diagram as ground truth for metrics.
+    missing, and the controller's Υ_d is sampled at the frame times (FrameSampleHold) so
+    each frame is compared with the desired pose of its own instant. The analytic ArmCamera stays in the diagram as ground truth for metrics.
     ``record_every`` > 0 keeps every n-th camera frame for videos."""
     s = validate(scenario)
     builder = DiagramBuilder()
@@ -153,13 +154,18 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, recor
         builder.Connect(controller.GetOutputPort("camera_twist"), hold.GetInputPort("camera_twist"))
         builder.Connect(detector.GetOutputPort("valid"), hold.GetInputPort("valid"))
         twist_port = hold.GetOutputPort("camera_twist")
-        extras.update(sensor=sensor, detector=detector, twist_hold=hold)
+        sync = builder.AddSystem(FrameSampleHold(6, s.camera.frame_rate_hz))
+        sync.set_name("upsilon_d_at_frame")
+        builder.Connect(planner.GetOutputPort("upsilon_d"), sync.GetInputPort("u"))
+        upsilon_d_port = sync.GetOutputPort("y")
+        extras.update(sensor=sensor, detector=detector, twist_hold=hold, upsilon_d_sync=sync)
     else:
         features_port = camera.GetOutputPort("features")
         twist_port = controller.GetOutputPort("camera_twist")
+        upsilon_d_port = planner.GetOutputPort("upsilon_d")
     builder.Connect(features_port, planner.GetInputPort("features"))
     builder.Connect(features_port, controller.GetInputPort("features"))
-    builder.Connect(planner.GetOutputPort("upsilon_d"), controller.GetInputPort("upsilon_d"))
+    builder.Connect(upsilon_d_port, controller.GetInputPort("upsilon_d"))
     builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
     builder.Connect(twist_port, twist_to_joint.GetInputPort("camera_twist"))
     builder.Connect(twist_to_joint.GetOutputPort("desired_state"), arm_controller.get_input_port_desired_state())

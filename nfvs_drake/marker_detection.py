@@ -66,14 +66,14 @@ class MarkerDetector:
 
     def classify(self, rgb: np.ndarray) -> np.ndarray:
         """Marker index (0..n−1) of every pixel of ``rgb`` (…×3 uint8), −1 for none."""
-        x = rgb.astype(np.int32)
-        mx = x.max(axis=-1)
-        mn = x.min(axis=-1)
-        cand = ((mx - mn) > self.min_saturation * mx) & (mx >= self.min_value)
+        r, g, b = (rgb[..., k].astype(np.int16) for k in range(3))
+        mx = np.maximum(np.maximum(r, g), b)
+        mn = np.minimum(np.minimum(r, g), b)
+        cand = ((mx - mn) * 100 > int(100 * self.min_saturation) * mx) & (mx >= self.min_value)
         label = np.full(mx.shape, -1, dtype=np.int32)
         if not cand.any():
             return label
-        px = x[cand].astype(float)
+        px = np.column_stack([r[cand], g[cand], b[cand]]).astype(float)
         ch = px / px.sum(axis=1, keepdims=True)
         d2 = ((ch[:, None, :] - self.chroma[None]) ** 2).sum(axis=2)
         k = d2.argmin(axis=1)

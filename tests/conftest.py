@@ -49,3 +49,15 @@ def random_views(A, n, seed, rotation_scale=0.25):
             continue
         out.append((tgt, R, x_f, P, p))
     return out
+
+
+IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
+
+
+@pytest.fixture(scope="session")
+def iiwa_ideal_results():
+    """The four iiwa tasks with the ideal camera, run once per test session."""
+    from nfvs_drake.scenario import get_scenario
+    from nfvs_drake.simulation import run
+
+    return {name: run(get_scenario(name), progress=False) for name in IIWA_TASKS}

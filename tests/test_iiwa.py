@@ -19,8 +19,8 @@ IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
 
 
 @pytest.fixture(scope="module")
-def results():
-    return {name: run(get_scenario(name), progress=False) for name in IIWA_TASKS}
+def results(iiwa_ideal_results):
+    return iiwa_ideal_results
 
 
 @pytest.mark.parametrize("name", IIWA_TASKS)

@@ -139,11 +139,46 @@ def test_rendered_closed_loop_converges_on_every_task(rendered_results, name):
     assert m["all_markers_valid_every_sample"] is True
     assert m["final_feature_error_px"] < 1.5  # analytic projection of the true pose
     assert m["peak_joint_speed_fraction"] <= 1.0 and m["joint_limit_reached"] is False
-    # The planner starts from the detected first image, within detector accuracy of the truth.
-    np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=1e-6)
+    # The planner starts from the detected first image (up to its rigid-body projection Π:
+    # noisy pixels are not exactly a rigid view of the plane), within detector accuracy of
+    # the truth.
+    np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=0.05)
     np.testing.assert_allclose(r.logs["measured_features"][0], r.logs["features"][0], atol=1.0)
     # Camera frames at 30 Hz: the held measurement lags the truth by at most one frame of motion.
     assert m["max_measured_vs_analytic_px"] < 8.0
+
+
+def feature_deviation_px(a, b) -> float:
+    """Max over time (common grid) and coordinates of |p_a(t) − p_b(t)| between two runs."""
+    t = np.linspace(0.0, min(a.logs["t"][-1], b.logs["t"][-1]), 1500)
+    fa = np.column_stack([np.interp(t, a.logs["t"], a.logs["features"][:, k]) for k in range(8)])
+    fb = np.column_stack([np.interp(t, b.logs["t"], b.logs["features"][:, k]) for k in range(8)])
+    return float(np.abs(fa - fb).max())
+
+
+def image_path_deviation_px(a, b) -> float:
+    """Symmetric Hausdorff distance (px) between the two runs' image paths, max over the 4
+    points: how far one run's path strays from the other's, whatever the timing."""
+    worst = 0.0
+    for i in range(4):
+        pa, pb = a.logs["features"][:, 2 * i:2 * i + 2], b.logs["features"][:, 2 * i:2 * i + 2]
+        d = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
+        worst = max(worst, d.min(axis=1).max(), d.min(axis=0).max())
+    return float(worst)
+
+
+@pytest.mark.parametrize("name", ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"])
+def test_rendered_run_follows_the_ideal_camera_run(rendered_results, iiwa_ideal_results, name):
+    a, b = rendered_results[name], iiwa_ideal_results[name]
+    path_dev = image_path_deviation_px(a, b)
+    time_dev = feature_deviation_px(a, b)
+    print(f"{name}: rendered vs ideal: image-path deviation {path_dev:.2f} px, same-time deviation {time_dev:.2f} px")
+    # Measured (see the issue note): tasks 1 and 4 within 3.5 px; task 2 about 10 px — its
+    # n* decomposed from the first detected image is 1.5° off, which bends Π(Υ_d); task 3
+    # about 12 px — its adaptive loop rings (19 px tracking error even with the ideal camera)
+    # and amplifies the 0.1 px detector noise.
+    assert path_dev < 15.0
+    assert time_dev < 20.0
 
 
 def test_features_lost_holds_the_arm_and_ends_the_run():

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -41,6 +43,8 @@ class MarkerFeatureDetector(LeafSystem):
         self.record_every = int(record_every)
         self.recorded_frames: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
         self.events: list[dict] = []
+        # Wall time spent rendering (RgbdSensor evaluation) and detecting, and frame count.
+        self.timing = {"render_s": 0.0, "detect_s": 0.0, "frames": 0}
         self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         x0 = np.concatenate([np.asarray(initial_features, dtype=float).reshape(8), [0.0], np.zeros(4), np.zeros(4),
                              [0.0, 0.0]])
@@ -60,8 +64,13 @@ class MarkerFeatureDetector(LeafSystem):
         return calc
 
     def _detect(self, context, x, t, record=True):
-        rgb = self._image.Eval(context).data
+        t0 = time.perf_counter()
+        rgb = self._image.Eval(context).data  # renders the frame
+        t1 = time.perf_counter()
         det = self.detector.detect(rgb)
+        self.timing["render_s"] += t1 - t0
+        self.timing["detect_s"] += time.perf_counter() - t1
+        self.timing["frames"] += 1
         x = x.copy()
         if det.valid:
             x[:8] = det.features
@@ -83,6 +92,36 @@ class MarkerFeatureDetector(LeafSystem):
         discrete_state.get_mutable_vector(self._state).SetFromVector(self._detect(context, x, context.get_time()))
 
 
+class FrameSampleHold(LeafSystem):
+    """Samples a vector signal at the camera's frame times and holds it (zero-order hold
+    synchronised with :class:`MarkerFeatureDetector`; same period, offset 0).
+
+    Used for the planner's Υ_d: the controller then compares the features of frame k with
+    the desired pose at the same instant t_k, instead of with Υ_d(t), which is up to one
+    frame ahead — a spurious error of Υ̇_d (t − t_k) that the ideal camera does not have.
+    Before the first sample the output passes the input through (initialisation events).
+
+    Ports: input ``u`` (n); output ``y`` (n). State: discrete [u(t_k) (n), samples (1)].
+    """
+
+    def __init__(self, size: int, frame_rate_hz: float):
+        super().__init__()
+        self.n = int(size)
+        self._u = self.DeclareVectorInputPort("u", self.n)
+        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(self.n + 1)))
+        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._update)
+        self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(),
+                                                                                     self._u.ticket()})
+
+    def _calc(self, context, output):
+        x = context.get_discrete_state(self._state).value()
+        output.SetFromVector(self._u.Eval(context) if x[-1] == 0 else x[:-1])
+
+    def _update(self, context, discrete_state):
+        x = context.get_discrete_state(self._state).value()
+        discrete_state.get_mutable_vector(self._state).SetFromVector(np.r_[self._u.Eval(context), x[-1] + 1])
+
+
 class TwistHold(LeafSystem):
     """Passes the commanded camera twist through while the features are valid and commands
     zero twist (the arm holds its pose) when they are not.
@@ -101,4 +140,4 @@ class TwistHold(LeafSystem):
         output.SetFromVector(self._twist.Eval(context) if ok else np.zeros(6))
 
 
-__all__ = ["MarkerFeatureDetector", "TwistHold"]
+__all__ = ["FrameSampleHold", "MarkerFeatureDetector", "TwistHold"]

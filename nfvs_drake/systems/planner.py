@@ -48,7 +48,8 @@ class NavigationFunctionPlanner(LeafSystem):
       ``time_scaling`` (1, s), ``desired_camera_twist`` (6: v_cd m/s, ω_cd rad/s),
       ``n_star`` (3, the plane normal used by Π).
     State: continuous Υ_d (6); discrete n* (3), set at initialisation from the first
-    image's homography decomposition (or the prior when that is a pure rotation).
+    image's homography decomposition, or the prior when ‖x_f‖/d* < 0.05 (a near rotation,
+    whose decomposed normal is noise).
     """
 
     def __init__(self, A, goal_features, n_star_prior, navigation_function: NavigationFunction, k1: float,
@@ -94,11 +95,20 @@ class NavigationFunctionPlanner(LeafSystem):
             self._maps[key] = PoseImageMap(self.A, self.goal_features, n_star)
         return self._maps[key]
 
+    # Below this ‖x_f‖/d* the plane normal decomposed from one measured image is dominated
+    # by pixel noise (measured on rendered frames, 0.1 px noise: 5° error at ‖t‖ = 0.003,
+    # 1.5° at 0.5), so the prior is the better estimate.
+    MIN_TRANSLATION_FOR_NORMAL = 0.05
+
     def _initialize(self, context, state):
         features = self._features_in.Eval(context)
         upsilon, est = measured_pose(features, self.goal_features, self.A, self.n_star_prior)
+        n_star = est.n_star
+        if np.linalg.norm(est.t) < self.MIN_TRANSLATION_FOR_NORMAL:
+            n_star = self.n_star_prior / np.linalg.norm(self.n_star_prior)
+            upsilon, est = measured_pose(features, self.goal_features, self.A, n_star)
         state.get_mutable_continuous_state().SetFromVector(upsilon)
-        state.get_mutable_discrete_state(self._n_index).SetFromVector(est.n_star)
+        state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
 
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
         """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*."""
