@@ -144,8 +144,11 @@ def test_rendered_closed_loop_converges_on_every_task(rendered_results, name):
     # the truth.
     np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=0.05)
     np.testing.assert_allclose(r.logs["measured_features"][0], r.logs["features"][0], atol=1.0)
-    # Camera frames at 30 Hz: the held measurement lags the truth by at most one frame of motion.
-    assert m["max_measured_vs_analytic_px"] < 8.0
+    # Camera frames at 30 Hz: the held measurement lags the truth by at most one frame of
+    # motion (fastest image speed × frame period) plus the detector's error.
+    t, f = r.logs["t"], r.logs["features"]
+    speed = np.max(np.abs(np.diff(f, axis=0)) / np.maximum(np.diff(t), 1e-9)[:, None])
+    assert m["max_measured_vs_analytic_px"] < speed / r.scenario.camera.frame_rate_hz + 1.5
 
 
 def feature_deviation_px(a, b) -> float:
