@@ -1,4 +1,4 @@
-"""Command line: ``nfvs-drake run|diagrams|scenarios|list``."""
+"""Command line: ``nfvs-drake run|compare|diagrams|scenarios|list``."""
 
 from __future__ import annotations
 
@@ -41,6 +41,8 @@ def _cmd_run(args) -> int:
         scenario.robot.packages[name] = folder
     if args.camera is not None:
         scenario.camera.kind = args.camera
+    if args.controller is not None:
+        scenario.controller = args.controller
     if args.video and scenario.camera.kind != "rendered":
         print("error: --video shows the rendered camera's view; use it with --camera rendered", file=sys.stderr)
         return 2
@@ -113,6 +115,20 @@ def _cmd_scenarios(args) -> int:
     return 0
 
 
+def _cmd_compare(args) -> int:
+    from .comparison import compare
+    from .scenario import ScenarioError
+
+    try:
+        rows = compare(args.scenarios, args.controllers, args.out, progress=not args.quiet)
+    except ScenarioError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print((Path(args.out) / "compare.md").read_text())
+    print(f"wrote {args.out}/compare.md, compare.csv and {len(set(r['scenario'] for r in rows))} trajectory figures")
+    return 0
+
+
 def _cmd_list(args) -> int:
     from .scenario import builtin_scenarios
 
@@ -137,6 +153,7 @@ def main(argv=None) -> int:
     p.add_argument("--camera", choices=["ideal", "rendered"], help="analytic features or RgbdSensor + marker detector")
     p.add_argument("--video", metavar="FILE.gif", help="write the rendered camera's view with detected and desired features")
     p.add_argument("--video-fps", type=float, default=10.0, help="frames per second of --video (default 10)")
+    p.add_argument("--controller", choices=["nf", "ibvs", "pbvs", "hbvs"], help="controller (overrides the scenario)")
     p.add_argument("--html", metavar="FILE", help="record the run with Meshcat and write a self-contained HTML replay")
     p.set_defaults(func=_cmd_run)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)")
@@ -145,6 +162,13 @@ def main(argv=None) -> int:
     p = sub.add_parser("scenarios", help="write the built-in scenarios as YAML")
     p.add_argument("--out", default="examples/scenarios")
     p.set_defaults(func=_cmd_scenarios)
+    from .comparison import CONTROLLERS, DEFAULT_SCENARIOS
+    p = sub.add_parser("compare", help="run controllers on scenarios and tabulate comparison metrics")
+    p.add_argument("--scenarios", nargs="+", default=list(DEFAULT_SCENARIOS), help="built-in names or YAML paths")
+    p.add_argument("--controllers", nargs="+", default=list(CONTROLLERS), choices=list(CONTROLLERS))
+    p.add_argument("--out", default="out/compare")
+    p.add_argument("--quiet", action="store_true")
+    p.set_defaults(func=_cmd_compare)
     p = sub.add_parser("list", help="list the built-in scenarios")
     p.set_defaults(func=_cmd_list)
     args = parser.parse_args(argv)

@@ -10,7 +10,7 @@ from pathlib import Path
 from .free_flying_diagram import build_free_flying_loop
 from .scenario import builtin_scenarios
 
-_ID_PATTERN = re.compile(r"(\bs|cluster|digraph _)(\d+)")
+_ID_PATTERN = re.compile(r"(\bs|clusters|cluster|digraph _)(\d+)")
 
 
 def normalized_graphviz(diagram, max_depth: int = 1) -> str:

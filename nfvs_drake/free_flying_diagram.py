@@ -49,7 +49,14 @@ class ServoLoop:
 
 
 def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> NavigationFunctionPlanner:
-    """The scenario's planner; ``speed_limits`` defaults to the scenario's time scaling."""
+    """The scenario's planner; ``speed_limits`` defaults to the scenario's time scaling.
+    For a baseline controller (``s.controller`` != ``nf``) a GoalReference with the
+    planner's port names takes its place."""
+    if s.controller != "nf":
+        from .systems.baseline_controllers import GoalReference
+        ref = GoalReference(s.goal_features(), s.n_star_prior)
+        ref.set_name("planner")
+        return ref
     A = s.A()
     if speed_limits is None:
         speed_limits = s.speed_limits.planner_limits()
@@ -63,10 +70,24 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> AdaptiveHomograp
     """The scenario's controller; the twist saturation defaults to the scenario's."""
     if v_max is None and omega_max is None:
         v_max, omega_max = s.speed_limits.twist_limits()
+    if s.controller != "nf":
+        from .systems.baseline_controllers import BaselineController
+        b = s.baseline
+        c = BaselineController(s.controller, s.A(), s.goal_features(), s.n_star_prior, gain=b.gain,
+                               depth_m=b.depth_estimate_m, interaction=b.ibvs_interaction, depth=b.ibvs_depth,
+                               v_max_mps=v_max, omega_max_radps=omega_max)
+        c.set_name("controller")
+        return c
     gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2)
     c = AdaptiveHomographyController(s.A(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m, v_max, omega_max)
     c.set_name("controller")
     return c
+
+
+def connect_true_depths(builder: DiagramBuilder, camera, controller):
+    """Feed ground-truth depths to a controller that asks for them (IBVS with depth 'true')."""
+    if controller.HasInputPort("point_depths"):
+        builder.Connect(camera.GetOutputPort("point_depths"), controller.GetInputPort("point_depths"))
 
 
 def add_loggers(builder: DiagramBuilder, systems: dict, period: float, signals=LOGGED_SIGNALS) -> dict[str, VectorLogSink]:
@@ -96,6 +117,7 @@ def build_free_flying_loop(scenario: Scenario, *, log: bool = True) -> ServoLoop
     builder.Connect(planner.GetOutputPort("upsilon_d"), controller.GetInputPort("upsilon_d"))
     builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
     builder.Connect(controller.GetOutputPort("camera_twist"), camera.GetInputPort("camera_twist"))
+    connect_true_depths(builder, camera, controller)
     loggers = add_loggers(builder, {"camera": camera, "planner": planner, "controller": controller},
                           s.log_period_s) if log else {}
     diagram = builder.Build()

@@ -23,7 +23,8 @@ from pydrake.systems.framework import DiagramBuilder
 from .camera_pose_ik import UnreachablePoseError, solve_camera_pose
 from .marker_detection import MarkerDetector
 from .rendering import add_rgbd_sensor
-from .free_flying_diagram import LOGGED_SIGNALS, ServoLoop, add_loggers, make_controller, make_planner
+from .free_flying_diagram import (LOGGED_SIGNALS, ServoLoop, add_loggers, connect_true_depths, make_controller,
+                                  make_planner)
 from .robot_model import ArmHandles, add_iiwa, joint_limits
 from .scenario import Scenario, ScenarioError, validate
 from .systems import ArmCamera, CameraTwistToJointVelocity
@@ -168,6 +169,7 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, recor
     builder.Connect(upsilon_d_port, controller.GetInputPort("upsilon_d"))
     builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
     builder.Connect(twist_port, twist_to_joint.GetInputPort("camera_twist"))
+    connect_true_depths(builder, camera, controller)
     builder.Connect(twist_to_joint.GetOutputPort("desired_state"), arm_controller.get_input_port_desired_state())
     builder.Connect(twist_to_joint.GetOutputPort("desired_acceleration"),
                     arm_controller.get_input_port_desired_acceleration())

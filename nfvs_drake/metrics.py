@@ -51,6 +51,11 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     t = logs["t"]
     goal = s.goal_features()
     feat = logs["features"]
+    finite = np.all(np.isfinite(feat), axis=1)
+    if not finite.all():  # a point got behind the camera in the last sample(s)
+        keep = np.flatnonzero(finite)
+        t, logs = t[keep], {k: (v[keep] if k != "t" else v[keep]) for k, v in logs.items()}
+        feat = logs["features"]
     err = np.max(np.abs(feat - goal[None, :]), axis=1)
     final_err = float(err[-1])
     ttc = time_to_converge(t, err, s.convergence_threshold_px)
@@ -95,6 +100,12 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         metrics["features_lost_event"] = run_info.get("features_lost_event")
     if "joint_state" in logs and run_info.get("joint_limits") is not None:
         metrics.update(arm_metrics(logs, run_info["joint_limits"]))
+    metrics.update(path_metrics(s, logs))
+    metrics["controller"] = s.controller
+    metrics["diverged_event"] = run_info.get("diverged_event")
+    if s.controller != "nf":  # V1, V2 are the NF method's Lyapunov functions
+        for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
+            metrics[k] = None
     metrics["converged"] = bool(metrics["features_always_in_fov"] and ttc is not None
                                 and final_err < s.convergence_threshold_px)
     return metrics
@@ -139,4 +150,31 @@ def detector_metrics(logs: dict, s: Scenario) -> dict:
         "max_measured_vs_analytic_px": float(np.max(diff[valid])) if valid.any() else None,
         "final_measured_vs_analytic_px": float(np.max(diff[-1])),
         "min_marker_pixel_count": int(np.min(logs["marker_pixel_counts"][valid])) if valid.any() else 0,
+    }
+
+
+def path_metrics(s: Scenario, logs: dict) -> dict:
+    """Comparison metrics in the style of Gans, Hutchinson & Corke (2003): how far features
+    went outside the image, how straight the image paths were, how far the camera travelled
+    and retreated along its optical axis."""
+    from .systems.camera_kinematics import CameraKinematics
+
+    feat = logs["features"]
+    ok = np.all(np.isfinite(feat), axis=1)
+    f = feat[ok].reshape(-1, 4, 2)
+    b = s.image_bounds
+    outside = np.maximum.reduce([b.u_min - f[..., 0], f[..., 0] - b.u_max, b.v_min - f[..., 1], f[..., 1] - b.v_max])
+    goal = s.goal_features().reshape(4, 2)
+    seg = np.linalg.norm(np.diff(f, axis=0), axis=2).sum(axis=0)  # per point, px
+    straight = np.linalg.norm(goal - f[0], axis=1)
+    ratio = seg / np.maximum(straight, 1e-9)
+    p = np.array([CameraKinematics.vector_to_pose(x).translation() for x in logs["camera_pose"][ok]])
+    depth = np.nanmean(logs["point_depths"][ok], axis=1)
+    z_goal = float(np.mean(s.points_in_camera(s.X_WG())[:, 2]))
+    return {
+        "max_feature_excursion_px": float(max(0.0, outside.max())) if outside.size else None,
+        "image_path_length_px": seg.tolist(),
+        "image_path_straightness": float(np.mean(ratio)),  # path / straight line, mean over points (1 = straight)
+        "camera_path_length_m": float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0,
+        "max_camera_retreat_m": float(max(0.0, depth.max() - max(depth[0], z_goal))),
     }

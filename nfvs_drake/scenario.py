@@ -130,6 +130,20 @@ class SpeedLimitsConfig:
 
 
 @dc.dataclass
+class BaselineConfig:
+    """Settings of the baseline controllers (``controller: ibvs | pbvs | hbvs``)."""
+
+    # Gain λ of the exponential regulation, 1/s.
+    gain: float = 1.0
+    # Estimate of the goal depth z1* the baselines use (they do not adapt it), m.
+    depth_estimate_m: float = 0.4
+    # IBVS interaction matrix at the ``current``, ``desired`` or ``mean`` features.
+    ibvs_interaction: str = "current"
+    # IBVS depths: ``goal`` (Z = Z*), ``estimated`` (Z*/α_i from the homography) or ``true``.
+    ibvs_depth: str = "estimated"
+
+
+@dc.dataclass
 class RobotConfig:
     """What carries the camera. World frame W = the robot base frame for ``iiwa``."""
 
@@ -192,6 +206,12 @@ class Scenario:
     speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
     # What carries the camera (free-flying or the iiwa arm).
     robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    # ``nf``: the paper's planner + adaptive controller; ``ibvs``, ``pbvs``, ``hbvs``: the
+    # baselines of nfvs_drake.baseline_laws, regulating straight to the goal image.
+    controller: str = "nf"
+    baseline: BaselineConfig = dc.field(default_factory=BaselineConfig)
+    # A run ends as ``diverged`` when a target point gets this many times z1* away, -.
+    divergence_depth_factor: float = 20.0
 
     # ----- derived quantities -----
     def A(self) -> np.ndarray:
@@ -272,6 +292,17 @@ def validate(s: Scenario) -> Scenario:
         fail("speed_limits: bounds must be >= 0 (0 switches a bound off)")
     if not lim.z1_star_max_m > 0:
         fail("speed_limits.z1_star_max_m must be a positive depth bound in m")
+    if s.controller not in ("nf", "ibvs", "pbvs", "hbvs"):
+        fail(f"controller must be one of nf, ibvs, pbvs, hbvs; got '{s.controller}'")
+    bl = s.baseline
+    if not (bl.gain > 0 and bl.depth_estimate_m > 0):
+        fail("baseline.gain and baseline.depth_estimate_m must be positive")
+    if bl.ibvs_interaction not in ("current", "desired", "mean"):
+        fail(f"baseline.ibvs_interaction must be current, desired or mean; got '{bl.ibvs_interaction}'")
+    if bl.ibvs_depth not in ("goal", "estimated", "true"):
+        fail(f"baseline.ibvs_depth must be goal, estimated or true; got '{bl.ibvs_depth}'")
+    if not s.divergence_depth_factor > 1:
+        fail("divergence_depth_factor must be > 1")
     c = s.camera
     if c.kind not in ("ideal", "rendered"):
         fail(f"camera.kind must be 'ideal' or 'rendered', got '{c.kind}'")
@@ -410,7 +441,33 @@ def builtin_scenarios() -> dict[str, Scenario]:
               _transform([-0.011, 0.132, -0.082], [12, -10, 45]), 2e5, 0.004, _K_A, 10.0),
     ]
     tasks += [iiwa_variant(t) for t in tasks]
+    tasks += stress_scenarios()
     return {s.name: s for s in sorted(tasks, key=lambda s: s.name)}
+
+
+def _looking_at_target(base: Scenario, rpy_deg, distance_m: float) -> Transform:
+    """X_GC(0) with rotation rpy (relative to the goal camera) whose optical axis passes
+    through the target centroid at ``distance_m``."""
+    from pydrake.math import RollPitchYaw
+
+    c = base.points_in_camera(base.X_WG()).mean(axis=0)
+    R = RollPitchYaw(np.radians(rpy_deg)).ToRotationMatrix().matrix()
+    return _transform(c - R @ np.array([0.0, 0.0, distance_m]), rpy_deg)
+
+
+def stress_scenarios() -> list[Scenario]:
+    """Cases where classical visual servoing is known to misbehave (Chaumette 1998; Gans,
+    Hutchinson & Corke 2003), free-flying camera: optical-axis rotations of 160° and 180°
+    (task-1 gains) and a large general motion (task-4 gains)."""
+    rot = [_task(f"rot{a}", f"Optical-axis rotation of {a} deg (camera z), no translation; task-1 gains. "
+                 "IBVS retreats by 1/cos(theta/2) and diverges at 180 deg (Chaumette 1998).",
+                 _transform([0, 0, 0], [0, 0, a]), 4e5, 0.04, _K_A, 15.0) for a in (160, 180)]
+    g = _task("general_large", "", _transform([0, 0, 0], [0, 0, 0]), 2e5, 0.004, _K_A, 15.0)
+    g.initial_camera_in_goal = _looking_at_target(g, [25.0, -20.0, 70.0], 0.45)
+    g.description = ("Large general motion: relative to the goal camera a rotation rpy (25, -20, 70) deg, the camera "
+                     "looking at the target centroid from 0.45 m; task-4 gains. PBVS's straight camera path pushes "
+                     "features out of the image here.")
+    return rot + [g]
 
 
 # Eye-in-hand on the iiwa: the board lies on the table 0.6 m in front of the robot base

@@ -32,8 +32,11 @@ class _RunMonitor:
     """Simulator monitor: stops the run when a feature leaves the image or a point gets
     behind the camera (status ``features_left_fov``), and prints progress."""
 
-    def __init__(self, loop: ServoLoop, duration: float, progress: bool):
+    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True):
         self.loop, self.duration, self.progress = loop, duration, progress
+        self.stop_at_fov_exit = stop_at_fov_exit
+        self.max_depth = loop.scenario.divergence_depth_factor * loop.scenario.z1_star_true_m()
+        self.diverged: dict | None = None
         self.bounds = loop.scenario.image_bounds.to_bounds()
         self.min_margin = math.inf
         self.event: dict | None = None
@@ -68,11 +71,17 @@ class _RunMonitor:
             if self.lost is not None and t >= self.lost["time_s"] + self.hold_s:
                 return EventStatus.ReachedTermination(
                     self.loop.diagram, f"marker(s) {self.lost['missing_markers']} lost at t = {self.lost['time_s']:.3f} s")
+        if np.max(depths) > self.max_depth:
+            self.diverged = {"time_s": t, "max_depth_m": float(np.max(depths))}
+            return EventStatus.ReachedTermination(
+                self.loop.diagram, f"the camera diverged: target {np.max(depths):.2f} m away at t = {t:.3f} s")
         if np.any(depths <= 0.0) or margin <= 0.0:
             pts = np.flatnonzero((depths <= 0.0) | ~self._inside(features)).tolist()
-            self.event = {"time_s": t, "points": pts, "margin_px": margin}
-            return EventStatus.ReachedTermination(
-                self.loop.diagram, f"target point(s) {pts} left the field of view at t = {t:.3f} s")
+            if self.event is None:
+                self.event = {"time_s": t, "points": pts, "margin_px": margin}
+            if self.stop_at_fov_exit or np.any(depths <= 0.0):
+                return EventStatus.ReachedTermination(
+                    self.loop.diagram, f"target point(s) {pts} left the field of view at t = {t:.3f} s")
         return EventStatus.Succeeded()
 
     def _inside(self, features):
@@ -101,11 +110,14 @@ def build_loop(scenario: Scenario, **kwargs) -> ServoLoop:
 
 
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True,
-        build=build_loop, meshcat=None, record_every: int = 0) -> RunResult:
+        build=build_loop, meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True) -> RunResult:
     """Build the scenario's diagram, simulate it and compute its metrics.
 
     Never raises for a failing run: the status is ``converged``, ``features_left_fov``,
-    ``timeout`` (not converged within the duration) or ``error`` (with the message).
+    ``features_lost`` (rendered camera), ``diverged`` (a target point farther than
+    ``divergence_depth_factor`` × z1*), ``timeout`` (not converged within the duration) or
+    ``error`` (with the message). ``stop_at_fov_exit=False`` keeps simulating after a
+    feature leaves the image (to measure how far it goes; the status still reports it).
     Invalid scenarios raise :class:`~nfvs_drake.scenario.ScenarioError` before simulating.
     """
     kwargs = {}
@@ -117,7 +129,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     duration = scenario.duration_s if duration is None else float(duration)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
-    monitor = _RunMonitor(loop, duration, progress)
+    monitor = _RunMonitor(loop, duration, progress, stop_at_fov_exit)
     simulator.set_monitor(monitor)
     message = ""
     t0 = time.perf_counter()
@@ -143,9 +155,14 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     if "limits" in loop.extras:
         run_info["joint_limits"] = loop.extras["limits"]
     run_info["features_lost_event"] = monitor.lost
+    run_info["diverged_event"] = monitor.diverged
     metrics = compute_metrics(scenario, logs, run_info)
     if failed:
         status = "error"
+    elif monitor.diverged is not None:
+        status = "diverged"
+        message = (f"the camera diverged: a target point {monitor.diverged['max_depth_m']:.2f} m away "
+                   f"(> {scenario.divergence_depth_factor:g} × z1*) at t = {monitor.diverged['time_s']:.3f} s")
     elif monitor.lost is not None:
         status = "features_lost"
         message = (f"marker(s) {monitor.lost['missing_markers']} lost at t = {monitor.lost['time_s']:.3f} s "

@@ -11,7 +11,8 @@ SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
 
 
 @pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4",
-                                  "iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"])
+                                  "iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4",
+                                  "rot160", "rot180", "general_large"])
 def test_yaml_files_equal_the_builtins(name):
     """examples/scenarios/*.yaml are up to date (regenerate with `nfvs-drake scenarios`)."""
     loaded = load_scenario(SCENARIO_DIR / f"{name}.yaml")
@@ -31,7 +32,7 @@ def test_iiwa_tasks_are_the_free_flying_tasks_on_the_arm():
 
 
 def test_tasks_follow_section5():
-    s = {k: v for k, v in builtin_scenarios().items() if v.robot.kind == "free_flying"}
+    s = {k: v for k, v in builtin_scenarios().items() if k in ("task1", "task2", "task3", "task4")}
     A = s["task1"].A()
     np.testing.assert_allclose(A, [[1267.5, 0, 257], [0, 1267.5, 253], [0, 0, 1]], atol=1e-9)
     assert [t.gains.k1 for t in s.values()] == [4e5, 1e4, 1e6, 2e5]

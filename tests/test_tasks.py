@@ -11,7 +11,7 @@ from nfvs_drake.simulation import run
 
 @pytest.fixture(scope="module")
 def results():
-    return {name: run(s, progress=False) for name, s in builtin_scenarios().items() if s.robot.kind == "free_flying"}
+    return {name: run(builtin_scenarios()[name], progress=False) for name in ["task1", "task2", "task3", "task4"]}
 
 
 @pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4"])

@@ -82,3 +82,10 @@ robot:
   joint_limit_margin_rad: 0.05
   posture_gain: 1.0
   ik_seed_deg: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0]
+controller: nf
+baseline:
+  gain: 1.0
+  depth_estimate_m: 0.4
+  ibvs_interaction: current
+  ibvs_depth: estimated
+divergence_depth_factor: 20.0

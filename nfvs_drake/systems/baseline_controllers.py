@@ -1,0 +1,124 @@
+"""Baseline regulation controllers (IBVS, PBVS, 2.5D) with the ports of AdaptiveHomographyController.
+
+Each is a drop-in replacement in the diagrams: the same inputs (``features`` px,
+``upsilon_d``, ``upsilon_d_dot`` — the last two are ignored, these laws regulate to the goal
+image directly) and the same outputs. Besides ``camera_twist`` the outputs hold the common
+yardstick of the paper, relative to the goal: ``e_v`` = p_e − p_e* (eq. 37 with Υ_d = Υ*),
+``e_omega`` = Θ (eq. 36 with Θ_d = 0), ``upsilon``, ``alpha1``, ``gamma`` from the homography,
+``saturation`` and ``z1_hat`` (the fixed depth estimate the law uses, m). No state.
+The laws and their sources are in :mod:`nfvs_drake.baseline_laws`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import LeafSystem
+
+from ..baseline_laws import hbvs_twist, ibvs_twist, pbvs_twist
+from ..camera_model import check_intrinsics
+from ..homography import HomographyEstimator
+from ..pose_image_map import PoseImageMap
+from ..rotations import axis_angle_from_rotation
+from .cached_value import declare_object_cache
+from .controller import saturate_twist
+
+KINDS = ("ibvs", "pbvs", "hbvs")
+
+
+class BaselineController(LeafSystem):
+    """IBVS, PBVS or 2.5D (``kind``) camera-twist regulation from pixels.
+
+    ``gain`` λ (1/s); ``depth_m``: estimate of the goal depth z1* of point 1 (m), from which
+    the goal depths of all points follow with the prior plane normal; ``interaction``
+    (IBVS): ``current`` | ``desired`` | ``mean``; ``depth`` (IBVS): ``goal`` (Z = Z*),
+    ``estimated`` (Z_i = Z_i*/α_i from the homography) or ``true`` (an extra input
+    ``point_depths``, m — ground truth, for closed-form checks only). ``v_max_mps`` /
+    ``omega_max_radps`` saturate the twist as a whole vector.
+    """
+
+    def __init__(self, kind: str, A, goal_features, n_star_prior, *, gain: float = 1.0, depth_m: float = 0.4,
+                 interaction: str = "current", depth: str = "estimated", v_max_mps=None, omega_max_radps=None):
+        super().__init__()
+        if kind not in KINDS:
+            raise ValueError(f"baseline controller kind must be one of {KINDS}, got '{kind}'")
+        if interaction not in ("current", "desired", "mean"):
+            raise ValueError(f"IBVS interaction must be 'current', 'desired' or 'mean', got '{interaction}'")
+        if depth not in ("goal", "estimated", "true"):
+            raise ValueError(f"IBVS depth must be 'goal', 'estimated' or 'true', got '{depth}'")
+        if not (gain > 0 and depth_m > 0):
+            raise ValueError("baseline gain and depth estimate must be positive")
+        self.kind, self.gain, self.depth_m = kind, float(gain), float(depth_m)
+        self.interaction, self.depth = interaction, depth
+        self.A = check_intrinsics(A)
+        self.A_inv = np.linalg.inv(self.A)
+        self.goal_features = np.asarray(goal_features, dtype=float).reshape(8)
+        self.n_prior = np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior)
+        self.v_max, self.omega_max = v_max_mps, omega_max_radps
+        self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_prior)
+        self.m_star = np.column_stack([self.goal_features.reshape(4, 2), np.ones(4)]) @ self.A_inv.T
+        # Goal depths Z_i* = d*/(n*ᵀ m_i*) with d* from the estimate of Z_1*.
+        d_star = self.depth_m * (self.n_prior @ self.m_star[0])
+        self.Z_star = d_star / (self.m_star @ self.n_prior)
+        self.d_star = d_star
+        self._features = self.DeclareVectorInputPort("features", 8)
+        self.DeclareVectorInputPort("upsilon_d", 6)
+        self.DeclareVectorInputPort("upsilon_d_dot", 6)
+        self._depths = self.DeclareVectorInputPort("point_depths", 4) if (kind == "ibvs" and depth == "true") else None
+        deps = {self.all_input_ports_ticket()}
+        self._law = declare_object_cache(self, "baseline law", self._compute, deps)
+
+        def out(name, size, key):
+            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(self._law.Eval(c)[key])),
+                                         prerequisites_of_calc=deps)
+
+        for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
+                           ("gamma", 1), ("saturation", 1), ("z1_hat", 1)]:
+            out(name, size, name)
+
+    def _compute(self, context):
+        p = self._features.Eval(context).reshape(4, 2)
+        est = self._estimator.estimate(p)
+        m = np.column_stack([p, np.ones(4)]) @ self.A_inv.T
+        if self.kind == "ibvs":
+            if self.depth == "true":
+                Z = self._depths.Eval(context)
+            elif self.depth == "estimated":
+                Z = self.Z_star / est.alphas
+            else:
+                Z = self.Z_star
+            twist = ibvs_twist(m[:, :2], self.m_star[:, :2], Z, self.Z_star, self.gain, self.interaction)
+        elif self.kind == "pbvs":
+            twist = pbvs_twist(est.R, est.t, self.d_star, self.gain)
+        else:
+            twist = hbvs_twist(m[0], self.m_star[0], est.alphas[0], est.R, self.Z_star[0], self.gain)
+        v, w, s = saturate_twist(twist[:3], twist[3:], self.v_max, self.omega_max)
+        theta = axis_angle_from_rotation(est.R)
+        upsilon = PoseImageMap.upsilon_from(p.reshape(8), est.alphas[0], theta)
+        e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
+        return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
+                "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m}
+
+
+
+
+class GoalReference(LeafSystem):
+    """Stands in for the planner when a baseline regulates straight to the goal: constant
+    outputs with the planner's port names — ``upsilon_d`` = Υ* (6), ``upsilon_d_dot`` = 0,
+    ``desired_features`` = goal image (8, px), ``navigation_function`` = 0,
+    ``time_scaling`` = 1, ``desired_camera_twist`` = 0 (6), ``n_star`` = prior (3). Its
+    ``features`` input (like the planner's) is not read."""
+
+    def __init__(self, goal_features, n_star_prior):
+        super().__init__()
+        g = np.asarray(goal_features, dtype=float).reshape(8)
+        self.DeclareVectorInputPort("features", 8)
+        values = {"upsilon_d": np.r_[g[:2], np.zeros(4)], "upsilon_d_dot": np.zeros(6), "desired_features": g,
+                  "navigation_function": np.zeros(1), "time_scaling": np.ones(1), "desired_camera_twist": np.zeros(6),
+                  "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior)}
+        self.speed_limits = None
+        for name, value in values.items():
+            self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),
+                                         prerequisites_of_calc={self.nothing_ticket()})
+
+
+__all__ = ["KINDS", "BaselineController", "GoalReference"]
