@@ -61,7 +61,8 @@ def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> Naviga
     if speed_limits is None:
         speed_limits = s.speed_limits.planner_limits()
     nav = NavigationFunction(s.goal_features(), s.gains.K, s.gains.kappa, s.image_bounds.to_bounds())
-    planner = NavigationFunctionPlanner(A, s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits)
+    planner = NavigationFunctionPlanner(A, s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits,
+                                        s.planner_phi_hold)
     planner.set_name("planner")
     return planner
 

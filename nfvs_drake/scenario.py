@@ -202,6 +202,9 @@ class Scenario:
     log_period_s: float = 0.0
     # Feature error (px, max over the 8 coordinates) under which the run counts as converged.
     convergence_threshold_px: float = 1.0
+    # The planner holds Υ_d once φ falls below this (≈ 4e-6 px image error at 1e-14); it
+    # spares the integrator the stiff tail of eq. (28) after arrival. 0 = never hold.
+    planner_phi_hold: float = 1e-14
     # Speed limits (time scaling of the planner, saturation of the commanded twist).
     speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
     # What carries the camera (free-flying or the iiwa arm).
@@ -502,7 +505,10 @@ def iiwa_variant(t: Scenario) -> Scenario:
                                     [180.0, 0.0, yaw])
     s.gains.k2 = t.gains.k2 / IIWA_K2_DIVISOR
     s.speed_limits = SpeedLimitsConfig(z1_star_max_m=1.5 * GOAL_DEPTH_M, **IIWA_PLANNER_LIMITS, **IIWA_TWIST_LIMITS)
-    s.robot = RobotConfig(kind="iiwa", control_period_s=0.01, joint_velocity_fraction=0.95)
+    # Joint commands at 50 Hz (the camera runs at 30 Hz); error control at 1e-3 changes the
+    # trajectories by < 0.01 px against 1e-4 (measured) and halves the cost.
+    s.robot = RobotConfig(kind="iiwa", control_period_s=0.02, joint_velocity_fraction=0.95)
+    s.simulator.accuracy = 1e-3
     if t.name == "task3":
         # Its points start 10 px from the border: 8 mm discs (25 px) would be cut there.
         s.target.marker_radius_m = 0.0025

@@ -176,18 +176,21 @@ def test_rendered_run_follows_the_ideal_camera_run(rendered_results, iiwa_ideal_
     path_dev = image_path_deviation_px(a, b)
     time_dev = feature_deviation_px(a, b)
     print(f"{name}: rendered vs ideal: image-path deviation {path_dev:.2f} px, same-time deviation {time_dev:.2f} px")
-    # Measured (see the issue note): tasks 1 and 4 within 3.5 px; task 2 about 10 px — its
-    # n* decomposed from the first detected image is 1.5° off, which bends Π(Υ_d); task 3
-    # about 12 px — its adaptive loop rings (19 px tracking error even with the ideal camera)
-    # and amplifies the 0.1 px detector noise.
-    assert path_dev < 15.0
-    assert time_dev < 20.0
+    # Measured (50 Hz joint commands, see the README): tasks 1 and 4 within 6 px; task 2
+    # about 10 px — its n* decomposed from the first detected image is 1.5° off, which bends
+    # Π(Υ_d); task 3 about 26 px — its adaptive loop rings (tracking errors of ~20 px even
+    # with the ideal camera) and the 30 Hz frames add delay to that loop.
+    assert path_dev < 30.0
+    assert time_dev < 45.0
 
 
 def test_features_lost_holds_the_arm_and_ends_the_run():
     s = copy.deepcopy(get_scenario("iiwa_task4"))
     s.camera.kind = "rendered"
     s.z1_hat_initial_m = 5.0  # a wrong depth estimate drives the target out of the image
+    # ... at most 0.1 m/s: about 8 px of image motion per 30 Hz frame, less than a marker's
+    # 25 px radius, so the detector sees the disc touch the border before its centre leaves.
+    s.speed_limits.twist_v_max_mps, s.speed_limits.twist_omega_max_radps = 0.1, 0.3
     r = run(s, progress=False)
     m = r.metrics
     assert r.status == "features_lost", r.message

@@ -59,13 +59,14 @@ duration_s: 15.0
 simulator:
   integration_scheme: runge_kutta3
   max_step_size: 0.05
-  accuracy: 0.0001
+  accuracy: 0.001
   use_error_control: true
   start_time: 0.0
   target_realtime_rate: 0.0
   publish_every_time_step: false
 log_period_s: 0.0
 convergence_threshold_px: 1.0
+planner_phi_hold: 1.0e-14
 speed_limits:
   planner_v_max_mps: 0.15
   planner_omega_max_radps: 0.4
@@ -80,7 +81,7 @@ robot:
     translation: [0.0, 0.0, 0.06]
     rotation: !Rpy
       deg: [0.0, 0.0, 180.0]
-  control_period_s: 0.01
+  control_period_s: 0.02
   kp: 400.0
   kd: 40.0
   joint_velocity_fraction: 0.95

@@ -61,6 +61,7 @@ simulator:
   publish_every_time_step: false
 log_period_s: 0.0
 convergence_threshold_px: 1.0
+planner_phi_hold: 1.0e-14
 speed_limits:
   planner_v_max_mps: 0.0
   planner_omega_max_radps: 0.0

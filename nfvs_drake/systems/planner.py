@@ -41,6 +41,12 @@ class NavigationFunctionPlanner(LeafSystem):
     (B.3) needs z_d1 = z1*/α_d1; the planner uses the bound ``speed_limits.z1_star_max_m``
     for z1*, which overestimates ‖v_cd‖ and so errs on the safe (slower) side.
 
+    Arrival (optional ``phi_hold`` > 0): once φ(p̄_d) < phi_hold the planner holds Υ_d
+    (Υ̇_d = 0). Near the goal eq. (28) is a stiff linear system (rate ≈ k1·K·(2/512)², up
+    to ≈ 460 s⁻¹ with the paper's gains) that would keep capping the integrator's step long
+    after the path has arrived; φ = 1e-14 corresponds to ≈ 4e-6 px of image error. V̇1 = 0
+    there, so V1 stays non-increasing; convergence becomes convergence to that sublevel set.
+
     Ports:
       input ``features`` (8, px): measured image, read once at initialisation (p̄_d(0) = p̄(0)).
       outputs ``upsilon_d`` (6: px, px, 1, rad), ``upsilon_d_dot`` (6, per s),
@@ -53,7 +59,7 @@ class NavigationFunctionPlanner(LeafSystem):
     """
 
     def __init__(self, A, goal_features, n_star_prior, navigation_function: NavigationFunction, k1: float,
-                 speed_limits: SpeedLimits | None = None):
+                 speed_limits: SpeedLimits | None = None, phi_hold: float = 0.0):
         super().__init__()
         if not k1 > 0:
             raise ValueError(f"planner gain k1 must be positive, got {k1}")
@@ -63,6 +69,7 @@ class NavigationFunctionPlanner(LeafSystem):
         self.nav = navigation_function
         self.k1 = float(k1)
         self.speed_limits = speed_limits
+        self.phi_hold = float(phi_hold)
         self._maps: dict[tuple, PoseImageMap] = {}
         self._features_in = self.DeclareVectorInputPort("features", 8)
         # Until the initialisation event reads the first image, Υ_d holds the goal pose Υ*.
@@ -117,6 +124,8 @@ class NavigationFunctionPlanner(LeafSystem):
         L = pim.jacobian(upsilon_d, img)
         phi, grad = self.nav.value_and_gradient(img.features)
         y_dot = -self.k1 * np.linalg.solve(L.T @ L, L.T @ grad)  # (28)
+        if phi < self.phi_hold:  # arrived: hold Υ_d (see the class docstring)
+            y_dot = np.zeros(6)
         v_cd, w_cd = desired_camera_twist(pim, upsilon_d, y_dot, img,
                                           self.speed_limits.z1_star_max_m if self.speed_limits else None)
         s = time_scaling_factor(v_cd, w_cd, self.speed_limits)
