@@ -79,6 +79,15 @@ def normalized_coordinates(A, pixels) -> np.ndarray:
     return np.linalg.solve(np.asarray(A, dtype=float), ph.T).T
 
 
+def a_e_inverse(A, u: float, v: float) -> np.ndarray:
+    """A_e(u, v)⁻¹ in closed form (A_e is upper triangular with unit corner)."""
+    a1, a2, a3 = A[0, 0], A[0, 1], A[1, 1]
+    c1, c2 = A[0, 2] - u, A[1, 2] - v
+    return np.array([[1.0 / a1, -a2 / (a1 * a3), (a2 * c2 - a3 * c1) / (a1 * a3)],
+                     [0.0, 1.0 / a3, -c2 / a3],
+                     [0.0, 0.0, 1.0]])
+
+
 def a_e(A, u: float, v: float) -> np.ndarray:
     """A_e(u, v) = A − [[0,0,u],[0,0,v],[0,0,0]] of eq. (15) (invertible for a1, a3 > 0)."""
     Ae = np.array(A, dtype=float, copy=True)

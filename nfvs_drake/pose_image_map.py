@@ -14,7 +14,7 @@ import dataclasses
 
 import numpy as np
 
-from .camera_model import a_e, check_intrinsics, normalized_coordinates
+from .camera_model import a_e, a_e_inverse, check_intrinsics, normalized_coordinates
 from .rotations import l_omega_inverse, rotation_from_axis_angle, skew
 
 
@@ -44,6 +44,7 @@ class PoseImageMap:
         self.A = check_intrinsics(A)
         self.goal_pixels = np.asarray(goal_features, dtype=float).reshape(4, 2)
         self.m_star = normalized_coordinates(self.A, self.goal_pixels)
+        self.A_inv = np.linalg.inv(self.A)
         n = np.asarray(n_star, dtype=float).reshape(3)
         if not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
             raise ValueError("PoseImageMap: n* must be a finite non-zero vector")
@@ -66,7 +67,7 @@ class PoseImageMap:
             raise ValueError("PoseImageMap: Υ_d contains NaN or inf")
         R_d = rotation_from_axis_angle(y[3:])
         alpha1 = np.exp(-y[2])
-        m_d1 = np.linalg.solve(self.A, np.array([y[0], y[1], 1.0]))
+        m_d1 = self.A_inv @ np.array([y[0], y[1], 1.0])
         t_d = (m_d1 / alpha1 - R_d @ self.m_star[0]) / (self.n_star @ self.m_star[0])
         H_d = R_d + np.outer(t_d, self.n_star)
         q = self.m_star @ H_d.T
@@ -91,7 +92,7 @@ class PoseImageMap:
         img = self.image(upsilon_d) if image is None else image
         y = np.asarray(upsilon_d, dtype=float).reshape(6)
         Lw_inv = l_omega_inverse(y[3:])
-        Ae1_inv = np.linalg.inv(a_e(self.A, *img.pixels_h[0, :2]))
+        Ae1_inv = a_e_inverse(self.A, *img.pixels_h[0, :2])
         L = np.zeros((8, 6))
         L[0:2, 0:3] = np.eye(3)[:2]
         for i in range(1, 4):

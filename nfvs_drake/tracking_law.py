@@ -12,7 +12,7 @@ import dataclasses
 
 import numpy as np
 
-from .camera_model import a_e, check_intrinsics, normalized_coordinates
+from .camera_model import a_e, a_e_inverse, check_intrinsics, normalized_coordinates
 from .homography import HomographyEstimate, HomographyEstimator, homography_from_pixels
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
@@ -68,7 +68,7 @@ def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, 
     v_c = (1/α_1) A_e1⁻¹ (K_v e_v − ẑ1* ṗ_ed1) + (1/α_1) [m_1]ₓ ω_c ẑ1*
     ż1* = k2 e_vᵀ (A_e1 [m_1]ₓ ω_c − ṗ_ed1)
     """
-    A = check_intrinsics(A)
+    A = estimator.A if estimator is not None else check_intrinsics(A)
     y_d = np.asarray(upsilon_d, dtype=float).reshape(6)
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
@@ -79,10 +79,11 @@ def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, 
     e_w = upsilon[3:] - y_d[3:]  # (36)
     omega_c = l_omega_inverse(upsilon[3:]) @ (np.asarray(gains.K_omega) * e_w - yd_dot[3:])  # (40)
     alpha1 = float(est.alphas[0])
-    m1 = normalized_coordinates(A, p[:2])[0]
+    m1 = normalized_coordinates(A, p[:2])[0] if estimator is None else estimator._A_inv @ np.array([p[0], p[1], 1.0])
     Ae1 = a_e(A, p[0], p[1])
     m1x = skew(m1)
-    v_c = (np.linalg.solve(Ae1, np.asarray(gains.K_v) * e_v - z1_hat * yd_dot[:3]) + m1x @ omega_c * z1_hat) / alpha1  # (41)
+    v_c = (a_e_inverse(A, p[0], p[1]) @ (np.asarray(gains.K_v) * e_v - z1_hat * yd_dot[:3])
+           + m1x @ omega_c * z1_hat) / alpha1  # (41)
     z_dot = gains.k2 * float(e_v @ (Ae1 @ m1x @ omega_c - yd_dot[:3]))  # (42)
     return TrackingResult(v_c=v_c, omega_c=omega_c, z1_hat_dot=z_dot, e_v=e_v, e_omega=e_w, upsilon=upsilon,
                           alpha1=alpha1, gamma=est.gamma, homography=est)

@@ -46,3 +46,11 @@ def test_open_loop_dynamics_eq14_by_finite_differences(A):
         Ae = a_e(A, u, vv)
         m1 = m_bar / m_bar[2]
         np.testing.assert_allclose(fd, -Ae @ v / m_bar[2] + Ae @ skew(m1) @ w, rtol=1e-6, atol=1e-6)
+
+
+def test_closed_form_a_e_inverse_matches_numpy():
+    from nfvs_drake.camera_model import a_e, a_e_inverse, intrinsic_matrix
+
+    A = intrinsic_matrix(phi_rad=np.radians(80.0))  # skewed camera: a2 != 0
+    for u, v in [(0.0, 0.0), (300.5, 120.25), (-40.0, 700.0)]:
+        np.testing.assert_allclose(a_e_inverse(A, u, v), np.linalg.inv(a_e(A, u, v)), rtol=1e-12, atol=1e-15)
