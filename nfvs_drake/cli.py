@@ -49,7 +49,9 @@ def _cmd_run(args) -> int:
     if args.html and scenario.robot.kind != "iiwa":
         print("error: --html records the arm with Meshcat; use it with robot kind 'iiwa'", file=sys.stderr)
         return 2
-    out = Path(args.out or f"out/{scenario.name}")
+    suffix = ("_rendered" if scenario.camera.kind == "rendered" else "") + \
+        (f"_{scenario.controller}" if scenario.controller != "nf" else "")
+    out = Path(args.out or f"out/{scenario.name}{suffix}")
     out.mkdir(parents=True, exist_ok=True)
     meshcat = None
     if args.html:
@@ -142,7 +144,7 @@ def main(argv=None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
     p = sub.add_parser("run", help="simulate a scenario and write metrics, log and figures")
     p.add_argument("scenario", help="built-in name (task1..4, iiwa_task1..4) or path to a scenario YAML")
-    p.add_argument("--out", help="output folder (default out/SCENARIO)")
+    p.add_argument("--out", help="output folder (default out/SCENARIO[_rendered][_CONTROLLER])")
     p.add_argument("--duration", type=float, help="simulated time in s (overrides the scenario)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.add_argument("--robot", choices=["free_flying", "iiwa"], help="what carries the camera (overrides robot.kind)")

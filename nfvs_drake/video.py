@@ -8,8 +8,6 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw
 
-_COLORS = [(230, 40, 40), (30, 170, 30), (40, 60, 230), (220, 190, 20)]
-
 
 def write_camera_video(path, frames, logs: dict, fps: float, scale: float = 1.0) -> Path:
     """``frames``: list of (t s, H×W×3 uint8, detected features (8, px; NaN = missing), valid).
@@ -27,13 +25,14 @@ def write_camera_video(path, frames, logs: dict, fps: float, scale: float = 1.0)
         d = np.array([np.interp(t, t_log, desired[:, k]) for k in range(8)])
         for i in range(4):
             du, dv = d[2 * i] * scale, d[2 * i + 1] * scale
-            draw.line([(du - 6, dv), (du + 6, dv)], fill=_COLORS[i], width=2)
-            draw.line([(du, dv - 6), (du, dv + 6)], fill=_COLORS[i], width=2)
+            draw.line([(du - 9, dv), (du + 9, dv)], fill=(255, 0, 255), width=2)
+            draw.line([(du, dv - 9), (du, dv + 9)], fill=(255, 0, 255), width=2)
+            draw.text((du + 6, dv + 4), str(i + 1), fill=(120, 0, 120))
             u, v = feats[2 * i] * scale, feats[2 * i + 1] * scale
             if np.isfinite(u) and np.isfinite(v):
                 draw.ellipse([(u - 5, v - 5), (u + 5, v + 5)], outline=(0, 0, 0), width=2)
         draw.text((6, 6), f"t = {t:5.2f} s  {'all markers' if valid else 'MARKER LOST'}  "
-                          "o detected  + desired", fill=(0, 0, 0) if valid else (200, 0, 0))
+                          "o detected  + desired (magenta)", fill=(0, 0, 0) if valid else (200, 0, 0))
         images.append(img.convert("P", palette=Image.ADAPTIVE, colors=128))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
