@@ -139,10 +139,13 @@ def test_rendered_closed_loop_converges_on_every_task(rendered_results, name):
     assert m["all_markers_valid_every_sample"] is True
     assert m["final_feature_error_px"] < 1.5  # analytic projection of the true pose
     assert m["peak_joint_speed_fraction"] <= 1.0 and m["joint_limit_reached"] is False
-    # The planner starts from the detected first image (up to its rigid-body projection Π:
-    # noisy pixels are not exactly a rigid view of the plane), within detector accuracy of
-    # the truth.
-    np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=0.05)
+    # The planner starts from the detected first image — up to its rigid-body projection Π
+    # with the kept prior normal, which by rule explains the image within 0.5 px — and the
+    # detection is within detector accuracy of the truth.
+    from nfvs_drake.systems import NavigationFunctionPlanner
+
+    tol = NavigationFunctionPlanner.PRIOR_TOLERANCE_PX
+    np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=tol)
     np.testing.assert_allclose(r.logs["measured_features"][0], r.logs["features"][0], atol=1.0)
     # Camera frames at 30 Hz: the held measurement lags the truth by at most one frame of
     # motion (fastest image speed × frame period) plus the detector's error.
@@ -176,10 +179,10 @@ def test_rendered_run_follows_the_ideal_camera_run(rendered_results, iiwa_ideal_
     path_dev = image_path_deviation_px(a, b)
     time_dev = feature_deviation_px(a, b)
     print(f"{name}: rendered vs ideal: image-path deviation {path_dev:.2f} px, same-time deviation {time_dev:.2f} px")
-    # Measured (50 Hz joint commands, see the README): tasks 1 and 4 within 6 px; task 2
-    # about 10 px — its n* decomposed from the first detected image is 1.5° off, which bends
-    # Π(Υ_d); task 3 about 26 px — its adaptive loop rings (tracking errors of ~20 px even
-    # with the ideal camera) and the 30 Hz frames add delay to that loop.
+    # Measured (50 Hz joint commands, see the README): tasks 2 and 4 within 1.1 px, task 1
+    # 6 px (the 30 Hz frames add about 3 px to its early tracking error); task 3 about 26 px —
+    # its adaptive loop rings (tracking errors of ~20 px even with the ideal camera) and the
+    # frames' delay changes how.
     assert path_dev < 30.0
     assert time_dev < 45.0
 

@@ -84,3 +84,34 @@ def test_diagram_has_no_algebraic_loop_and_named_handles():
     loop.diagram.ForcedPublish(ctx)  # evaluating everything would throw on an algebraic loop
     assert {"features", "camera_twist", "phi", "z1_hat", "gamma"} <= set(loop.loggers)
     assert loop.planner.get_name() == "planner" and loop.controller.get_name() == "controller"
+
+
+def _initial_n_star(s, features):
+    builder = DiagramBuilder()
+    planner = builder.AddSystem(make_planner(s))
+    src = builder.AddSystem(ConstantVectorSource(features))
+    builder.Connect(src.get_output_port(), planner.GetInputPort("features"))
+    sim = Simulator(builder.Build())
+    sim.Initialize()
+    ctx = planner.GetMyContextFromRoot(sim.get_context())
+    return planner.GetOutputPort("n_star").Eval(ctx), planner.GetOutputPort("desired_features").Eval(ctx)
+
+
+def test_planner_keeps_a_consistent_prior_normal_and_replaces_a_contradicted_one():
+    import copy
+
+    from nfvs_drake.scenario import _transform
+
+    s = copy.deepcopy(builtin_scenarios()["task4"])
+    s.target.pose = _transform([0.0, 0.0, 0.0], [20.0, 0.0, 0.0])  # plane tilted 20°: n* ≠ (0, 0, 1)
+    truth = s.n_star_true()
+    p0 = s.initial_features()
+    # A wrong prior: the first image contradicts it, the decomposed normal is used.
+    n, pd = _initial_n_star(s, p0)
+    assert np.degrees(np.arccos(np.clip(n @ truth, -1, 1))) < 1e-4
+    np.testing.assert_allclose(pd, p0, atol=1e-6)
+    # The true prior plus 0.1 px of noise: the prior explains the image and is kept.
+    s.n_star_prior = truth.tolist()
+    noisy = p0 + np.random.default_rng(0).normal(scale=0.1, size=8)
+    n, _ = _initial_n_star(s, noisy)
+    np.testing.assert_allclose(n, truth, atol=1e-12)

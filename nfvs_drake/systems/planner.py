@@ -53,9 +53,10 @@ class NavigationFunctionPlanner(LeafSystem):
       ``desired_features`` (8, px), ``navigation_function`` (1, φ = V1),
       ``time_scaling`` (1, s), ``desired_camera_twist`` (6: v_cd m/s, ω_cd rad/s),
       ``n_star`` (3, the plane normal used by Π).
-    State: continuous Υ_d (6); discrete n* (3), set at initialisation from the first
-    image's homography decomposition, or the prior when ‖x_f‖/d* < 0.05 (a near rotation,
-    whose decomposed normal is noise).
+    State: continuous Υ_d (6); discrete n* (3), set at initialisation: the prior n* when
+    Π(Υ(0)) computed with it reproduces the first image within 0.5 px (the image does not
+    contradict it — then one noisy image is a worse estimate), else the normal decomposed
+    from the first image's homography.
     """
 
     def __init__(self, A, goal_features, n_star_prior, navigation_function: NavigationFunction, k1: float,
@@ -102,18 +103,23 @@ class NavigationFunctionPlanner(LeafSystem):
             self._maps[key] = PoseImageMap(self.A, self.goal_features, n_star)
         return self._maps[key]
 
-    # Below this ‖x_f‖/d* the plane normal decomposed from one measured image is dominated
-    # by pixel noise (measured on rendered frames, 0.1 px noise: 5° error at ‖t‖ = 0.003,
-    # 1.5° at 0.5), so the prior is the better estimate.
-    MIN_TRANSLATION_FOR_NORMAL = 0.05
+    # The prior n* is kept when it explains the first image within this many px (below the
+    # detector's noise): one noisy image hardly constrains n* — measured on rendered frames
+    # with 0.1 px noise, the decomposed normal was 1.5° off for a 0.2 m translation along the
+    # optical axis and 5° off for a near rotation, while the prior was exact.
+    PRIOR_TOLERANCE_PX = 0.5
 
     def _initialize(self, context, state):
         features = self._features_in.Eval(context)
-        upsilon, est = measured_pose(features, self.goal_features, self.A, self.n_star_prior)
+        prior = self.n_star_prior / np.linalg.norm(self.n_star_prior)
+        upsilon, est = measured_pose(features, self.goal_features, self.A, prior)
         n_star = est.n_star
-        if np.linalg.norm(est.t) < self.MIN_TRANSLATION_FOR_NORMAL:
-            n_star = self.n_star_prior / np.linalg.norm(self.n_star_prior)
-            upsilon, est = measured_pose(features, self.goal_features, self.A, n_star)
+        try:
+            residual = float(np.max(np.abs(self.pose_image_map(prior).features(upsilon) - features)))
+        except ValueError:  # the prior puts the target behind the camera: it is wrong
+            residual = np.inf
+        if residual < self.PRIOR_TOLERANCE_PX:
+            n_star = prior
         state.get_mutable_continuous_state().SetFromVector(upsilon)
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
 
