@@ -179,6 +179,10 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, recor
     builder.ExportOutput(plant.get_state_output_port(arm.model), "iiwa.state")
     builder.ExportOutput(camera.GetOutputPort("features"), "camera.features")
     builder.ExportOutput(controller.GetOutputPort("camera_twist"), "controller.camera_twist")
+    if "detector" in extras:
+        builder.ExportOutput(extras["sensor"].color_image_output_port(), "camera.rgb_image")
+        builder.ExportOutput(extras["detector"].GetOutputPort("features"), "detector.features")
+        builder.ExportOutput(extras["detector"].GetOutputPort("valid"), "detector.valid")
 
     plant_state = _PortOwner(plant.get_state_output_port(arm.model))
     systems = {"camera": camera, "planner": planner, "controller": controller, "twist_to_joint": twist_to_joint,

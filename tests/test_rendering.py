@@ -212,3 +212,18 @@ def test_features_lost_holds_the_arm_and_ends_the_run():
     assert qd[held].max() < 1e-3 and qd[-1] < 3e-4  # arm at rest
     assert np.abs(r.logs["realised_camera_twist"][held]).max() < 1e-3
     assert t[-1] == pytest.approx(ev["time_s"] + s.camera.features_lost_hold_s, abs=0.05)
+
+
+def test_rendered_diagram_exports_named_ports_and_renders_the_board():
+    s = get_scenario("iiwa_task4")
+    s.camera.kind = "rendered"
+    loop = build_iiwa_loop(s, log=False)
+    names = [loop.diagram.get_output_port(i).get_name() for i in range(loop.diagram.num_output_ports())]
+    assert names == ["iiwa.state", "camera.features", "controller.camera_twist", "camera.rgb_image",
+                     "detector.features", "detector.valid"]
+    ctx = loop.diagram.CreateDefaultContext()
+    img = loop.diagram.GetOutputPort("camera.rgb_image").Eval(ctx)
+    assert (img.width(), img.height()) == (512, 512)
+    det = MarkerDetector(MARKER_COLORS).detect(np.array(img.data))
+    assert det.valid
+    np.testing.assert_allclose(det.features, s.initial_features(), atol=0.5)  # the arm starts at the IK pose
