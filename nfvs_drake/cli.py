@@ -12,6 +12,7 @@ import numpy as np
 
 def _cmd_run(args) -> int:
     from .plotting import save_figures
+    from .robot_model import RobotModelError
     from .scenario import ScenarioError, get_scenario
     from .simulation import run
 
@@ -62,7 +63,7 @@ def _cmd_run(args) -> int:
             meshcat.StartRecording(frames_per_second=30.0)
         record_every = max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps))) if args.video else 0
         result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every)
-    except ScenarioError as err:
+    except (ScenarioError, RobotModelError) as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
     if meshcat is not None:

@@ -76,6 +76,14 @@ def add_iiwa(plant: MultibodyPlant, *, model_url: str = DEFAULT_IIWA_URL, X_L7C:
     ``camera`` on ``iiwa_link_7`` at X_L7C (m). Call before ``plant.Finalize()``."""
     parser = Parser(plant)
     register_models(parser.package_map(), extra_packages)
+    if model_url.startswith("package://"):
+        package = model_url[len("package://"):].split("/", 1)[0]
+        if package == "drake_models" and "drake_models" not in (extra_packages or {}):
+            # Drake would try to download it; say what to do instead (this runs offline).
+            raise RobotModelError(
+                f"robot model '{model_url}' is in Drake's remote package 'drake_models', which is not downloaded "
+                "here: give its local folder (robot.packages: {drake_models: DIR} in the scenario, or "
+                "--robot-package drake_models=DIR), e.g. a checkout of RobotLocomotion/models")
     try:
         models = parser.AddModels(url=model_url)
     except Exception as err:  # parse errors come as RuntimeError with Drake's message

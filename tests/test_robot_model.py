@@ -155,3 +155,12 @@ def test_damped_least_squares_stays_bounded_at_a_singularity():
     np.testing.assert_allclose(J @ damped_pseudoinverse_solve(J, np.ones(6)), np.ones(6), atol=1e-12)
     with pytest.raises(ValueError, match="NaN"):
         solve_joint_velocity(J, np.full(6, np.nan), -np.ones(7), np.ones(7))
+
+
+def test_drakes_remote_package_without_a_local_folder_is_a_clear_error(capsys):
+    from nfvs_drake.cli import main
+
+    with pytest.raises(RobotModelError, match="not downloaded here"):
+        make_arm_plant(model_url=OFFICIAL_URL)
+    assert main(["run", "iiwa_task1", "--robot-model", OFFICIAL_URL, "--quiet"]) == 2
+    assert "--robot-package drake_models=DIR" in capsys.readouterr().err
