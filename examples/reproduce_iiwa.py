@@ -14,26 +14,10 @@ from pathlib import Path
 
 import numpy as np
 
+from nfvs_drake.metrics import image_path_deviation_px, same_time_deviation_px
 from nfvs_drake.plotting import save_figures
 from nfvs_drake.scenario import get_scenario
 from nfvs_drake.simulation import run
-
-
-def path_deviation_px(a, b) -> float:
-    """Symmetric Hausdorff distance between two runs' image paths (px, max over points)."""
-    worst = 0.0
-    for i in range(4):
-        pa, pb = a.logs["features"][:, 2 * i:2 * i + 2], b.logs["features"][:, 2 * i:2 * i + 2]
-        d = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
-        worst = max(worst, d.min(axis=1).max(), d.min(axis=0).max())
-    return float(worst)
-
-
-def same_time_deviation_px(a, b) -> float:
-    t = np.linspace(0.0, min(a.logs["t"][-1], b.logs["t"][-1]), 1500)
-    fa = np.column_stack([np.interp(t, a.logs["t"], a.logs["features"][:, k]) for k in range(8)])
-    fb = np.column_stack([np.interp(t, b.logs["t"], b.logs["features"][:, k]) for k in range(8)])
-    return float(np.abs(fa - fb).max())
 
 
 def _save(result, folder: Path):
@@ -73,7 +57,8 @@ def main():
         rendered_rows.append(
             f"| {name} | {r['status']} | {r['all_markers_valid_every_sample']} | {r['time_to_converge_s']:.2f} | "
             f"{r['final_feature_error_px']:.3g} | {r['max_measured_vs_analytic_px']:.2f} | "
-            f"{path_deviation_px(rendered, ideal):.2f} | {same_time_deviation_px(rendered, ideal):.2f} | "
+            f"{image_path_deviation_px(rendered.logs, ideal.logs):.2f} | "
+            f"{same_time_deviation_px(rendered.logs, ideal.logs):.2f} | "
             f"{timing['frames']} | {1e3 * timing['render_s'] / max(timing['frames'], 1):.1f} | "
             f"{1e3 * timing['detect_s'] / max(timing['frames'], 1):.2f} | {r['realtime_factor']:.2f} |")
     text = "\n".join([

@@ -72,6 +72,16 @@ def project_points(A, points_in_camera, min_depth_m: float = 1e-9) -> np.ndarray
     return p[:, :2]
 
 
+def project_points_or_nan(A, points_in_camera) -> np.ndarray:
+    """p̄ (2N,), px, of (N, 3) camera-frame points (eq. 8); NaN for a point at or behind the
+    camera (the run monitor stops the simulation before such a value is used)."""
+    P = np.asarray(points_in_camera, dtype=float)
+    z = P[:, 2]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m = P / np.where(z > 0, z, np.nan)[:, None]
+    return (m @ np.asarray(A).T)[:, :2].reshape(-1)
+
+
 def normalized_coordinates(A, pixels) -> np.ndarray:
     """m_i = A⁻¹ p_i (eq. 8) for (N, 2) pixels; returns (N, 3) with third entry 1."""
     p = np.asarray(pixels, dtype=float).reshape(-1, 2)

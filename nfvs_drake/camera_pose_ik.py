@@ -9,7 +9,7 @@ are tried before the pose is declared unreachable.
 from __future__ import annotations
 
 import numpy as np
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
@@ -36,8 +36,8 @@ def solve_camera_pose(plant, camera_frame, X_WC: RigidTransform, limits: JointLi
         q = ik.q()
         ik.prog().AddBoundingBoxConstraint(lo, hi, q)
         ik.AddPositionConstraint(camera_frame, np.zeros(3), plant.world_frame(), p - position_tol_m, p + position_tol_m)
-        ik.AddOrientationConstraint(plant.world_frame(), X_WC.rotation(), camera_frame,
-                                    X_WC.rotation().inverse().multiply(X_WC.rotation()), rotation_tol_rad)
+        ik.AddOrientationConstraint(plant.world_frame(), X_WC.rotation(), camera_frame, RotationMatrix(),
+                                    rotation_tol_rad)
         ik.prog().AddQuadraticErrorCost(np.eye(len(q_seed)), q_seed, q)
         start = q_seed if attempt == 0 else rng.uniform(lo, hi)
         ik.prog().SetInitialGuess(q, start)

@@ -241,7 +241,7 @@ class HomographyEstimator:
         self.n_prior = n_prior
         self._goal = _prepare("goal_pixels", goal_pixels)
         self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
-        self._A_inv = np.linalg.inv(self.A)
+        self.A_inv = np.linalg.inv(self.A)
         self._last = None
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
@@ -258,7 +258,7 @@ class HomographyEstimator:
     def _estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)
-        m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self._A_inv.T
+        m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self.A_inv.T
         H, alphas = euclidean_homography(G, self.A, self.goal_normalized)
         sols = decompose_euclidean_homography(H, self.goal_normalized, m)
         best = select_solution(sols, self.n_prior if n_prior is None else n_prior)

@@ -69,7 +69,7 @@ def add_target_board(plant: MultibodyPlant, s: Scenario, marker_radius_m: float 
 
 def _camera_visual(plant: MultibodyPlant, arm: ArmHandles):
     body = arm.link7.body()
-    X_BC = arm.link7.GetFixedPoseInBodyFrame().multiply(arm.X_L7C)
+    X_BC = arm.camera_frame.GetFixedPoseInBodyFrame()
     plant.RegisterVisualGeometry(body, X_BC.multiply(RigidTransform([0, 0, -0.03])), Box(0.05, 0.04, 0.05),
                                  "camera_housing", np.array([0.1, 0.1, 0.12, 1.0]))
 
@@ -125,7 +125,7 @@ def build_iiwa_loop(scenario: Scenario, *, log: bool = True, meshcat=None, recor
     planner = builder.AddSystem(make_planner(s))
     controller = builder.AddSystem(make_controller(s))
     body = arm.link7.body()
-    X_BC = arm.link7.GetFixedPoseInBodyFrame().multiply(arm.X_L7C)
+    X_BC = arm.camera_frame.GetFixedPoseInBodyFrame()
     camera = builder.AddSystem(ArmCamera(s.A(), s.target_points_world(), body.index(), X_BC))
     camera.set_name("camera")
     r = s.robot

@@ -113,8 +113,9 @@ class MarkerDetector:
             u = uu + c0
             v = vv + r0
             mu, mv = u.mean(), v.mean()
-            cov = np.cov(np.vstack([u - mu, v - mv]), bias=True)
-            det = float(np.linalg.det(cov))
+            d = np.vstack([u - mu, v - mv])
+            lam, vec = np.linalg.eigh(d @ d.T / len(u))  # second moments Σ
+            det = float(lam[0] * lam[1])
             expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
             if expected <= 0 or abs(len(u) / expected - 1.0) > self.max_ellipse_misfit:
                 reasons.append(f"not a single elliptical blob (area {len(u)} px vs {expected:.0f} px)")
@@ -122,8 +123,7 @@ class MarkerDetector:
             # Every pixel of a uniform ellipse lies within Mahalanobis distance 2 of its
             # centroid; a cut (occluded) disc has pixels beyond (its corners: √6.6 for a half
             # disc). Tolerance: discretisation of about 1.5 px on the semi-minor axis.
-            lam, vec = np.linalg.eigh(cov)
-            w = (np.vstack([u - mu, v - mv]).T @ vec) ** 2 / np.maximum(lam, 1e-12)
+            w = (d.T @ vec) ** 2 / np.maximum(lam, 1e-12)
             m2 = float(w.sum(axis=1).max())
             r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
             if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:

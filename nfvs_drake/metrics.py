@@ -54,7 +54,8 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     finite = np.all(np.isfinite(feat), axis=1)
     if not finite.all():  # a point got behind the camera in the last sample(s)
         keep = np.flatnonzero(finite)
-        t, logs = t[keep], {k: (v[keep] if k != "t" else v[keep]) for k, v in logs.items()}
+        logs = {k: v[keep] for k, v in logs.items()}
+        t = logs["t"]
         feat = logs["features"]
     err = np.max(np.abs(feat - goal[None, :]), axis=1)
     final_err = float(err[-1])
@@ -178,3 +179,23 @@ def path_metrics(s: Scenario, logs: dict) -> dict:
         "camera_path_length_m": float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0,
         "max_camera_retreat_m": float(max(0.0, depth.max() - max(depth[0], z_goal))),
     }
+
+
+def same_time_deviation_px(logs_a: dict, logs_b: dict, samples: int = 1500) -> float:
+    """Max over time (common grid) and coordinates of |p_a(t) − p_b(t)| between two runs'
+    ``features`` logs, px."""
+    t = np.linspace(0.0, min(logs_a["t"][-1], logs_b["t"][-1]), samples)
+    fa = np.column_stack([np.interp(t, logs_a["t"], logs_a["features"][:, k]) for k in range(8)])
+    fb = np.column_stack([np.interp(t, logs_b["t"], logs_b["features"][:, k]) for k in range(8)])
+    return float(np.abs(fa - fb).max())
+
+
+def image_path_deviation_px(logs_a: dict, logs_b: dict) -> float:
+    """Symmetric Hausdorff distance (px) between two runs' image paths, max over the 4
+    points: how far one run's path strays from the other's, whatever the timing."""
+    worst = 0.0
+    for i in range(4):
+        pa, pb = logs_a["features"][:, 2 * i:2 * i + 2], logs_b["features"][:, 2 * i:2 * i + 2]
+        d = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
+        worst = max(worst, d.min(axis=1).max(), d.min(axis=0).max())
+    return float(worst)

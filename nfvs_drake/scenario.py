@@ -277,6 +277,7 @@ def validate(s: Scenario) -> Scenario:
     b = s.image_bounds
     if not (b.u_max > b.u_min and b.v_max > b.v_min):
         fail("image_bounds must satisfy u_max > u_min and v_max > v_min")
+    bounds = b.to_bounds()
     if len(s.gains.K) != 8 or min(s.gains.K) <= 0:
         fail("gains.K must have 8 positive diagonal entries")
     if len(s.gains.K_v) != 3 or len(s.gains.K_omega) != 3 or min(*s.gains.K_v, *s.gains.K_omega) <= 0:
@@ -320,7 +321,7 @@ def validate(s: Scenario) -> Scenario:
             P = s.points_in_camera(X)
             if np.all(P[:, 2] > 0):
                 r_px = s.A()[0, 0] * s.target.marker_radius_m / P[:, 2]
-                m_px = np.array([bounds_margin_of(s, p) for p in project_points(s.A(), P)])
+                m_px = np.array([bounds.border_margin(p) for p in project_points(s.A(), P)])
                 bad = np.flatnonzero(r_px + 1.0 >= m_px)
                 if len(bad):
                     fail(f"rendered camera: in the {label} image marker(s) {bad.tolist()} (radius about "
@@ -340,7 +341,6 @@ def validate(s: Scenario) -> Scenario:
     n = np.asarray(s.n_star_prior, dtype=float)
     if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
         fail("n_star_prior must be a non-zero 3-vector")
-    bounds = b.to_bounds()
     for label, X in (("goal", s.X_WG()), ("initial", s.X_WC_initial())):
         P = s.points_in_camera(X)
         if np.any(P[:, 2] <= 1e-6):
@@ -356,12 +356,6 @@ def validate(s: Scenario) -> Scenario:
         except ValueError as err:
             fail(f"{label} image: {err}")
     return s
-
-
-def bounds_margin_of(s: Scenario, p) -> float:
-    """Distance (px) of one pixel point to the nearest image border."""
-    b = s.image_bounds
-    return float(min(p[0] - b.u_min, b.u_max - p[0], p[1] - b.v_min, b.v_max - p[1]))
 
 
 def load_scenario(path_or_text: str | Path) -> Scenario:

@@ -79,7 +79,7 @@ def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, 
     e_w = upsilon[3:] - y_d[3:]  # (36)
     omega_c = l_omega_inverse(upsilon[3:]) @ (np.asarray(gains.K_omega) * e_w - yd_dot[3:])  # (40)
     alpha1 = float(est.alphas[0])
-    m1 = normalized_coordinates(A, p[:2])[0] if estimator is None else estimator._A_inv @ np.array([p[0], p[1], 1.0])
+    m1 = normalized_coordinates(A, p[:2])[0] if estimator is None else estimator.A_inv @ np.array([p[0], p[1], 1.0])
     Ae1 = a_e(A, p[0], p[1])
     m1x = skew(m1)
     v_c = (a_e_inverse(A, p[0], p[1]) @ (np.asarray(gains.K_v) * e_v - z1_hat * yd_dot[:3])

@@ -65,7 +65,7 @@ def test_joint_controller_realises_a_constant_camera_twist():
     plant, _, arm, cp, ca = make_arm_plants(s, b)
     _, q0 = initial_posture(s, cp, ca)
     plant.SetDefaultPositions(arm.model, q0)
-    X_BC = arm.link7.GetFixedPoseInBodyFrame().multiply(arm.X_L7C)
+    X_BC = arm.camera_frame.GetFixedPoseInBodyFrame()
     cam = b.AddSystem(ArmCamera(s.A(), s.target_points_world(), arm.link7.body().index(), X_BC))
     conv = b.AddSystem(CameraTwistToJointVelocity(cp, ca.camera_frame, joint_limits(cp, ca.model), q0, period_s=0.01))
     idc = b.AddSystem(InverseDynamicsController(cp, kp=np.full(7, 400.0), ki=np.zeros(7), kd=np.full(7, 40.0),

@@ -11,6 +11,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from nfvs_drake.camera_model import project_points
 from nfvs_drake.iiwa_diagram import MARKER_COLORS, build_iiwa_loop
 from nfvs_drake.marker_detection import MarkerDetector
+from nfvs_drake.metrics import image_path_deviation_px, same_time_deviation_px
 from nfvs_drake.rendering import PIXEL_CENTER_OFFSET_PX, FreeCameraScene, camera_info
 from nfvs_drake.scenario import ScenarioError, get_scenario
 from nfvs_drake.simulation import run
@@ -154,30 +155,11 @@ def test_rendered_closed_loop_converges_on_every_task(rendered_results, name):
     assert m["max_measured_vs_analytic_px"] < speed / r.scenario.camera.frame_rate_hz + 1.5
 
 
-def feature_deviation_px(a, b) -> float:
-    """Max over time (common grid) and coordinates of |p_a(t) − p_b(t)| between two runs."""
-    t = np.linspace(0.0, min(a.logs["t"][-1], b.logs["t"][-1]), 1500)
-    fa = np.column_stack([np.interp(t, a.logs["t"], a.logs["features"][:, k]) for k in range(8)])
-    fb = np.column_stack([np.interp(t, b.logs["t"], b.logs["features"][:, k]) for k in range(8)])
-    return float(np.abs(fa - fb).max())
-
-
-def image_path_deviation_px(a, b) -> float:
-    """Symmetric Hausdorff distance (px) between the two runs' image paths, max over the 4
-    points: how far one run's path strays from the other's, whatever the timing."""
-    worst = 0.0
-    for i in range(4):
-        pa, pb = a.logs["features"][:, 2 * i:2 * i + 2], b.logs["features"][:, 2 * i:2 * i + 2]
-        d = np.linalg.norm(pa[:, None, :] - pb[None, :, :], axis=2)
-        worst = max(worst, d.min(axis=1).max(), d.min(axis=0).max())
-    return float(worst)
-
-
 @pytest.mark.parametrize("name", ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"])
 def test_rendered_run_follows_the_ideal_camera_run(rendered_results, iiwa_ideal_results, name):
     a, b = rendered_results[name], iiwa_ideal_results[name]
-    path_dev = image_path_deviation_px(a, b)
-    time_dev = feature_deviation_px(a, b)
+    path_dev = image_path_deviation_px(a.logs, b.logs)
+    time_dev = same_time_deviation_px(a.logs, b.logs)
     print(f"{name}: rendered vs ideal: image-path deviation {path_dev:.2f} px, same-time deviation {time_dev:.2f} px")
     # Measured (50 Hz joint commands, see the README): tasks 2 and 4 within 1.1 px, task 1
     # 6 px (the 30 Hz frames add about 3 px to its early tracking error); task 3 about 26 px —

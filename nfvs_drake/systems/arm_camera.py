@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
-from ..camera_model import check_intrinsics
+from ..camera_model import check_intrinsics, project_points_or_nan
 from .camera_kinematics import CameraKinematics
 
 
@@ -54,11 +54,7 @@ class ArmCamera(LeafSystem):
         return X_WC.inverse().multiply(self.points_W.T).T
 
     def features(self, X_WC: RigidTransform) -> np.ndarray:
-        P = self.points_in_camera(X_WC)
-        z = P[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            m = P / np.where(z > 0, z, np.nan)[:, None]
-        return (m @ self.A.T)[:, :2].reshape(8)
+        return project_points_or_nan(self.A, self.points_in_camera(X_WC))
 
     def _calc_twist(self, context, output):
         X_WB = self._poses.Eval(context)[self.body_index]

@@ -15,7 +15,7 @@ import numpy as np
 from pydrake.systems.framework import LeafSystem
 
 from ..baseline_laws import hbvs_twist, ibvs_twist, pbvs_twist
-from ..camera_model import check_intrinsics
+from ..camera_model import check_intrinsics, normalized_coordinates
 from ..homography import HomographyEstimator
 from ..pose_image_map import PoseImageMap
 from ..rotations import axis_angle_from_rotation
@@ -50,12 +50,11 @@ class BaselineController(LeafSystem):
         self.kind, self.gain, self.depth_m = kind, float(gain), float(depth_m)
         self.interaction, self.depth = interaction, depth
         self.A = check_intrinsics(A)
-        self.A_inv = np.linalg.inv(self.A)
         self.goal_features = np.asarray(goal_features, dtype=float).reshape(8)
         self.n_prior = np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior)
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_prior)
-        self.m_star = np.column_stack([self.goal_features.reshape(4, 2), np.ones(4)]) @ self.A_inv.T
+        self.m_star = self._estimator.goal_normalized
         # Goal depths Z_i* = d*/(n*ᵀ m_i*) with d* from the estimate of Z_1*.
         d_star = self.depth_m * (self.n_prior @ self.m_star[0])
         self.Z_star = d_star / (self.m_star @ self.n_prior)
@@ -78,7 +77,7 @@ class BaselineController(LeafSystem):
     def _compute(self, context):
         p = self._features.Eval(context).reshape(4, 2)
         est = self._estimator.estimate(p)
-        m = np.column_stack([p, np.ones(4)]) @ self.A_inv.T
+        m = normalized_coordinates(self.A, p)
         if self.kind == "ibvs":
             if self.depth == "true":
                 Z = self._depths.Eval(context)

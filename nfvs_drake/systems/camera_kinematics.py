@@ -7,7 +7,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..camera_model import check_intrinsics
+from ..camera_model import check_intrinsics, project_points_or_nan
 
 
 def _quat_multiply(a, b):
@@ -79,11 +79,7 @@ class CameraKinematics(LeafSystem):
     def features(self, X_WC: RigidTransform) -> np.ndarray:
         """p̄ (8,), px. A point at or behind the camera yields NaN (the run monitor stops
         the simulation before such a value is used)."""
-        P = self.points_in_camera(X_WC)
-        z = P[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            m = P / np.where(z > 0, z, np.nan)[:, None]
-        return (m @ self.A.T)[:, :2].reshape(8)
+        return project_points_or_nan(self.A, self.points_in_camera(X_WC))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
