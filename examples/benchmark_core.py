@@ -9,8 +9,8 @@ derivative evaluations for built-in tasks (not a test; prints figures only).
 import argparse
 import time
 
-from nfvs_drake.scenario import builtin_scenarios
-from nfvs_drake.simulation import run
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import builtin_scenarios
 
 
 def main():

@@ -16,8 +16,11 @@ import time
 
 import numpy as np
 
-from nfvs_drake.scenario import get_scenario
-from nfvs_drake.simulation import run
+from nfvs_drake.builders import FreeCameraScene
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import get_scenario
+from nfvs_drake.vision.marker_detection import MarkerDetector
+from nfvs_drake.vision.target_board import MARKER_COLORS
 
 
 def _cumulative(stats, function_name):
@@ -25,10 +28,6 @@ def _cumulative(stats, function_name):
 
 
 def detector_speed(n=100):
-    from nfvs_drake.iiwa_diagram import MARKER_COLORS
-    from nfvs_drake.marker_detection import MarkerDetector
-    from nfvs_drake.rendering import FreeCameraScene
-
     s = get_scenario("iiwa_task4")
     scene = FreeCameraScene(s)
     det = MarkerDetector(MARKER_COLORS)
@@ -67,17 +66,17 @@ def main():
         r2 = run(s, progress=False)
         st = pstats.Stats(prof)
         total = st.total_tt
-        timing = r.loop.extras["detector"].timing
+        timing = r.detector_log
         planner = _cumulative(st, "evaluate_context")
         control = _cumulative(st, "tracking_law")
-        rest = total - timing["render_s"] - timing["detect_s"] - planner - control
+        rest = total - timing.render_s - timing.detect_s - planner - control
         m = r2.metrics
 
         def pct(x):
             return f"{100 * x / total:6.1f}%"
 
         print(f"{name:10s} {m['sim_time_s']:6.1f} {m['wall_time_s']:6.1f} {m['realtime_factor']:5.2f} "
-              f"{timing['frames']:6d} {pct(timing['render_s'])} {pct(timing['detect_s'])} {pct(planner):>8s} "
+              f"{timing.frames_timed:6d} {pct(timing.render_s)} {pct(timing.detect_s)} {pct(planner):>8s} "
               f"{pct(control):>8s} {pct(rest)}  {m['status']} (err {m['final_feature_error_px']:.3g} px)")
 
 

@@ -8,6 +8,7 @@ feature error and the camera twist.
 """
 
 import argparse
+import pathlib
 
 import matplotlib
 
@@ -18,10 +19,10 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator  # noqa: E4
 from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import LogVectorOutput  # noqa: E402
 
-from nfvs_drake.navigation_function import NavigationFunction  # noqa: E402
-from nfvs_drake.scenario import builtin_scenarios  # noqa: E402
+from nfvs_drake.core.navigation_function import NavigationFunction  # noqa: E402
+from nfvs_drake.scenarios import builtin_scenarios  # noqa: E402
 from nfvs_drake.systems import AdaptiveHomographyController, CameraKinematics, NavigationFunctionPlanner  # noqa: E402
-from nfvs_drake.tracking_law import TrackingGains  # noqa: E402
+from nfvs_drake.core.tracking_law import TrackingGains  # noqa: E402
 
 
 def main():
@@ -35,7 +36,7 @@ def main():
     g = s.gains
 
     builder = DiagramBuilder()
-    nav = NavigationFunction(goal, g.K, g.kappa, s.image_bounds.to_bounds())
+    nav = NavigationFunction(goal, g.K, g.kappa, s.image_bounds)
     planner = builder.AddSystem(NavigationFunctionPlanner(A, goal, s.n_star_prior, nav, g.k1))
     controller = builder.AddSystem(AdaptiveHomographyController(
         A, goal, s.n_star_prior, TrackingGains(tuple(g.K_v), tuple(g.K_omega), g.k2), s.z1_hat_initial_m))
@@ -69,7 +70,6 @@ def main():
     ax[1].set_xlabel("time [s]")
     ax[1].legend()
     fig.tight_layout()
-    import pathlib
     pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=110)
     print(f"wrote {args.out}")

@@ -14,15 +14,15 @@ from pathlib import Path
 
 import numpy as np
 
-from nfvs_drake.metrics import image_path_deviation_px, same_time_deviation_px
-from nfvs_drake.plotting import save_figures
-from nfvs_drake.scenario import get_scenario
-from nfvs_drake.simulation import run
+from nfvs_drake.report.figures import save_figures
+from nfvs_drake.runs import run
+from nfvs_drake.runs.metrics import image_path_deviation_px, same_time_deviation_px
+from nfvs_drake.scenarios import get_scenario
 
 
 def _save(result, folder: Path):
     folder.mkdir(parents=True, exist_ok=True)
-    save_figures(result.scenario, result.logs, folder, result.loop.extras.get("limits"))
+    save_figures(result.scenario, result.logs, folder, result.loop.station.limits)
     (folder / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
     np.savez_compressed(folder / "log.npz", **result.logs)
 
@@ -53,14 +53,14 @@ def main():
         rendered = run(s)
         _save(rendered, out / f"{name}_rendered")
         r = rendered.metrics
-        timing = rendered.loop.extras["detector"].timing
+        timing = rendered.detector_log
         rendered_rows.append(
             f"| {name} | {r['status']} | {r['all_markers_valid_every_sample']} | {r['time_to_converge_s']:.2f} | "
             f"{r['final_feature_error_px']:.3g} | {r['max_measured_vs_analytic_px']:.2f} | "
             f"{image_path_deviation_px(rendered.logs, ideal.logs):.2f} | "
             f"{same_time_deviation_px(rendered.logs, ideal.logs):.2f} | "
-            f"{timing['frames']} | {1e3 * timing['render_s'] / max(timing['frames'], 1):.1f} | "
-            f"{1e3 * timing['detect_s'] / max(timing['frames'], 1):.2f} | {r['realtime_factor']:.2f} |")
+            f"{timing.frames_timed} | {1e3 * timing.render_s / max(timing.frames_timed, 1):.1f} | "
+            f"{1e3 * timing.detect_s / max(timing.frames_timed, 1):.2f} | {r['realtime_factor']:.2f} |")
     text = "\n".join([
         "Ideal camera:", "",
         "| task | status | t_conv [s] | final err [px] | trans err [m] | rot err [rad] | peak joint speed | "

@@ -15,9 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
-from nfvs_drake.plotting import save_figures
-from nfvs_drake.scenario import builtin_scenarios
-from nfvs_drake.simulation import run
+from nfvs_drake.report.figures import save_figures
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import builtin_scenarios
 
 
 def main():

@@ -1,4 +1,13 @@
 """nfvs-drake: navigation-function-based visual servo control (Chen, Dawson, Dixon &
-Chitrakaran, Automatica 2007) as Drake systems."""
+Chitrakaran, Automatica 2007) as Drake systems.
 
-__version__ = "0.1.0"
+Layers (imports point down only): ``core`` (the paper's math) → ``vision``, ``robot`` →
+``systems`` (LeafSystems) → ``scenarios`` → ``builders`` (stations, servo controller, loop)
+→ ``runs`` (simulation, status, metrics) → ``report`` → ``cli``. See ARCHITECTURE.md.
+"""
+
+from . import moved_modules
+
+__version__ = "0.2.0"
+
+moved_modules.install()

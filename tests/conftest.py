@@ -1,8 +1,10 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.camera_model import intrinsic_matrix, project_points
-from nfvs_drake.rotations import rotation_from_axis_angle
+from nfvs_drake.core.camera_model import intrinsic_matrix, project_points
+from nfvs_drake.core.rotations import rotation_from_axis_angle
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import get_scenario
 
 
 @pytest.fixture
@@ -57,7 +59,4 @@ IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
 @pytest.fixture(scope="session")
 def iiwa_ideal_results():
     """The four iiwa tasks with the ideal camera, run once per test session."""
-    from nfvs_drake.scenario import get_scenario
-    from nfvs_drake.simulation import run
-
     return {name: run(get_scenario(name), progress=False) for name in IIWA_TASKS}

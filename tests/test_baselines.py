@@ -5,11 +5,13 @@ import copy
 import numpy as np
 import pytest
 
-from nfvs_drake.baseline_laws import hbvs_twist, ibvs_twist, interaction_matrix, pbvs_twist
-from nfvs_drake.free_flying_diagram import make_controller, make_planner
-from nfvs_drake.rotations import rotation_from_axis_angle
-from nfvs_drake.scenario import _transform, get_scenario, validate
-from nfvs_drake.simulation import run
+from nfvs_drake.builders import make_controller, make_planner
+from nfvs_drake.cli import main
+from nfvs_drake.core.baseline_laws import hybrid_twist, ibvs_twist, interaction_matrix, pbvs_twist
+from nfvs_drake.core.rotations import rotation_from_axis_angle
+from nfvs_drake.report.comparison import compare
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import get_scenario, transform_from_xyz_rpy, validate
 from nfvs_drake.systems import CameraKinematics
 
 CENTRED_SQUARE = [[-0.04, -0.04, 0.0], [0.04, -0.04, 0.0], [0.04, 0.04, 0.0], [-0.04, 0.04, 0.0]]
@@ -18,7 +20,7 @@ CENTRED_SQUARE = [[-0.04, -0.04, 0.0], [0.04, -0.04, 0.0], [0.04, 0.04, 0.0], [-
 def _scenario(controller, xyz, rpy, duration=10.0, centred=False, **baseline):
     s = copy.deepcopy(get_scenario("task1"))
     s.name, s.controller, s.duration_s = f"{controller}_case", controller, duration
-    s.initial_camera_in_goal = _transform(xyz, rpy)
+    s.initial_camera_in_goal = transform_from_xyz_rpy(xyz, rpy)
     if centred:
         s.target.points = copy.deepcopy(CENTRED_SQUARE)
     for k, v in baseline.items():
@@ -38,12 +40,12 @@ def test_interaction_matrix_matches_finite_differences_of_the_projection():
     np.testing.assert_allclose(L @ twist, xy_dot.reshape(-1), rtol=1e-5, atol=1e-7)
 
 
-def test_pbvs_and_hbvs_laws_vanish_at_the_goal_and_reject_bad_input():
+def test_pbvs_and_hybrid_laws_vanish_at_the_goal_and_reject_bad_input():
     np.testing.assert_allclose(pbvs_twist(np.eye(3), np.zeros(3), 0.4, 1.0), np.zeros(6), atol=1e-15)
     m = np.array([0.01, -0.02, 1.0])
-    np.testing.assert_allclose(hbvs_twist(m, m, 1.0, np.eye(3), 0.4, 1.0), np.zeros(6), atol=1e-15)
+    np.testing.assert_allclose(hybrid_twist(m, m, 1.0, np.eye(3), 0.4, 1.0), np.zeros(6), atol=1e-15)
     with pytest.raises(ValueError, match="alpha1"):
-        hbvs_twist(m, m, -1.0, np.eye(3), 0.4, 1.0)
+        hybrid_twist(m, m, -1.0, np.eye(3), 0.4, 1.0)
     with pytest.raises(ValueError, match="interaction"):
         ibvs_twist(m[None, :2], m[None, :2], [0.4], [0.4], 1.0, "bogus")
     # PBVS rotation part is −λθu of R_GC = Rᵀ.
@@ -81,7 +83,7 @@ def test_pbvs_pure_translation_moves_the_camera_on_a_straight_line():
     assert np.linalg.norm(d - np.outer(d @ u, u), axis=1).max() < 1e-9
 
 
-@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "hbvs"])
+@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "2.5d"])
 def test_each_baseline_converges_on_a_small_displacement(controller):
     r = run(_scenario(controller, [0.01, -0.01, -0.02], [3, -2, 5]), progress=False)
     m = r.metrics
@@ -89,7 +91,7 @@ def test_each_baseline_converges_on_a_small_displacement(controller):
     assert m["final_feature_error_px"] < 0.1 and m["final_translation_error_m"] < 1e-3
 
 
-@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "hbvs"])
+@pytest.mark.parametrize("controller", ["ibvs", "pbvs", "2.5d"])
 def test_baselines_have_the_ports_of_the_nf_controller(controller):
     def ports(sys):
         return ([sys.get_input_port(i).get_name() for i in range(sys.num_input_ports())],
@@ -107,16 +109,14 @@ def test_compare_reproduces_the_expected_picture(tmp_path):
     """On the stress cases: NF keeps every feature in view and converges on the large general
     motion and the 160° rotation; IBVS diverges on the 180° rotation; PBVS and 2.5D push
     features out of the image (measured, not assumed: see the README table)."""
-    from nfvs_drake.comparison import compare
-
-    rows = compare(["general_large", "rot180"], ["nf", "ibvs", "pbvs", "hbvs"], tmp_path, progress=False)
+    rows = compare(["general_large", "rot180"], ["nf", "ibvs", "pbvs", "2.5d"], tmp_path, progress=False)
     by = {(m["scenario"], m["controller"]): m for m in rows}
     assert by["general_large", "nf"]["status"] == "converged"
     assert by["general_large", "nf"]["max_feature_excursion_px"] == 0.0
     assert by["general_large", "pbvs"]["status"] == "features_left_fov"
     assert by["general_large", "pbvs"]["max_feature_excursion_px"] > 10.0
     assert by["rot180", "ibvs"]["status"] == "diverged"
-    assert by["rot180", "hbvs"]["status"] == "features_left_fov"
+    assert by["rot180", "2.5d"]["status"] == "features_left_fov"
     # The paper's method does not survive an exact half turn either (reported honestly):
     # its path retreats by metres until the desired camera would cross the target plane.
     assert by["rot180", "nf"]["status"] == "error" and by["rot180", "nf"]["max_camera_retreat_m"] > 1.0
@@ -128,8 +128,6 @@ def test_compare_reproduces_the_expected_picture(tmp_path):
 
 
 def test_compare_command(tmp_path, capsys):
-    from nfvs_drake.cli import main
-
     assert main(["compare", "--scenarios", "task2", "--controllers", "nf", "pbvs", "--out", str(tmp_path),
                  "--quiet"]) == 0
     out = capsys.readouterr().out

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.camera_model import a_e, intrinsic_matrix, normalized_coordinates, project_points
-from nfvs_drake.rotations import skew
+from nfvs_drake.core.camera_model import a_e, intrinsic_matrix, normalized_coordinates, project_points
+from nfvs_drake.core.rotations import skew
 
 
 def test_paper_intrinsics_eq56():
@@ -49,7 +49,7 @@ def test_open_loop_dynamics_eq14_by_finite_differences(A):
 
 
 def test_closed_form_a_e_inverse_matches_numpy():
-    from nfvs_drake.camera_model import a_e, a_e_inverse, intrinsic_matrix
+    from nfvs_drake.core.camera_model import a_e, a_e_inverse, intrinsic_matrix
 
     A = intrinsic_matrix(phi_rad=np.radians(80.0))  # skewed camera: a2 != 0
     for u, v in [(0.0, 0.0), (300.5, 120.25), (-40.0, 700.0)]:

@@ -5,8 +5,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from nfvs_drake.cli import main
-from nfvs_drake.diagram_export import diagram_builders, normalized_graphviz
+from PIL import Image
+
+from nfvs_drake.cli import build_parser, main, scenario_for_run
+from nfvs_drake.report.diagram_export import diagram_builders, normalized_graphviz
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,8 +59,6 @@ def test_run_command_reports_bad_scenarios(tmp_path, capsys):
 
 
 def test_run_iiwa_rendered_with_video_writes_arm_metrics_figures_and_gif(tmp_path):
-    from PIL import Image
-
     out = tmp_path / "r4"
     gif = tmp_path / "cam.gif"
     code = main(["run", "task4", "--robot", "iiwa", "--camera", "rendered", "--out", str(out), "--duration", "1.0",
@@ -80,3 +80,21 @@ def test_run_rejects_inconsistent_options(capsys):
     assert "robot.kind 'iiwa'" in capsys.readouterr().err
     assert main(["run", "task1", "--html", "x.html", "--quiet"]) == 2
     assert main(["run", "iiwa_task1", "--video", "x.gif", "--quiet"]) == 2
+
+
+def test_run_overrides_are_overlays_applied_in_order(capsys):
+    args = build_parser().parse_args(["run", "task4", "--robot", "iiwa", "--duration", "3", "--controller", "hbvs",
+                                      "--set", "gains.k1: 2e5", "--set", "gains.K_v: [1, 2, 3]",
+                                      "--set", "duration_s: 4"])
+    s = scenario_for_run(args)
+    assert s.name == "iiwa_task4" and s.robot.kind == "iiwa"  # --robot iiwa on a built-in picks its iiwa variant
+    assert s.controller == "2.5d" and "deprecated" in capsys.readouterr().err
+    assert s.gains.k1 == 2e5 and s.gains.K_v == [1, 2, 3] and s.gains.k2 == 0.004 / 100  # the rest is the base's
+    assert s.duration_s == 4.0  # --set comes last
+
+
+def test_run_reports_a_bad_overlay(capsys):
+    assert main(["run", "task1", "--set", "gains.kapa: 3", "--quiet"]) == 2
+    assert "did you mean 'gains.kappa'" in capsys.readouterr().err
+    assert main(["run", "task1", "--set-file", "/nonexistent/lab.yaml", "--quiet"]) == 2
+    assert "does not exist" in capsys.readouterr().err

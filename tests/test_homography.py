@@ -2,10 +2,10 @@ import numpy as np
 import pytest
 from conftest import PlanarTarget, random_rotation, random_views
 
-from nfvs_drake.camera_model import normalized_coordinates
-from nfvs_drake.homography import (HomographyTracker, decompose_euclidean_homography, estimate_projective_homography,
+from nfvs_drake.core.camera_model import normalized_coordinates
+from nfvs_drake.core.homography import (decompose_euclidean_homography, estimate_projective_homography,
                                    homography_from_pixels)
-from nfvs_drake.rotations import axis_angle_from_rotation
+from nfvs_drake.core.rotations import axis_angle_from_rotation
 
 
 def _random_views(A, n, seed):
@@ -31,7 +31,7 @@ def test_decomposition_against_ground_truth_on_500_random_poses(A):
 def test_prior_picks_the_true_one_of_the_two_valid_solutions(A):
     """Both valid solutions reproduce H; a prior 15° off the true n* selects the true one
     whenever the two candidate normals are more than 30° apart."""
-    from nfvs_drake.rotations import rotation_from_axis_angle
+    from nfvs_drake.core.rotations import rotation_from_axis_angle
 
     rng = np.random.default_rng(5)
     two = checked = 0
@@ -81,17 +81,6 @@ def test_pure_rotation_uses_the_prior_normal(A):
     np.testing.assert_allclose(est.gamma, 1.0, atol=1e-9)
 
 
-def test_tracker_stays_on_one_branch_along_a_trajectory(A):
-    rng = np.random.default_rng(7)
-    tgt = PlanarTarget(rng, A)
-    tracker = HomographyTracker(tgt.goal_pixels, A, tgt.n_star + np.array([0.2, -0.1, 0.0]))
-    for s in np.linspace(1.0, 0.0, 60):  # approach the goal
-        R = random_rotation(np.random.default_rng(8), 0.3 * s)
-        _, p = tgt.view(R, np.array([0.05, -0.03, 0.1]) * s)
-        est = tracker.update(p)
-        np.testing.assert_allclose(est.R, R, atol=1e-6)
-
-
 @pytest.mark.parametrize("bad, match", [
     (lambda p: p[:3], "at least 4"),
     (lambda p: np.where(np.arange(8).reshape(4, 2) == 5, np.nan, p), "NaN"),
@@ -108,7 +97,7 @@ def test_degenerate_input_raises_value_error(A, bad, match):
 def test_point_behind_the_camera_raises(A):
     """A target point behind the camera (z < 0) still projects, through the centre; the
     depth-ratio signs of the exact homography then disagree."""
-    from nfvs_drake.rotations import rotation_from_axis_angle
+    from nfvs_drake.core.rotations import rotation_from_axis_angle
 
     rng = np.random.default_rng(10)
     tgt = PlanarTarget(rng, A, tilt=0.0)

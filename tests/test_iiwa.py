@@ -4,16 +4,13 @@ import copy
 
 import numpy as np
 import pytest
+from pydrake.common.schema import Transform
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.controllers import InverseDynamicsController
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
+from test_robot_model import OFFICIAL_URL, _official_models_dir
 
-from nfvs_drake.iiwa_diagram import build_iiwa_loop, initial_posture, make_arm_plants
-from nfvs_drake.robot_model import joint_limits
-from nfvs_drake.scenario import ScenarioError, SpeedLimitsConfig, Transform, builtin_scenarios, get_scenario
-from nfvs_drake.simulation import run
-from nfvs_drake.systems import ArmCamera, CameraTwistToJointVelocity
+from nfvs_drake.builders import build_iiwa_station, build_loop
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import ScenarioError, SpeedLimitsConfig, builtin_scenarios, get_scenario
 
 IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
 
@@ -58,33 +55,17 @@ def test_without_time_scaling_the_paper_gains_exceed_the_joint_speed_limits(resu
     assert scaled["min_task_scale"] == 1.0
 
 
-def test_joint_controller_realises_a_constant_camera_twist():
-    """CameraTwistToJointVelocity + InverseDynamicsController + plant: realised twist = command."""
-    s = get_scenario("iiwa_task4")
-    b = DiagramBuilder()
-    plant, _, arm, cp, ca = make_arm_plants(s, b)
-    _, q0 = initial_posture(s, cp, ca)
-    plant.SetDefaultPositions(arm.model, q0)
-    X_BC = arm.camera_frame.GetFixedPoseInBodyFrame()
-    cam = b.AddSystem(ArmCamera(s.A(), s.target_points_world(), arm.link7.body().index(), X_BC))
-    conv = b.AddSystem(CameraTwistToJointVelocity(cp, ca.camera_frame, joint_limits(cp, ca.model), q0, period_s=0.01))
-    idc = b.AddSystem(InverseDynamicsController(cp, kp=np.full(7, 400.0), ki=np.zeros(7), kd=np.full(7, 40.0),
-                                                has_reference_acceleration=True))
+def test_iiwa_station_realises_a_constant_camera_twist():
+    """The station alone (twist → joints → ID controller → plant): realised twist = command."""
+    station = build_iiwa_station(get_scenario("iiwa_task4"))
     V = np.array([0.02, -0.01, 0.03, 0.1, -0.05, 0.2])
-    src = b.AddSystem(ConstantVectorSource(V))
-    b.Connect(src.get_output_port(), conv.GetInputPort("camera_twist"))
-    b.Connect(conv.GetOutputPort("desired_state"), idc.get_input_port_desired_state())
-    b.Connect(conv.GetOutputPort("desired_acceleration"), idc.get_input_port_desired_acceleration())
-    b.Connect(plant.get_state_output_port(arm.model), idc.get_input_port_estimated_state())
-    b.Connect(idc.get_output_port_control(), plant.get_actuation_input_port(arm.model))
-    b.Connect(plant.get_body_poses_output_port(), cam.GetInputPort("body_poses"))
-    b.Connect(plant.get_body_spatial_velocities_output_port(), cam.GetInputPort("body_spatial_velocities"))
-    d = b.Build()
-    sim = Simulator(d)
+    sim = Simulator(station.diagram)
+    ctx = sim.get_mutable_context()
+    station.diagram.GetInputPort("camera_twist").FixValue(ctx, V)
     sim.AdvanceTo(0.5)
-    twist = cam.GetOutputPort("camera_twist").Eval(cam.GetMyContextFromRoot(sim.get_context()))
-    # J(q_k) is held over each 10 ms period while q moves: an O(h) error, 1e-4 here.
-    np.testing.assert_allclose(twist, V, atol=5e-4)
+    twist = station.diagram.GetOutputPort("camera.realised_twist").Eval(sim.get_context())
+    # J(q_k) is held over each 20 ms period while q moves: an O(h) error, about 2e-4 here.
+    np.testing.assert_allclose(twist, V, atol=1e-3)
 
 
 def test_unreachable_scenario_pose_is_a_scenario_error():
@@ -92,12 +73,10 @@ def test_unreachable_scenario_pose_is_a_scenario_error():
     s.target.pose = Transform(translation=[1.4, 0.0, 0.0])
     s.goal_camera_pose = Transform(translation=[1.4, 0.0, 0.4], rotation=s.goal_camera_pose.rotation)
     with pytest.raises(ScenarioError, match="not reachable"):
-        build_iiwa_loop(s)
+        build_loop(s)
 
 
 def test_drakes_official_model_runs_the_same_task(results):
-    from test_robot_model import OFFICIAL_URL, _official_models_dir
-
     folder = _official_models_dir()
     if folder is None:
         pytest.skip("Drake's official iiwa14 model folder is not available")

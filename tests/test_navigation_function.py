@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.navigation_function import ImageBounds, NavigationFunction
+from nfvs_drake.core.navigation_function import ImageBounds, NavigationFunction
 
 K_PAPER = [10, 10, 10, 18, 13, 15, 10, 10]
 GOAL = np.array([130.0, 380.0, 390.0, 367.0, 400.0, 126.0, 143.0, 114.0])

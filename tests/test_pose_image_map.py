@@ -1,10 +1,10 @@
 import numpy as np
 from conftest import PlanarTarget, random_views
 
-from nfvs_drake.homography import homography_from_pixels
-from nfvs_drake.pose_image_map import PoseImageMap
-from nfvs_drake.rotations import rotation_from_axis_angle
-from nfvs_drake.tracking_law import measured_pose
+from nfvs_drake.core.homography import HomographyEstimator, homography_from_pixels
+from nfvs_drake.core.pose_image_map import PoseImageMap
+from nfvs_drake.core.rotations import rotation_from_axis_angle
+from nfvs_drake.core.tracking_law import measured_pose
 
 
 def _views(A, n, seed):
@@ -15,7 +15,7 @@ def test_pi_of_a_true_pose_reproduces_its_image(A):
     """Π(Υ) from u1, v1, α1, Θ of a real view gives that view's image (eq. 19 via eq. 6)."""
     for tgt, R, x_f, P, p in _views(A, 100, seed=0):
         pim = PoseImageMap(A, tgt.goal_pixels.reshape(8), tgt.n_star)
-        upsilon, _ = measured_pose(p, tgt.goal_pixels, A, tgt.n_star)
+        upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
         img = pim.image(upsilon)
         np.testing.assert_allclose(img.features, p.reshape(8), atol=1e-8)
         np.testing.assert_allclose(img.alphas, tgt.points_goal[:, 2] / P[:, 2], rtol=1e-9)
@@ -26,7 +26,7 @@ def test_pi_of_a_true_pose_reproduces_its_image(A):
 def test_jacobian_matches_finite_differences_of_pi(A):
     for tgt, R, x_f, P, p in _views(A, 100, seed=1):
         pim = PoseImageMap(A, tgt.goal_pixels.reshape(8), tgt.n_star)
-        upsilon, _ = measured_pose(p, tgt.goal_pixels, A, tgt.n_star)
+        upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
         L = pim.jacobian(upsilon)
         fd = np.zeros((8, 6))
         for j in range(6):

@@ -8,13 +8,15 @@ import pytest
 from pydrake.geometry import Box
 from pydrake.math import RigidTransform, RotationMatrix
 
-from nfvs_drake.camera_model import project_points
-from nfvs_drake.iiwa_diagram import MARKER_COLORS, build_iiwa_loop
-from nfvs_drake.marker_detection import MarkerDetector
-from nfvs_drake.metrics import image_path_deviation_px, same_time_deviation_px
-from nfvs_drake.rendering import PIXEL_CENTER_OFFSET_PX, FreeCameraScene, camera_info
-from nfvs_drake.scenario import ScenarioError, get_scenario
-from nfvs_drake.simulation import run
+from nfvs_drake.builders import FreeCameraScene, build_iiwa_station, build_loop
+from nfvs_drake.core.camera_model import project_points
+from nfvs_drake.runs import run
+from nfvs_drake.runs.metrics import image_path_deviation_px, same_time_deviation_px
+from nfvs_drake.scenarios import ScenarioError, get_scenario
+from nfvs_drake.systems import NavigationFunctionPlanner
+from nfvs_drake.vision.marker_detection import MarkerDetector
+from nfvs_drake.vision.rendering import PIXEL_CENTER_OFFSET_PX, camera_info
+from nfvs_drake.vision.target_board import MARKER_COLORS
 
 
 @pytest.fixture(scope="module")
@@ -119,7 +121,7 @@ def test_rendered_scenario_with_markers_cut_at_start_is_rejected():
     s.camera.kind = "rendered"
     s.target.marker_radius_m = 0.008
     with pytest.raises(ScenarioError, match="cut by the image border"):
-        build_iiwa_loop(s)
+        build_loop(s)
 
 
 @pytest.fixture(scope="module")
@@ -143,8 +145,6 @@ def test_rendered_closed_loop_converges_on_every_task(rendered_results, name):
     # The planner starts from the detected first image — up to its rigid-body projection Π
     # with the kept prior normal, which by rule explains the image within 0.5 px — and the
     # detection is within detector accuracy of the truth.
-    from nfvs_drake.systems import NavigationFunctionPlanner
-
     tol = NavigationFunctionPlanner.PRIOR_TOLERANCE_PX
     np.testing.assert_allclose(r.logs["desired_features"][0], r.logs["measured_features"][0], atol=tol)
     np.testing.assert_allclose(r.logs["measured_features"][0], r.logs["features"][0], atol=1.0)
@@ -196,16 +196,20 @@ def test_features_lost_holds_the_arm_and_ends_the_run():
     assert t[-1] == pytest.approx(ev["time_s"] + s.camera.features_lost_hold_s, abs=0.05)
 
 
-def test_rendered_diagram_exports_named_ports_and_renders_the_board():
+def test_rendered_station_exports_the_camera_ports_and_renders_the_board():
     s = get_scenario("iiwa_task4")
     s.camera.kind = "rendered"
-    loop = build_iiwa_loop(s, log=False)
-    names = [loop.diagram.get_output_port(i).get_name() for i in range(loop.diagram.num_output_ports())]
-    assert names == ["iiwa.state", "camera.features", "controller.camera_twist", "camera.rgb_image",
-                     "detector.features", "detector.valid"]
-    ctx = loop.diagram.CreateDefaultContext()
-    img = loop.diagram.GetOutputPort("camera.rgb_image").Eval(ctx)
+    station = build_iiwa_station(s)
+    d = station.diagram
+    names = [d.get_output_port(i).get_name() for i in range(d.num_output_ports())]
+    assert names[:2] == ["camera.features", "camera.features_valid"]  # the detector's, not the truth
+    assert {"camera.rgb_image", "camera.marker_valid", "camera.frame_time", "iiwa.state"} <= set(names)
+    ctx = d.CreateDefaultContext()
+    img = d.GetOutputPort("camera.rgb_image").Eval(ctx)
     assert (img.width(), img.height()) == (512, 512)
     det = MarkerDetector(MARKER_COLORS).detect(np.array(img.data))
     assert det.valid
     np.testing.assert_allclose(det.features, s.initial_features(), atol=0.5)  # the arm starts at the IK pose
+    # Before the first frame the detector measures the current image: the measured features.
+    np.testing.assert_allclose(d.GetOutputPort("camera.features").Eval(ctx), det.features, atol=1e-12)
+    assert d.GetOutputPort("camera.features_valid").Eval(ctx)[0] == 1.0

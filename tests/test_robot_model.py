@@ -6,11 +6,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
-from nfvs_drake.camera_pose_ik import UnreachablePoseError, solve_camera_pose
-from nfvs_drake.joint_velocity import damped_pseudoinverse_solve, joint_velocity_bounds, solve_joint_velocity
-from nfvs_drake.robot_model import DEFAULT_IIWA_URL, RobotModelError, joint_limits, make_arm_plant
+from nfvs_drake.cli import main
+from nfvs_drake.robot.camera_pose_ik import UnreachablePoseError, solve_camera_pose
+from nfvs_drake.robot.iiwa_model import DEFAULT_IIWA_URL, RobotModelError, add_iiwa, joint_limits
+from nfvs_drake.robot.joint_velocity import damped_pseudoinverse_solve, joint_velocity_bounds, solve_joint_velocity
+from nfvs_drake.systems import CameraTwistToJointVelocity
 
 OFFICIAL_URL = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
 
@@ -23,6 +26,14 @@ def _official_models_dir():
         if c and (Path(c) / "package.xml").exists():
             return str(c)
     return None
+
+
+def make_arm_plant(**kwargs):
+    """A finalised stand-alone continuous plant with the arm: (plant, ArmHandles)."""
+    plant = MultibodyPlant(0.0)
+    handles = add_iiwa(plant, **kwargs)
+    plant.Finalize()
+    return plant, handles
 
 
 @pytest.fixture(scope="module")
@@ -72,8 +83,6 @@ def test_forward_kinematics_agrees_with_drakes_official_iiwa14(arm):
 
 def test_camera_jacobian_rows_match_finite_differences_in_paper_order(arm):
     """[v; ω] of the camera in its own frame: v = R_CW ṗ_WC, [ω]x = R_CW Ṙ_WC."""
-    from nfvs_drake.systems import CameraTwistToJointVelocity
-
     plant, h = arm
     lim = joint_limits(plant, h.model)
     conv = CameraTwistToJointVelocity(plant, h.camera_frame, lim, np.zeros(7))
@@ -121,8 +130,6 @@ def test_ik_reaches_a_pose_and_reports_unreachable_ones(arm):
 def test_joint_velocity_solver_exact_when_feasible_and_never_beyond_a_limit(arm):
     plant, h = arm
     lim = joint_limits(plant, h.model)
-    from nfvs_drake.systems import CameraTwistToJointVelocity
-
     conv = CameraTwistToJointVelocity(plant, h.camera_frame, lim, np.zeros(7))
     rng = np.random.default_rng(1)
     counts = {"dls": 0, "sns": 0, "scaled": 0}
@@ -158,8 +165,6 @@ def test_damped_least_squares_stays_bounded_at_a_singularity():
 
 
 def test_drakes_remote_package_without_a_local_folder_is_a_clear_error(capsys):
-    from nfvs_drake.cli import main
-
     with pytest.raises(RobotModelError, match="not downloaded here"):
         make_arm_plant(model_url=OFFICIAL_URL)
     assert main(["run", "iiwa_task1", "--robot-model", OFFICIAL_URL, "--quiet"]) == 2

@@ -3,11 +3,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from pydrake.common.yaml import yaml_dump_typed
 
-from nfvs_drake.scenario import (ScenarioError, builtin_scenarios, dump_scenario, get_scenario, load_scenario,
-                                 max_y_rotation_deg, validate)
+from nfvs_drake.scenarios import (ScenarioError, apply_overlay, builtin_scenarios, dump_scenario,
+                                  get_scenario, load_scenario, overlay_from_assignment, transform_from_xyz_rpy,
+                                  validate)
+from nfvs_drake.scenarios.builtins import max_y_rotation_deg
 
 SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+DATA_DIR = Path(__file__).resolve().parent / "data"
 
 
 @pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4",
@@ -17,6 +21,36 @@ def test_yaml_files_equal_the_builtins(name):
     """examples/scenarios/*.yaml are up to date (regenerate with `nfvs-drake scenarios`)."""
     loaded = load_scenario(SCENARIO_DIR / f"{name}.yaml")
     assert dump_scenario(loaded) == dump_scenario(builtin_scenarios()[name])
+    # The files list only what differs from the schema's defaults.
+    assert len(yaml_dump_typed(loaded)) > 2 * len(dump_scenario(loaded))
+
+
+def test_a_scenario_file_written_by_version_0_1_still_loads():
+    """0.1 wrote every field (and called 2.5D 'hbvs'): such files load to the same scenario."""
+    old = load_scenario(DATA_DIR / "task4_written_by_v0.1.yaml")
+    assert dump_scenario(old) == dump_scenario(builtin_scenarios()["task4"])
+    text = (DATA_DIR / "task4_written_by_v0.1.yaml").read_text().replace("controller: nf", "controller: hbvs")
+    with pytest.warns(FutureWarning, match="'hbvs' is deprecated, write '2.5d'"):
+        s = load_scenario(text)
+    assert s.controller == "2.5d"
+
+
+def test_overlays_change_only_the_fields_they_name():
+    base = builtin_scenarios()["iiwa_task2"]
+    s = apply_overlay(base, overlay_from_assignment("gains.k1: 2e5"))
+    assert s.gains.k1 == 2e5 and base.gains.k1 == 1e4  # the base is not modified
+    assert s.gains.K == base.gains.K and s.robot.kind == "iiwa" and s.speed_limits == base.speed_limits
+    s = apply_overlay(s, "{goal_camera_pose: {translation: [0.6, 0.0, 0.45]}, robot: {packages: {a: /x}}}")
+    np.testing.assert_allclose(s.X_WG().translation(), [0.6, 0.0, 0.45])
+    np.testing.assert_allclose(s.X_WG().rotation().matrix(), base.X_WG().rotation().matrix())  # kept
+    assert s.robot.packages == {"a": "/x"} and s.robot.control_period_s == base.robot.control_period_s
+    assert overlay_from_assignment("gains.K_v: [1, 1, 2]") == "{gains: {K_v: [1, 1, 2]}}"
+    with pytest.raises(ScenarioError, match="did you mean 'gains.kappa'"):
+        overlay_from_assignment("gains.kapa: 3")
+    with pytest.raises(ScenarioError, match="FIELD: VALUE"):
+        overlay_from_assignment("gains.k1")
+    with pytest.raises(ScenarioError, match="k1 must be positive"):
+        apply_overlay(base, overlay_from_assignment("gains.k1: -1"))
 
 
 def test_iiwa_tasks_are_the_free_flying_tasks_on_the_arm():
@@ -39,7 +73,7 @@ def test_tasks_follow_section5():
     assert [t.gains.k2 for t in s.values()] == [0.04, 0.0004, 0.04, 0.004]
     for t in s.values():
         assert t.gains.kappa == 8 and t.gains.K_v == [1, 1, 1] and t.gains.K_omega == [0.3, 0.3, 0.3]
-        assert t.image_bounds.to_bounds().border_margin(t.goal_features()) > 100  # well inside 512×512
+        assert t.image_bounds.border_margin(t.goal_features()) > 100  # well inside 512×512
     X = {k: v.initial_camera_in_goal.GetDeterministicValue() for k, v in s.items()}
     # task 1: pure rotation ≥ 90° about the optical axis
     assert np.allclose(X["task1"].translation(), 0)
@@ -51,13 +85,12 @@ def test_tasks_follow_section5():
     P0 = s["task2"].points_in_camera(s["task2"].X_WC_initial())
     assert np.min(P0[:, 2]) >= 1.5 * 0.4 - 1e-9
     # task 3: pure rotation about camera y, as large as keeps ≥ 10 px margin
-    b = s["task3"].image_bounds.to_bounds()
+    b = s["task3"].image_bounds
     assert np.allclose(X["task3"].translation(), 0)
     assert b.border_margin(s["task3"].initial_features()) >= 10
     t3 = copy.deepcopy(s["task3"])
     bigger = max_y_rotation_deg(t3) + 0.1
-    from nfvs_drake.scenario import _transform
-    t3.initial_camera_in_goal = _transform([0, 0, 0], [0, bigger, 0])
+    t3.initial_camera_in_goal = transform_from_xyz_rpy([0, 0, 0], [0, bigger, 0])
     assert b.border_margin(t3.initial_features()) < 10
     # task 4: translation and a rotation about an oblique axis
     aa4 = X["task4"].rotation().ToAngleAxis()

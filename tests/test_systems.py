@@ -1,14 +1,15 @@
 """The LeafSystems on their own: ports, state, initialisation, Lyapunov V1, time scaling."""
 
+import copy
 
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from nfvs_drake.free_flying_diagram import build_free_flying_loop, make_controller, make_planner
-from nfvs_drake.scenario import builtin_scenarios
-from nfvs_drake.time_scaling import SpeedLimits
+from nfvs_drake.builders import build_loop, make_controller, make_planner
+from nfvs_drake.scenarios import builtin_scenarios, transform_from_xyz_rpy
+from nfvs_drake.core.time_scaling import SpeedLimits
 
 
 def _ports(system):
@@ -23,7 +24,7 @@ def test_controller_sees_only_pixels_and_the_plan():
     assert ins == ["features", "upsilon_d", "upsilon_d_dot"]
     for name in ["camera_twist", "e_v", "e_omega", "upsilon", "alpha1", "gamma", "z1_hat"]:
         assert name in outs
-    loop = build_free_flying_loop(s, log=False)
+    loop = build_loop(s, log=False)
     # the controller's features input is wired to the camera's pixel output, nothing else
     assert loop.controller.num_continuous_states() == 1
 
@@ -79,7 +80,7 @@ def test_time_scaling_bounds_the_twist_and_keeps_the_image_path():
 
 
 def test_diagram_has_no_algebraic_loop_and_named_handles():
-    loop = build_free_flying_loop(builtin_scenarios()["task2"])
+    loop = build_loop(builtin_scenarios()["task2"])
     ctx = loop.diagram.CreateDefaultContext()
     loop.diagram.ForcedPublish(ctx)  # evaluating everything would throw on an algebraic loop
     assert {"features", "camera_twist", "phi", "z1_hat", "gamma"} <= set(loop.loggers)
@@ -98,12 +99,8 @@ def _initial_n_star(s, features):
 
 
 def test_planner_keeps_a_consistent_prior_normal_and_replaces_a_contradicted_one():
-    import copy
-
-    from nfvs_drake.scenario import _transform
-
     s = copy.deepcopy(builtin_scenarios()["task4"])
-    s.target.pose = _transform([0.0, 0.0, 0.0], [20.0, 0.0, 0.0])  # plane tilted 20°: n* ≠ (0, 0, 1)
+    s.target.pose = transform_from_xyz_rpy([0.0, 0.0, 0.0], [20.0, 0.0, 0.0])  # plane tilted 20°: n* ≠ (0, 0, 1)
     truth = s.n_star_true()
     p0 = s.initial_features()
     # A wrong prior: the first image contradicts it, the decomposed normal is used.

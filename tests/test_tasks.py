@@ -5,8 +5,8 @@ import copy
 import numpy as np
 import pytest
 
-from nfvs_drake.scenario import builtin_scenarios
-from nfvs_drake.simulation import run
+from nfvs_drake.scenarios import builtin_scenarios
+from nfvs_drake.runs import run
 
 
 @pytest.fixture(scope="module")
@@ -29,7 +29,7 @@ def test_task_converges_as_required(results, name):
 
 @pytest.mark.parametrize("name", ["task1", "task2", "task3", "task4"])
 def test_lyapunov_functions_non_increasing_along_the_run(results, name):
-    from nfvs_drake.tracking_law import lyapunov_v2
+    from nfvs_drake.core.tracking_law import lyapunov_v2
 
     r = results[name]
     s = r.scenario

@@ -3,8 +3,10 @@
 import numpy as np
 from conftest import PlanarTarget, random_rotation
 
-from nfvs_drake.rotations import axis_angle_from_rotation, rotation_from_axis_angle, skew
-from nfvs_drake.tracking_law import TrackingGains, lyapunov_v2, measured_pose, tracking_law
+from nfvs_drake.core.camera_model import a_e
+from nfvs_drake.core.homography import HomographyEstimator
+from nfvs_drake.core.rotations import axis_angle_from_rotation, rotation_from_axis_angle, skew
+from nfvs_drake.core.tracking_law import TrackingGains, lyapunov_v2, measured_pose, tracking_law
 
 
 def _step(R, x_f, v, w, h):
@@ -32,25 +34,24 @@ def test_closed_loop_error_dynamics_and_v2_derivative(A):
         R = random_rotation(rng, 0.3)
         x_f = rng.normal(size=3) * 0.04
         _, p = tgt.view(R, x_f)
-        upsilon, _ = measured_pose(p, tgt.goal_pixels, A, tgt.n_star)
+        upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
         y_d = upsilon + rng.normal(size=6) * np.array([5, 5, 0.02, 0.02, 0.02, 0.02])
         y_d_dot = rng.normal(size=6) * np.array([20, 20, 0.1, 0.1, 0.1, 0.1])
         z1_hat = z1_star * rng.uniform(0.5, 1.5)
-        out = tracking_law(p, tgt.goal_pixels, A, tgt.n_star, y_d, y_d_dot, z1_hat, gains)
+        est = HomographyEstimator(tgt.goal_pixels, A, tgt.n_star)
+        out = tracking_law(est, p, y_d, y_d_dot, z1_hat, gains)
 
         h = 1e-5
         e = {}
         for sgn in (+1, -1):
             Rh, xh = _step(R, x_f, out.v_c, out.omega_c, sgn * h)
             _, ph = tgt.view(Rh, xh)
-            res = tracking_law(ph, tgt.goal_pixels, A, tgt.n_star, y_d + sgn * h * y_d_dot, y_d_dot,
-                               z1_hat + sgn * h * out.z1_hat_dot, gains)
+            res = tracking_law(est, ph, y_d + sgn * h * y_d_dot, y_d_dot, z1_hat + sgn * h * out.z1_hat_dot, gains)
             e[sgn] = res
         ew_dot = (e[1].e_omega - e[-1].e_omega) / (2 * h)
         ev_dot = (e[1].e_v - e[-1].e_v) / (2 * h)
         np.testing.assert_allclose(ew_dot, -np.array(gains.K_omega) * out.e_omega, atol=1e-6)
         m1 = np.linalg.solve(A, [p[0, 0], p[0, 1], 1.0])
-        from nfvs_drake.camera_model import a_e
         Phi = a_e(A, *p[0]) @ skew(m1) @ out.omega_c - y_d_dot[:3]
         np.testing.assert_allclose(z1_star * ev_dot, -np.array(gains.K_v) * out.e_v + Phi * (z1_star - z1_hat),
                                    rtol=1e-5, atol=1e-5)
@@ -65,8 +66,9 @@ def test_zero_error_and_zero_feedforward_gives_zero_twist(A):
     tgt = PlanarTarget(rng, A)
     R = rotation_from_axis_angle([0.1, -0.2, 0.05])
     _, p = tgt.view(R, np.array([0.02, 0.01, 0.05]))
-    upsilon, _ = measured_pose(p, tgt.goal_pixels, A, tgt.n_star)
-    out = tracking_law(p, tgt.goal_pixels, A, tgt.n_star, upsilon, np.zeros(6), 0.3, TrackingGains())
+    upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
+    out = tracking_law(HomographyEstimator(tgt.goal_pixels, A, tgt.n_star), p, upsilon, np.zeros(6), 0.3,
+                       TrackingGains())
     np.testing.assert_allclose(out.v_c, 0, atol=1e-12)
     np.testing.assert_allclose(out.omega_c, 0, atol=1e-12)
     np.testing.assert_allclose(out.upsilon[3:], axis_angle_from_rotation(R), atol=1e-9)

@@ -2,91 +2,14 @@
 #
 # Task 1, optical-axis rotation: a pure rotation of 90 deg about the optical axis (camera z). Paper gains of section 5.1.
 #
-# Frames: see nfvs_drake/scenario.py. Units: m, deg, px, s.
+# Only the fields that differ from the schema's defaults are listed (nfvs_drake/scenarios/schema.py documents every field). Frames: see nfvs_drake/scenarios/schema.py. Units: m, deg, px, s.
 name: task1
 description: 'Task 1, optical-axis rotation: a pure rotation of 90 deg about the optical
   axis (camera z). Paper gains of section 5.1.'
-camera:
-  width: 512
-  height: 512
-  focal_length_mm: 12.5
-  ku_px_per_mm: 101.4
-  kv_px_per_mm: 101.4
-  u0_px: 257.0
-  v0_px: 253.0
-  phi_deg: 90.0
-  kind: ideal
-  frame_rate_hz: 30.0
-  features_lost_hold_s: 0.5
-image_bounds:
-  u_min: 0.0
-  u_max: 512.0
-  v_min: 0.0
-  v_max: 512.0
-target:
-  points:
-  - [-0.04, -0.04, 0.0]
-  - [0.042, -0.036, 0.0]
-  - [0.045, 0.04, 0.0]
-  - [-0.036, 0.044, 0.0]
-  pose:
-    translation: [0.0, 0.0, 0.0]
-    rotation: {}
-  marker_radius_m: 0.008
 goal_camera_pose:
   translation: [0.0, 0.0, 0.4]
   rotation: !Rpy
     deg: [180.0, 0.0, 0.0]
 initial_camera_in_goal:
-  translation: [0.0, 0.0, 0.0]
   rotation: !Rpy
     deg: [0.0, 0.0, 90.0]
-gains:
-  k1: 400000.0
-  K: [10.0, 10.0, 10.0, 18.0, 13.0, 15.0, 10.0, 10.0]
-  kappa: 8.0
-  K_v: [1.0, 1.0, 1.0]
-  K_omega: [0.3, 0.3, 0.3]
-  k2: 0.04
-z1_hat_initial_m: 0.3
-n_star_prior: [0.0, 0.0, 1.0]
-duration_s: 10.0
-simulator:
-  integration_scheme: runge_kutta3
-  max_step_size: 0.05
-  accuracy: 0.0001
-  use_error_control: true
-  start_time: 0.0
-  target_realtime_rate: 0.0
-  publish_every_time_step: false
-log_period_s: 0.0
-convergence_threshold_px: 1.0
-planner_phi_hold: 1.0e-14
-speed_limits:
-  planner_v_max_mps: 0.0
-  planner_omega_max_radps: 0.0
-  z1_star_max_m: 1.0
-  twist_v_max_mps: 0.0
-  twist_omega_max_radps: 0.0
-robot:
-  kind: free_flying
-  model_url: package://nfvs_drake_models/iiwa14/iiwa14.sdf
-  packages: {}
-  camera_mount:
-    translation: [0.0, 0.0, 0.06]
-    rotation: !Rpy
-      deg: [0.0, 0.0, 180.0]
-  control_period_s: 0.005
-  kp: 400.0
-  kd: 40.0
-  joint_velocity_fraction: 1.0
-  joint_limit_margin_rad: 0.05
-  posture_gain: 1.0
-  ik_seed_deg: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0]
-controller: nf
-baseline:
-  gain: 1.0
-  depth_estimate_m: 0.4
-  ibvs_interaction: current
-  ibvs_depth: estimated
-divergence_depth_factor: 20.0

@@ -8,7 +8,7 @@ from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
-from ..camera_model import check_intrinsics, project_points_or_nan
+from ..core.camera_model import check_intrinsics, project_points_or_nan
 from .camera_kinematics import CameraKinematics
 
 

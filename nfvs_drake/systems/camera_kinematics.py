@@ -7,7 +7,7 @@ from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..camera_model import check_intrinsics, project_points_or_nan
+from ..core.camera_model import check_intrinsics, project_points_or_nan
 
 
 def _quat_multiply(a, b):
@@ -60,9 +60,6 @@ class CameraKinematics(LeafSystem):
         x = np.asarray(x, dtype=float)
         q = x[:4] / np.linalg.norm(x[:4])
         return RigidTransform(RotationMatrix(Quaternion(q)), x[4:7])
-
-    def set_pose(self, context, X_WC: RigidTransform):
-        context.SetContinuousState(self.pose_to_vector(X_WC))
 
     def _state(self, context):
         x = context.get_continuous_state_vector().CopyToVector()

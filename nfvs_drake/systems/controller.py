@@ -5,20 +5,11 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..camera_model import check_intrinsics
-from ..homography import HomographyEstimator
-from ..tracking_law import TrackingGains, tracking_law
+from ..core.camera_model import check_intrinsics
+from ..core.homography import HomographyEstimator
+from ..core.time_scaling import saturate_twist
+from ..core.tracking_law import TrackingGains, tracking_law
 from .cached_value import declare_object_cache
-
-
-def saturate_twist(v_c, omega_c, v_max: float | None, omega_max: float | None):
-    """Scale the whole twist by one factor so ‖v‖ ≤ v_max and ‖ω‖ ≤ ω_max (direction kept)."""
-    s = 1.0
-    if v_max is not None and np.linalg.norm(v_c) > v_max:
-        s = min(s, v_max / np.linalg.norm(v_c))
-    if omega_max is not None and np.linalg.norm(omega_c) > omega_max:
-        s = min(s, omega_max / np.linalg.norm(omega_c))
-    return s * np.asarray(v_c), s * np.asarray(omega_c), s
 
 
 class AdaptiveHomographyController(LeafSystem):
@@ -76,8 +67,8 @@ class AdaptiveHomographyController(LeafSystem):
 
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
-        law = tracking_law(self._features.Eval(context), self.goal_features, self.A, self.n_star_prior,
-                           self._yd.Eval(context), self._yd_dot.Eval(context), z1_hat, self.gains, self._estimator)
+        law = tracking_law(self._estimator, self._features.Eval(context), self._yd.Eval(context),
+                           self._yd_dot.Eval(context), z1_hat, self.gains)
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 

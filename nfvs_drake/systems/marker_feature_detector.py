@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -9,11 +10,35 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
-from ..marker_detection import MarkerDetector
+from ..vision.marker_detection import MarkerDetector
+from .context_log import context_log, declare_context_log
+
+
+@dataclasses.dataclass
+class MarkerLossEvent:
+    """A frame in which at least one marker was not valid."""
+
+    time_s: float
+    missing_markers: list[int]  # 0-based marker indices
+    reasons: list[str]  # per marker, '' where valid
+
+
+@dataclasses.dataclass
+class DetectorLog:
+    """What a :class:`MarkerFeatureDetector` recorded in one Context (see
+    :meth:`MarkerFeatureDetector.FindLog`): the frames with a missing marker, the wall time
+    spent rendering and detecting, and — when ``record_every`` > 0 — every n-th frame as
+    (t s, H×W×3 uint8 RGB, features (8, px, NaN where invalid), valid)."""
+
+    loss_events: list[MarkerLossEvent] = dataclasses.field(default_factory=list)
+    render_s: float = 0.0
+    detect_s: float = 0.0
+    frames_timed: int = 0
+    recorded_frames: list[tuple[float, np.ndarray, np.ndarray, bool]] = dataclasses.field(default_factory=list)
 
 
 class MarkerFeatureDetector(LeafSystem):
-    """Detects the 4 coloured markers (:class:`~nfvs_drake.marker_detection.MarkerDetector`)
+    """Detects the 4 coloured markers (:class:`~nfvs_drake.vision.marker_detection.MarkerDetector`)
     once per camera frame and holds the result until the next frame (zero-order hold).
 
     A periodic discrete update at ``frame_rate_hz`` reads the colour image, so the renderer
@@ -27,11 +52,10 @@ class MarkerFeatureDetector(LeafSystem):
       never NaN, never a partial detection), ``valid`` (1: 1 when the latest frame had all
       four markers, else 0), ``marker_valid`` (4), ``marker_pixel_counts`` (4, px),
       ``frame_time`` (1, s: time of the latest frame).
-    State: discrete [features (8), valid, marker_valid (4), counts (4), frame time,
-    frames processed] (19).
-
-    ``record_every`` > 0 keeps every n-th frame (image, features, validity) in
-    ``recorded_frames`` for videos — a Python-side recording like a logger, not state.
+    State: discrete groups ``features`` (8), ``valid`` (1), ``marker_valid`` (4),
+    ``marker_pixel_counts`` (4), ``frame_time`` (1), ``frames`` (1: frames processed).
+    Per-context log (:meth:`FindLog`, a :class:`DetectorLog`): marker-loss events with
+    their reasons, render/detect wall times, and every ``record_every``-th frame (0 = none).
     """
 
     def __init__(self, detector: MarkerDetector, frame_rate_hz: float, initial_features, *, record_every: int = 0):
@@ -41,103 +65,62 @@ class MarkerFeatureDetector(LeafSystem):
         self.detector = detector
         self.period = 1.0 / float(frame_rate_hz)
         self.record_every = int(record_every)
-        self.recorded_frames: list[tuple[float, np.ndarray, np.ndarray, bool]] = []
-        self.events: list[dict] = []
-        # Wall time spent rendering (RgbdSensor evaluation) and detecting, and frame count.
-        self.timing = {"render_s": 0.0, "detect_s": 0.0, "frames": 0}
         self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
-        x0 = np.concatenate([np.asarray(initial_features, dtype=float).reshape(8), [0.0], np.zeros(4), np.zeros(4),
-                             [0.0, 0.0]])
-        self._state = self.DeclareDiscreteState(BasicVector(x0))
+        initial = {"features": np.asarray(initial_features, dtype=float).reshape(8), "valid": [0.0],
+                   "marker_valid": np.zeros(4), "marker_pixel_counts": np.zeros(4), "frame_time": [0.0],
+                   "frames": [0.0]}
+        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float)))
+                        for name, v in initial.items()}
+        self._log = declare_context_log(self, "detector log", DetectorLog)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         deps = {self.xd_ticket(), self._image.ticket()}
-        for name, sl in [("features", slice(0, 8)), ("valid", slice(8, 9)), ("marker_valid", slice(9, 13)),
-                         ("marker_pixel_counts", slice(13, 17)), ("frame_time", slice(17, 18))]:
-            self.DeclareVectorOutputPort(name, sl.stop - sl.start, self._make_output(sl), prerequisites_of_calc=deps)
+        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time"):
+            self.DeclareVectorOutputPort(name, len(initial[name]), self._make_output(name), prerequisites_of_calc=deps)
 
-    def _make_output(self, sl):
+    def FindLog(self, context) -> DetectorLog:
+        """The detector's log in ``context`` (its own or the root Context)."""
+        return context_log(self._log, self.GetMyContextFromRoot(context))
+
+    def state(self, context) -> dict[str, np.ndarray]:
+        """The discrete state by group name (copies)."""
+        return {name: context.get_discrete_state(i).value().copy() for name, i in self._groups.items()}
+
+    def _make_output(self, name):
         def calc(context, output):
-            x = context.get_discrete_state(self._state).value()
-            if x[18] == 0:  # no frame processed yet: detect in the current image
+            x = self.state(context)
+            if x["frames"][0] == 0:  # no frame processed yet: detect in the current image
                 x = self._detect(context, x, context.get_time(), record=False)
-            output.SetFromVector(x[sl])
+            output.SetFromVector(x[name])
         return calc
 
-    def _detect(self, context, x, t, record=True):
+    def _detect(self, context, x: dict, t: float, record: bool = True) -> dict:
         t0 = time.perf_counter()
         rgb = self._image.Eval(context).data  # renders the frame
         t1 = time.perf_counter()
         det = self.detector.detect(rgb)
-        self.timing["render_s"] += t1 - t0
-        self.timing["detect_s"] += time.perf_counter() - t1
-        self.timing["frames"] += 1
-        x = x.copy()
+        log = context_log(self._log, context)
+        log.render_s += t1 - t0
+        log.detect_s += time.perf_counter() - t1
+        log.frames_timed += 1
+        x = dict(x)
         if det.valid:
-            x[:8] = det.features
-        x[8] = 1.0 if det.valid else 0.0
-        x[9:13] = det.marker_valid
-        x[13:17] = det.pixel_counts
-        x[17] = t
-        x[18] = x[18] + 1
-        if not det.valid and (not self.events or self.events[-1]["time_s"] != t):
-            self.events.append({"time_s": t, "missing_markers": np.flatnonzero(~det.marker_valid).tolist(),
-                                "reasons": [r for r in det.reasons]})
-        if record:
-            if self.record_every > 0 and (int(x[18]) - 1) % self.record_every == 0:
-                self.recorded_frames.append((t, np.array(rgb[:, :, :3], copy=True), det.features.copy(), det.valid))
+            x["features"] = det.features
+        x["valid"] = [1.0 if det.valid else 0.0]
+        x["marker_valid"] = det.marker_valid
+        x["marker_pixel_counts"] = det.pixel_counts
+        x["frame_time"] = [t]
+        x["frames"] = [x["frames"][0] + 1]
+        if not det.valid and (not log.loss_events or log.loss_events[-1].time_s != t):
+            log.loss_events.append(MarkerLossEvent(time_s=t, missing_markers=np.flatnonzero(~det.marker_valid).tolist(),
+                                                   reasons=list(det.reasons)))
+        if record and self.record_every > 0 and (int(x["frames"][0]) - 1) % self.record_every == 0:
+            log.recorded_frames.append((t, np.array(rgb[:, :, :3], copy=True), det.features.copy(), det.valid))
         return x
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).value()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(self._detect(context, x, context.get_time()))
+        x = self._detect(context, self.state(context), context.get_time())
+        for name, index in self._groups.items():
+            discrete_state.get_mutable_vector(index).SetFromVector(x[name])
 
 
-class FrameSampleHold(LeafSystem):
-    """Samples a vector signal at the camera's frame times and holds it (zero-order hold
-    synchronised with :class:`MarkerFeatureDetector`; same period, offset 0).
-
-    Used for the planner's Υ_d: the controller then compares the features of frame k with
-    the desired pose at the same instant t_k, instead of with Υ_d(t), which is up to one
-    frame ahead — a spurious error of Υ̇_d (t − t_k) that the ideal camera does not have.
-    Before the first sample the output passes the input through (initialisation events).
-
-    Ports: input ``u`` (n); output ``y`` (n). State: discrete [u(t_k) (n), samples (1)].
-    """
-
-    def __init__(self, size: int, frame_rate_hz: float):
-        super().__init__()
-        self.n = int(size)
-        self._u = self.DeclareVectorInputPort("u", self.n)
-        self._state = self.DeclareDiscreteState(BasicVector(np.zeros(self.n + 1)))
-        self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._update)
-        self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(),
-                                                                                     self._u.ticket()})
-
-    def _calc(self, context, output):
-        x = context.get_discrete_state(self._state).value()
-        output.SetFromVector(self._u.Eval(context) if x[-1] == 0 else x[:-1])
-
-    def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._state).value()
-        discrete_state.get_mutable_vector(self._state).SetFromVector(np.r_[self._u.Eval(context), x[-1] + 1])
-
-
-class TwistHold(LeafSystem):
-    """Passes the commanded camera twist through while the features are valid and commands
-    zero twist (the arm holds its pose) when they are not.
-
-    Ports: inputs ``camera_twist`` (6), ``valid`` (1); output ``camera_twist`` (6).
-    """
-
-    def __init__(self):
-        super().__init__()
-        self._twist = self.DeclareVectorInputPort("camera_twist", 6)
-        self._valid = self.DeclareVectorInputPort("valid", 1)
-        self.DeclareVectorOutputPort("camera_twist", 6, self._calc)
-
-    def _calc(self, context, output):
-        ok = self._valid.Eval(context)[0] > 0.5
-        output.SetFromVector(self._twist.Eval(context) if ok else np.zeros(6))
-
-
-__all__ = ["FrameSampleHold", "MarkerFeatureDetector", "TwistHold"]
+__all__ = ["DetectorLog", "MarkerFeatureDetector", "MarkerLossEvent"]

@@ -7,11 +7,12 @@ import dataclasses
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..camera_model import check_intrinsics
-from ..navigation_function import NavigationFunction
-from ..pose_image_map import PoseImageMap
-from ..time_scaling import SpeedLimits, desired_camera_twist, time_scaling_factor
-from ..tracking_law import measured_pose
+from ..core.camera_model import check_intrinsics
+from ..core.homography import HomographyEstimator
+from ..core.navigation_function import NavigationFunction
+from ..core.pose_image_map import PoseImageMap
+from ..core.time_scaling import SpeedLimits, desired_camera_twist, time_scaling_factor
+from ..core.tracking_law import measured_pose
 from .cached_value import declare_object_cache
 
 
@@ -112,7 +113,7 @@ class NavigationFunctionPlanner(LeafSystem):
     def _initialize(self, context, state):
         features = self._features_in.Eval(context)
         prior = self.n_star_prior / np.linalg.norm(self.n_star_prior)
-        upsilon, est = measured_pose(features, self.goal_features, self.A, prior)
+        upsilon, est = measured_pose(features, HomographyEstimator(self.goal_features.reshape(4, 2), self.A, prior))
         n_star = est.n_star
         try:
             residual = float(np.max(np.abs(self.pose_image_map(prior).features(upsilon) - features)))

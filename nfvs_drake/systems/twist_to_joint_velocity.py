@@ -6,8 +6,8 @@ import numpy as np
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from ..joint_velocity import joint_velocity_bounds, solve_joint_velocity
-from ..robot_model import JointLimits
+from ..robot.iiwa_model import JointLimits
+from ..robot.joint_velocity import joint_velocity_bounds, solve_joint_velocity
 
 
 class CameraTwistToJointVelocity(LeafSystem):
@@ -38,8 +38,10 @@ class CameraTwistToJointVelocity(LeafSystem):
       share of the twist realised), ``requested_joint_speed_fraction`` (1: max_i
       |q̇_i|/limit_i of the unlimited damped-least-squares solution — above 1 means the
       limits did work).
-    State: discrete [q_k (7), q̇_{k−1} (7), q̇_k (7), t_k, s, requested fraction] (24),
-    updated every ``period_s``.
+    State: discrete groups ``q_k`` (7, rad: the commanded posture at the last sample),
+    ``qdot_previous`` (7, rad/s: q̇_{k−1}), ``qdot_k`` (7, rad/s), ``sample_time`` (1, s: t_k),
+    ``task_scale`` (1) and ``requested_joint_speed_fraction`` (1), all updated every
+    ``period_s``; :meth:`state` returns them by name.
     """
 
     def __init__(self, control_plant, camera_frame, limits: JointLimits, q_initial, *, period_s: float = 0.005,
@@ -62,23 +64,29 @@ class CameraTwistToJointVelocity(LeafSystem):
         if np.any(q0 < limits.lower_rad) or np.any(q0 > limits.upper_rad):
             raise ValueError("the initial joint configuration is outside the joint limits")
         self._twist = self.DeclareVectorInputPort("camera_twist", 6)
-        self._state = self.DeclareDiscreteState(BasicVector(np.concatenate([q0, np.zeros(14), [0.0, 1.0, 0.0]])))
+        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
+                        for name, value in [("q_k", q0), ("qdot_previous", np.zeros(7)), ("qdot_k", np.zeros(7)),
+                                            ("sample_time", [0.0]), ("task_scale", [1.0]),
+                                            ("requested_joint_speed_fraction", [0.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         deps = {self.xd_ticket(), self.time_ticket()}
         xd = {self.xd_ticket()}
         self.DeclareVectorOutputPort("desired_state", 14, self._calc_desired_state, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("desired_acceleration", 7,
-                                     lambda c, o: o.SetFromVector((self._x(c)[14:21] - self._x(c)[7:14]) / self.period),
-                                     prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("joint_velocity_command", 7, lambda c, o: o.SetFromVector(self._x(c)[14:21]),
-                                     prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("task_scale", 1, lambda c, o: o.SetFromVector(self._x(c)[22:23]),
-                                     prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("requested_joint_speed_fraction", 1, lambda c, o: o.SetFromVector(self._x(c)[23:24]),
-                                     prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort(
+            "desired_acceleration", 7,
+            lambda c, o: o.SetFromVector((self._group(c, "qdot_k") - self._group(c, "qdot_previous")) / self.period),
+            prerequisites_of_calc=xd)
+        for name, group, size in [("joint_velocity_command", "qdot_k", 7), ("task_scale", "task_scale", 1),
+                                  ("requested_joint_speed_fraction", "requested_joint_speed_fraction", 1)]:
+            self.DeclareVectorOutputPort(name, size, lambda c, o, g=group: o.SetFromVector(self._group(c, g)),
+                                         prerequisites_of_calc=xd)
 
-    def _x(self, context):
-        return context.get_discrete_state(self._state).value()
+    def _group(self, context, name) -> np.ndarray:
+        return context.get_discrete_state(self._groups[name]).value()
+
+    def state(self, context) -> dict[str, np.ndarray]:
+        """The discrete state by group name (copies)."""
+        return {name: self._group(context, name).copy() for name in self._groups}
 
     def camera_jacobian(self, q) -> np.ndarray:
         """J (6×7) with rows [v; ω] of the camera frame in C (paper order)."""
@@ -87,20 +95,19 @@ class CameraTwistToJointVelocity(LeafSystem):
                                                    np.zeros(3), self.plant.world_frame(), self.frame)
         return np.vstack([J[3:], J[:3]])
 
-    def _reference(self, x, t):
-        """(q_d, q̇_d) at time t from the state x (first-order hold)."""
-        tau = t - x[21]
-        a = (x[14:21] - x[7:14]) / self.period
-        return x[:7] + tau * x[7:14] + 0.5 * tau * tau * a, x[7:14] + tau * a
+    def _reference(self, x: dict, t):
+        """(q_d, q̇_d) at time t from the state groups ``x`` (first-order hold)."""
+        tau = t - x["sample_time"][0]
+        a = (x["qdot_k"] - x["qdot_previous"]) / self.period
+        return x["q_k"] + tau * x["qdot_previous"] + 0.5 * tau * tau * a, x["qdot_previous"] + tau * a
 
     def _calc_desired_state(self, context, output):
-        q, qd = self._reference(self._x(context), context.get_time())
+        q, qd = self._reference(self.state(context), context.get_time())
         output.SetFromVector(np.concatenate([q, qd]))
 
     def _update(self, context, discrete_state):
-        x = self._x(context)
         t = context.get_time()
-        q, qd_prev = self._reference(x, t)
+        q, qd_prev = self._reference(self.state(context), t)
         V = self._twist.Eval(context)
         lo, hi = joint_velocity_bounds(q, self.limits.lower_rad, self.limits.upper_rad, self.v_max, self.margin,
                                        self.tau)
@@ -109,8 +116,9 @@ class CameraTwistToJointVelocity(LeafSystem):
         null = self.posture_gain * (self.q_nominal - q) if self.q_nominal is not None and moving else None
         sol = solve_joint_velocity(self.camera_jacobian(q), V, lo, hi, qdot_null=null)
         requested = float(np.max(np.abs(sol.requested) / self.limits.velocity_radps))
-        discrete_state.get_mutable_vector(self._state).SetFromVector(
-            np.concatenate([q, qd_prev, sol.qdot, [t, sol.task_scale, requested]]))
+        for name, value in [("q_k", q), ("qdot_previous", qd_prev), ("qdot_k", sol.qdot), ("sample_time", [t]),
+                            ("task_scale", [sol.task_scale]), ("requested_joint_speed_fraction", [requested])]:
+            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
 
 
 __all__ = ["CameraTwistToJointVelocity"]

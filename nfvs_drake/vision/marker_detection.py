@@ -7,7 +7,7 @@ Pipeline for one 8-bit RGB frame (H×W×3):
    The white board and the light background are unsaturated and never match.
 2. Fine pass, per marker, on the full-resolution window around its coarse pixels (padded
    by 2 strides): the same classification gives a binary mask whose pixel-index mean, plus
-   ``pixel_center_offset_px`` (0.5 for RenderEngineVtk, see :mod:`nfvs_drake.rendering`),
+   ``pixel_center_offset_px`` (0.5 for RenderEngineVtk, see :mod:`nfvs_drake.vision.rendering`),
    is the centroid in the paper's continuous pixel coordinates, comparable with
    p = A m̄/z (eq. 8).
 3. Validity per marker: at least ``min_pixels`` pixels; the blob does not touch the image

@@ -1,4 +1,7 @@
-"""Export the block diagrams of the built diagrams as Graphviz (.dot, and .svg with `dot`)."""
+"""Export the block diagrams of the built loops as Graphviz (.dot, and .svg with `dot`).
+
+Each loop is drawn two levels deep: the station and the servo controller as clusters with
+their systems inside, so the port names that join them are visible."""
 
 from __future__ import annotations
 
@@ -7,13 +10,14 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from .free_flying_diagram import build_free_flying_loop
-from .scenario import builtin_scenarios
+from ..builders import build_loop
+from ..kinds import CameraKind
+from ..scenarios import builtin_scenarios
 
 _ID_PATTERN = re.compile(r"(\bs|clusters|cluster|digraph _)(\d+)")
 
 
-def normalized_graphviz(diagram, max_depth: int = 1) -> str:
+def normalized_graphviz(diagram, max_depth: int = 2) -> str:
     """``diagram.GetGraphvizString`` with its process-dependent system ids renumbered in
     order of appearance, so the export is reproducible (and can be checked for staleness)."""
     text = diagram.GetGraphvizString(max_depth=max_depth)
@@ -39,15 +43,13 @@ def normalized_graphviz(diagram, max_depth: int = 1) -> str:
 def diagram_builders() -> dict:
     """name → function returning a freshly built Diagram (without loggers)."""
     scenarios = builtin_scenarios()
-    from .iiwa_diagram import build_iiwa_loop
-
-    return {"free_flying": lambda: build_free_flying_loop(scenarios["task1"], log=False).diagram,
-            "iiwa": lambda: build_iiwa_loop(scenarios["iiwa_task1"], log=False).diagram,
-            "iiwa_rendered": lambda: build_iiwa_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram}
+    return {"free_flying": lambda: build_loop(scenarios["task1"], log=False).diagram,
+            "iiwa": lambda: build_loop(scenarios["iiwa_task1"], log=False).diagram,
+            "iiwa_rendered": lambda: build_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram}
 
 
 def _rendered(s):
-    s.camera.kind = "rendered"
+    s.camera.kind = CameraKind.RENDERED.value
     return s
 
 

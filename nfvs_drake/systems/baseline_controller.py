@@ -14,19 +14,19 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
-from ..baseline_laws import hbvs_twist, ibvs_twist, pbvs_twist
-from ..camera_model import check_intrinsics, normalized_coordinates
-from ..homography import HomographyEstimator
-from ..pose_image_map import PoseImageMap
-from ..rotations import axis_angle_from_rotation
+from ..core.baseline_laws import hybrid_twist, ibvs_twist, pbvs_twist
+from ..core.camera_model import check_intrinsics, normalized_coordinates
+from ..core.homography import HomographyEstimator
+from ..core.pose_image_map import PoseImageMap
+from ..core.rotations import axis_angle_from_rotation
+from ..core.time_scaling import saturate_twist
+from ..kinds import ControllerKind, IbvsDepth, IbvsInteraction, parse_kind
 from .cached_value import declare_object_cache
-from .controller import saturate_twist
-
-KINDS = ("ibvs", "pbvs", "hbvs")
 
 
 class BaselineController(LeafSystem):
-    """IBVS, PBVS or 2.5D (``kind``) camera-twist regulation from pixels.
+    """IBVS, PBVS or 2.5D (``kind``: a :class:`~nfvs_drake.kinds.ControllerKind` other than
+    ``nf``, or its spelling) camera-twist regulation from pixels.
 
     ``gain`` λ (1/s); ``depth_m``: estimate of the goal depth z1* of point 1 (m), from which
     the goal depths of all points follow with the prior plane normal; ``interaction``
@@ -36,15 +36,15 @@ class BaselineController(LeafSystem):
     ``omega_max_radps`` saturate the twist as a whole vector.
     """
 
-    def __init__(self, kind: str, A, goal_features, n_star_prior, *, gain: float = 1.0, depth_m: float = 0.4,
-                 interaction: str = "current", depth: str = "estimated", v_max_mps=None, omega_max_radps=None):
+    def __init__(self, kind, A, goal_features, n_star_prior, *, gain: float = 1.0, depth_m: float = 0.4,
+                 interaction=IbvsInteraction.CURRENT, depth=IbvsDepth.ESTIMATED, v_max_mps=None,
+                 omega_max_radps=None):
         super().__init__()
-        if kind not in KINDS:
-            raise ValueError(f"baseline controller kind must be one of {KINDS}, got '{kind}'")
-        if interaction not in ("current", "desired", "mean"):
-            raise ValueError(f"IBVS interaction must be 'current', 'desired' or 'mean', got '{interaction}'")
-        if depth not in ("goal", "estimated", "true"):
-            raise ValueError(f"IBVS depth must be 'goal', 'estimated' or 'true', got '{depth}'")
+        kind = parse_kind(ControllerKind, kind, "baseline controller kind")
+        if kind == ControllerKind.NF:
+            raise ValueError("BaselineController: kind 'nf' is the paper's controller (AdaptiveHomographyController)")
+        interaction = parse_kind(IbvsInteraction, interaction, "IBVS interaction")
+        depth = parse_kind(IbvsDepth, depth, "IBVS depth")
         if not (gain > 0 and depth_m > 0):
             raise ValueError("baseline gain and depth estimate must be positive")
         self.kind, self.gain, self.depth_m = kind, float(gain), float(depth_m)
@@ -62,7 +62,8 @@ class BaselineController(LeafSystem):
         self._features = self.DeclareVectorInputPort("features", 8)
         self.DeclareVectorInputPort("upsilon_d", 6)
         self.DeclareVectorInputPort("upsilon_d_dot", 6)
-        self._depths = self.DeclareVectorInputPort("point_depths", 4) if (kind == "ibvs" and depth == "true") else None
+        self._depths = (self.DeclareVectorInputPort("point_depths", 4)
+                        if (kind == ControllerKind.IBVS and depth == IbvsDepth.TRUE) else None)
         deps = {self.all_input_ports_ticket()}
         self._law = declare_object_cache(self, "baseline law", self._compute, deps)
 
@@ -78,18 +79,18 @@ class BaselineController(LeafSystem):
         p = self._features.Eval(context).reshape(4, 2)
         est = self._estimator.estimate(p)
         m = normalized_coordinates(self.A, p)
-        if self.kind == "ibvs":
-            if self.depth == "true":
+        if self.kind == ControllerKind.IBVS:
+            if self.depth == IbvsDepth.TRUE:
                 Z = self._depths.Eval(context)
-            elif self.depth == "estimated":
+            elif self.depth == IbvsDepth.ESTIMATED:
                 Z = self.Z_star / est.alphas
             else:
                 Z = self.Z_star
-            twist = ibvs_twist(m[:, :2], self.m_star[:, :2], Z, self.Z_star, self.gain, self.interaction)
-        elif self.kind == "pbvs":
+            twist = ibvs_twist(m[:, :2], self.m_star[:, :2], Z, self.Z_star, self.gain, self.interaction.value)
+        elif self.kind == ControllerKind.PBVS:
             twist = pbvs_twist(est.R, est.t, self.d_star, self.gain)
         else:
-            twist = hbvs_twist(m[0], self.m_star[0], est.alphas[0], est.R, self.Z_star[0], self.gain)
+            twist = hybrid_twist(m[0], self.m_star[0], est.alphas[0], est.R, self.Z_star[0], self.gain)
         v, w, s = saturate_twist(twist[:3], twist[3:], self.v_max, self.omega_max)
         theta = axis_angle_from_rotation(est.R)
         upsilon = PoseImageMap.upsilon_from(p.reshape(8), est.alphas[0], theta)
@@ -98,26 +99,4 @@ class BaselineController(LeafSystem):
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m}
 
 
-
-
-class GoalReference(LeafSystem):
-    """Stands in for the planner when a baseline regulates straight to the goal: constant
-    outputs with the planner's port names — ``upsilon_d`` = Υ* (6), ``upsilon_d_dot`` = 0,
-    ``desired_features`` = goal image (8, px), ``navigation_function`` = 0,
-    ``time_scaling`` = 1, ``desired_camera_twist`` = 0 (6), ``n_star`` = prior (3). Its
-    ``features`` input (like the planner's) is not read."""
-
-    def __init__(self, goal_features, n_star_prior):
-        super().__init__()
-        g = np.asarray(goal_features, dtype=float).reshape(8)
-        self.DeclareVectorInputPort("features", 8)
-        values = {"upsilon_d": np.r_[g[:2], np.zeros(4)], "upsilon_d_dot": np.zeros(6), "desired_features": g,
-                  "navigation_function": np.zeros(1), "time_scaling": np.ones(1), "desired_camera_twist": np.zeros(6),
-                  "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior)}
-        self.speed_limits = None
-        for name, value in values.items():
-            self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),
-                                         prerequisites_of_calc={self.nothing_ticket()})
-
-
-__all__ = ["KINDS", "BaselineController", "GoalReference"]
+__all__ = ["BaselineController"]

@@ -10,8 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .scenario import Scenario  # noqa: E402
-from .tracking_law import lyapunov_v2  # noqa: E402
+from ..core.tracking_law import lyapunov_v2  # noqa: E402
+from ..scenarios import Scenario  # noqa: E402
 
 _COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
 
@@ -50,7 +50,7 @@ def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Pa
     """Write the figure set to ``out_dir``; returns the files written."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    bounds = s.image_bounds.to_bounds()
+    bounds = s.image_bounds
     goal = s.goal_features()
     t = logs["t"]
     files = []

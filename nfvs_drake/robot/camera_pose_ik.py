@@ -13,7 +13,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.inverse_kinematics import InverseKinematics
 from pydrake.solvers import Solve
 
-from .robot_model import JointLimits
+from .iiwa_model import JointLimits
 
 
 class UnreachablePoseError(ValueError):

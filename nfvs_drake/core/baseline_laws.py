@@ -66,7 +66,7 @@ def pbvs_twist(R, x_f_over_d, d_star_m: float, gain: float) -> np.ndarray:
     return np.concatenate([-gain * R_GC.T @ p_GC, -gain * theta_u])
 
 
-def hbvs_twist(m1, m1_star, alpha1: float, R, Z1_star_m: float, gain: float) -> np.ndarray:
+def hybrid_twist(m1, m1_star, alpha1: float, R, Z1_star_m: float, gain: float) -> np.ndarray:
     """2.5D visual servoing twist (Malis et al. 1999) for point 1 (normalised m1 = [x, y, 1])."""
     x, y = float(m1[0]), float(m1[1])
     xs, ys = float(m1_star[0]), float(m1_star[1])
@@ -83,4 +83,4 @@ def hbvs_twist(m1, m1_star, alpha1: float, R, Z1_star_m: float, gain: float) -> 
     return np.concatenate([v, w])
 
 
-__all__ = ["hbvs_twist", "ibvs_twist", "interaction_matrix", "pbvs_twist"]
+__all__ = ["hybrid_twist", "ibvs_twist", "interaction_matrix", "pbvs_twist"]

@@ -1,4 +1,5 @@
-"""Desired camera twist (eq. B.3) and the speed-limiting time scaling of the planner.
+"""Desired camera twist (eq. B.3), the speed-limiting time scaling of the planner and the
+whole-vector saturation of a commanded twist.
 
 The planner's raw eq. (28) ends with a fast phase whose camera speeds exceed any arm.
 A positive scalar factor s(Υ_d) on Υ̇_d re-parametrises time along the same image path
@@ -61,3 +62,13 @@ def time_scaling_factor(v_cd, omega_cd, limits: SpeedLimits | None) -> float:
     if nw > limits.omega_max_radps:
         s = min(s, limits.omega_max_radps / nw)
     return s
+
+
+def saturate_twist(v_c, omega_c, v_max: float | None, omega_max: float | None):
+    """Scale the whole twist by one factor so ‖v‖ ≤ v_max and ‖ω‖ ≤ ω_max (direction kept)."""
+    s = 1.0
+    if v_max is not None and np.linalg.norm(v_c) > v_max:
+        s = min(s, v_max / np.linalg.norm(v_c))
+    if omega_max is not None and np.linalg.norm(omega_c) > omega_max:
+        s = min(s, omega_max / np.linalg.norm(omega_c))
+    return s * np.asarray(v_c), s * np.asarray(omega_c), s

@@ -1,7 +1,8 @@
 """Adaptive homography-based tracking law of section 4 (eqs. 36–42) and V2 (eq. 47).
 
 All quantities come from pixels: the current features p̄ (px), the goal features p̄*,
-the intrinsics A, a prior n* for the decomposition, and the planner's Υ_d, Υ̇_d.
+the intrinsics A and a prior n* for the decomposition (held by a
+:class:`~nfvs_drake.core.homography.HomographyEstimator`), and the planner's Υ_d, Υ̇_d.
 Outputs: camera linear velocity v_c (m/s) and angular velocity ω_c (rad/s), both
 expressed in the current camera frame F, and the update ż1* (m/s) of the depth estimate.
 """
@@ -12,8 +13,8 @@ import dataclasses
 
 import numpy as np
 
-from .camera_model import a_e, a_e_inverse, check_intrinsics, normalized_coordinates
-from .homography import HomographyEstimate, HomographyEstimator, homography_from_pixels
+from .camera_model import a_e, a_e_inverse
+from .homography import HomographyEstimate, HomographyEstimator
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -46,40 +47,38 @@ class TrackingResult:
     homography: HomographyEstimate
 
 
-def measured_pose(features, goal_features, A, n_prior, estimator: HomographyEstimator | None = None
-                  ) -> tuple[np.ndarray, HomographyEstimate]:
-    """Υ = [u_1, v_1, −ln α_1, Θᵀ]ᵀ (eqs. 11–13) from pixels, via the homography.
-
-    ``estimator`` (optional) is a prepared :class:`HomographyEstimator` for the same goal
-    image, A and prior; it gives the same result faster."""
-    if estimator is None:
-        est = homography_from_pixels(features, goal_features, A, n_prior)
-    else:
-        est = estimator.estimate(features)
+def measured_pose(features, estimator: HomographyEstimator) -> tuple[np.ndarray, HomographyEstimate]:
+    """Υ = [u_1, v_1, −ln α_1, Θᵀ]ᵀ (eqs. 11–13) from pixels, via the homography that
+    ``estimator`` (prepared for the goal image, A and the prior n*) estimates."""
+    est = estimator.estimate(features)
     theta = axis_angle_from_rotation(est.R)
     return PoseImageMap.upsilon_from(features, est.alphas[0], theta), est
 
 
-def tracking_law(features, goal_features, A, n_prior, upsilon_d, upsilon_d_dot, z1_hat: float,
-                 gains: TrackingGains, estimator: HomographyEstimator | None = None) -> TrackingResult:
-    """Evaluate ω_c (40), v_c (41) and ż1* (42).
+def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_dot, z1_hat: float,
+                 gains: TrackingGains) -> TrackingResult:
+    """Evaluate ω_c (40), v_c (41) and ż1* (42) for the current ``features`` (8, px).
+
+    ``estimator`` holds the goal image p̄*, the intrinsics A and the prior n* used to pick
+    the decomposition (footnote 2); Υ_d, Υ̇_d come from the planner, ẑ1* (m) is the
+    adaptive depth estimate.
 
     ω_c = L_ω⁻¹ (K_ω e_ω − Θ̇_d)
     v_c = (1/α_1) A_e1⁻¹ (K_v e_v − ẑ1* ṗ_ed1) + (1/α_1) [m_1]ₓ ω_c ẑ1*
     ż1* = k2 e_vᵀ (A_e1 [m_1]ₓ ω_c − ṗ_ed1)
     """
-    A = estimator.A if estimator is not None else check_intrinsics(A)
+    A = estimator.A
     y_d = np.asarray(upsilon_d, dtype=float).reshape(6)
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
-    upsilon, est = measured_pose(features, goal_features, A, n_prior, estimator)
+    upsilon, est = measured_pose(features, estimator)
     p = np.asarray(features, dtype=float).reshape(-1)
     e_v = upsilon[:3] - y_d[:3]  # (37)
     e_w = upsilon[3:] - y_d[3:]  # (36)
     omega_c = l_omega_inverse(upsilon[3:]) @ (np.asarray(gains.K_omega) * e_w - yd_dot[3:])  # (40)
     alpha1 = float(est.alphas[0])
-    m1 = normalized_coordinates(A, p[:2])[0] if estimator is None else estimator.A_inv @ np.array([p[0], p[1], 1.0])
+    m1 = estimator.A_inv @ np.array([p[0], p[1], 1.0])
     Ae1 = a_e(A, p[0], p[1])
     m1x = skew(m1)
     v_c = (a_e_inverse(A, p[0], p[1]) @ (np.asarray(gains.K_v) * e_v - z1_hat * yd_dot[:3])

@@ -3,18 +3,20 @@
 φ maps the open image box D = (u_min, u_max) × (v_min, v_max) (per point, 4 points) to
 [0, 1): it is 0 only at the goal image p̄*, and tends to 1 as any point approaches the
 image border. Pixel coordinates are in px; φ is dimensionless and ∇φ is in 1/px.
-"""
 
-from __future__ import annotations
+No ``from __future__ import annotations`` here: :class:`ImageBounds` is also a scenario
+section, and ``yaml_load_typed`` reads its fields' types at run time.
+"""
 
 import dataclasses
 
 import numpy as np
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass
 class ImageBounds:
-    """Pixel limits of the visibility set D (px)."""
+    """Pixel limits of the visibility set D (App. C), px. Also the scenario's
+    ``image_bounds`` section (loadable with ``yaml_load_typed``)."""
 
     u_min: float = 0.0
     u_max: float = 512.0

@@ -276,26 +276,7 @@ def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimat
     return HomographyEstimator(goal_pixels, A, n_prior).estimate(pixels)
 
 
-class HomographyTracker:
-    """Stateful decomposition that keeps the chosen solution continuous over time.
-
-    Each call picks the valid solution whose n* is closest to the previously chosen one
-    (initially ``n_prior``), so the selected branch cannot jump between the two
-    physically valid solutions while the true n* is constant.
-    """
-
-    def __init__(self, goal_pixels, A, n_prior):
-        self._estimator = HomographyEstimator(goal_pixels, A, n_prior)
-        self.n_previous = np.asarray(n_prior, dtype=float) / np.linalg.norm(n_prior)
-
-    def update(self, pixels) -> HomographyEstimate:
-        est = self._estimator.estimate(pixels, self.n_previous)
-        if np.linalg.norm(est.t) > 0.0:
-            self.n_previous = est.n_star
-        return est
-
-
 __all__ = [
-    "HomographyEstimate", "HomographyEstimator", "HomographySolution", "HomographyTracker", "decompose_euclidean_homography",
+    "HomographyEstimate", "HomographyEstimator", "HomographySolution", "decompose_euclidean_homography",
     "estimate_projective_homography", "euclidean_homography", "homography_from_pixels", "select_solution",
 ]

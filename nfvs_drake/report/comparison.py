@@ -21,11 +21,12 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from .plotting import plot_image_trajectory  # noqa: E402
-from .scenario import get_scenario  # noqa: E402
-from .simulation import run  # noqa: E402
+from ..kinds import ControllerKind, parse_kind  # noqa: E402
+from ..runs import RunStatus, run  # noqa: E402
+from ..scenarios import get_scenario  # noqa: E402
+from .figures import plot_image_trajectory  # noqa: E402
 
-CONTROLLERS = ("nf", "ibvs", "pbvs", "hbvs")
+CONTROLLERS = tuple(ControllerKind)
 DEFAULT_SCENARIOS = ("task1", "task2", "task3", "task4", "rot160", "rot180", "general_large",
                      "iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4")
 COLUMNS = [
@@ -50,6 +51,7 @@ def _fmt(value, fmt):
 def compare(scenarios=DEFAULT_SCENARIOS, controllers=CONTROLLERS, out_dir="out/compare", progress=True):
     """Run every controller on every scenario; write ``compare.md``, ``compare.csv`` and
     ``traj_<scenario>.png`` to ``out_dir``. Returns the list of metric rows."""
+    controllers = [parse_kind(ControllerKind, c, "controller") for c in controllers]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
@@ -58,11 +60,11 @@ def compare(scenarios=DEFAULT_SCENARIOS, controllers=CONTROLLERS, out_dir="out/c
         runs = {}
         for ctrl in controllers:
             s = copy.deepcopy(base)
-            s.controller = ctrl
+            s.controller = ctrl.value
             t0 = time.perf_counter()
             r = run(s, progress=False, stop_at_fov_exit=False)
             m = dict(r.metrics)
-            m["scenario"], m["controller"] = name, ctrl
+            m["scenario"], m["controller"] = name, ctrl.value
             rows.append(m)
             runs[ctrl] = r
             if progress:
@@ -74,7 +76,7 @@ def compare(scenarios=DEFAULT_SCENARIOS, controllers=CONTROLLERS, out_dir="out/c
 
 
 def _trajectory_figure(s, runs: dict, path: Path):
-    bounds = s.image_bounds.to_bounds()
+    bounds = s.image_bounds
     fig, axes = plt.subplots(1, len(runs), figsize=(4.2 * len(runs), 4.6))
     for ax, (ctrl, r) in zip(np.atleast_1d(axes), runs.items()):
         f = r.logs["features"]
@@ -100,7 +102,7 @@ def markdown_table(rows) -> str:
 def notes(rows) -> str:
     """One line per run that did not converge: what happened."""
     lines = [f"- {m['scenario']} / {m['controller']}: **{m['status']}** — {m.get('message', '')}"
-             for m in rows if m["status"] != "converged"]
+             for m in rows if m["status"] != RunStatus.CONVERGED]
     return ("\nRuns that did not converge:\n\n" + "\n".join(lines) + "\n") if lines else ""
 
 

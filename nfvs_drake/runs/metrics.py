@@ -1,4 +1,5 @@
-"""Metrics of a run (metrics.json), computed from logged signals and ground truth."""
+"""Metrics of a run (metrics.json), computed from logged signals and ground truth, and
+comparisons of two runs' image paths."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 
-from .rotations import axis_angle_from_rotation
-from .scenario import Scenario
-from .tracking_law import lyapunov_v2
+from ..core.rotations import axis_angle_from_rotation
+from ..core.tracking_law import lyapunov_v2
+from ..kinds import ControllerKind
+from ..scenarios import Scenario
+from ..systems import CameraKinematics
 
 
 def _finite_or_none(x):
@@ -46,8 +49,9 @@ def pose_errors(X_WC: RigidTransform, X_WG: RigidTransform) -> tuple[float, floa
 
 
 def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
-    from .systems.camera_kinematics import CameraKinematics
-
+    """The metrics of a run from its logs (on the true features) and ``run_info`` (what the
+    simulator and monitor recorded). The status, its message and ``converged`` are added
+    by :func:`~nfvs_drake.runs.simulation.run` from :func:`~nfvs_drake.runs.status.classify_run`."""
     t = logs["t"]
     goal = s.goal_features()
     feat = logs["features"]
@@ -69,7 +73,6 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     wall = run_info["wall_time_s"]
     metrics = {
         "scenario": s.name,
-        "status": None,
         "sim_time_s": sim_t,
         "wall_time_s": wall,
         "realtime_factor": sim_t / wall if wall > 0 else None,
@@ -104,11 +107,9 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     metrics.update(path_metrics(s, logs))
     metrics["controller"] = s.controller
     metrics["diverged_event"] = run_info.get("diverged_event")
-    if s.controller != "nf":  # V1, V2 are the NF method's Lyapunov functions
+    if s.controller != ControllerKind.NF:  # V1, V2 are the NF method's Lyapunov functions
         for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
             metrics[k] = None
-    metrics["converged"] = bool(metrics["features_always_in_fov"] and ttc is not None
-                                and final_err < s.convergence_threshold_px)
     return metrics
 
 
@@ -158,8 +159,6 @@ def path_metrics(s: Scenario, logs: dict) -> dict:
     """Comparison metrics in the style of Gans, Hutchinson & Corke (2003): how far features
     went outside the image, how straight the image paths were, how far the camera travelled
     and retreated along its optical axis."""
-    from .systems.camera_kinematics import CameraKinematics
-
     feat = logs["features"]
     ok = np.all(np.isfinite(feat), axis=1)
     f = feat[ok].reshape(-1, 4, 2)

@@ -15,8 +15,6 @@ import numpy as np
 from pydrake.geometry import (ClippingRange, ColorRenderCamera, DepthRange, DepthRenderCamera, MakeRenderEngineVtk,
                               RenderCameraCore, RenderEngineVtkParams, SceneGraph)
 from pydrake.math import RigidTransform
-from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
-from pydrake.multibody.tree import SpatialInertia
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import CameraInfo, RgbdSensor
 
@@ -52,33 +50,5 @@ def add_rgbd_sensor(builder: DiagramBuilder, scene_graph: SceneGraph, parent_fra
     return sensor
 
 
-class FreeCameraScene:
-    """The scenario's target board seen by an RgbdSensor on a free-floating body, for
-    calibration, detector tests and benchmarks: ``render(X_WC)`` → H×W×3 uint8 RGB."""
-
-    def __init__(self, scenario, occluders=()):
-        from .iiwa_diagram import add_target_board
-
-        builder = DiagramBuilder()
-        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        add_target_board(plant, scenario)
-        for X_WO, shape, rgba in occluders:
-            plant.RegisterVisualGeometry(plant.world_body(), X_WO, shape, f"occluder_{id(shape)}", np.asarray(rgba))
-        body = plant.AddRigidBody("free_camera", SpatialInertia.SolidSphereWithMass(0.1, 0.02))
-        plant.Finalize()
-        self.plant, self.body = plant, body
-        self.sensor = add_rgbd_sensor(builder, scene_graph, plant.GetBodyFrameIdOrThrow(body.index()),
-                                      RigidTransform(), scenario.A(), scenario.camera.width, scenario.camera.height)
-        self.diagram = builder.Build()
-        self.context = self.diagram.CreateDefaultContext()
-        self._plant_ctx = plant.GetMyContextFromRoot(self.context)
-        self._sensor_ctx = self.sensor.GetMyContextFromRoot(self.context)
-
-    def render(self, X_WC: RigidTransform) -> np.ndarray:
-        self.plant.SetFreeBodyPose(self._plant_ctx, self.body, X_WC)
-        img = self.sensor.color_image_output_port().Eval(self._sensor_ctx)
-        return np.array(img.data[:, :, :3], copy=True)
-
-
-__all__ = ["FreeCameraScene", "PIXEL_CENTER_OFFSET_PX", "RENDERER_NAME", "add_rgbd_sensor", "camera_info",
+__all__ = ["PIXEL_CENTER_OFFSET_PX", "RENDERER_NAME", "add_rgbd_sensor", "camera_info",
            "ensure_renderer"]

@@ -18,7 +18,7 @@ import dataclasses
 from pathlib import Path
 
 import numpy as np
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex
@@ -29,7 +29,10 @@ DEFAULT_IIWA_URL = f"package://{PACKAGE_NAME}/iiwa14/iiwa14.sdf"
 JOINT_NAMES = tuple(f"iiwa_joint_{i}" for i in range(1, 8))
 # Flange-to-camera transform X_L7C: 6 cm beyond the link-7 frame along its z axis, turned
 # 180 deg about it (so that at q7 = 0 with the camera looking down, image x = world x).
-DEFAULT_X_L7C = RigidTransform(RotationMatrix.MakeZRotation(np.pi), [0.0, 0.0, 0.06])
+# The scenario's ``robot.camera_mount`` defaults to these numbers.
+CAMERA_MOUNT_XYZ_M = (0.0, 0.0, 0.06)
+CAMERA_MOUNT_RPY_DEG = (0.0, 0.0, 180.0)
+DEFAULT_X_L7C = RigidTransform(RollPitchYaw(np.radians(CAMERA_MOUNT_RPY_DEG)), np.array(CAMERA_MOUNT_XYZ_M))
 
 
 class RobotModelError(ValueError):
@@ -123,15 +126,5 @@ def joint_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> JointLimit
     return lim
 
 
-def make_arm_plant(*, model_url: str = DEFAULT_IIWA_URL, X_L7C: RigidTransform | None = None,
-                   time_step: float = 0.0, extra_packages: dict[str, str] | None = None):
-    """A finalised stand-alone plant with the arm (for IK, Jacobians and tests).
-    Returns (plant, ArmHandles)."""
-    plant = MultibodyPlant(time_step)
-    handles = add_iiwa(plant, model_url=model_url, X_L7C=X_L7C, extra_packages=extra_packages)
-    plant.Finalize()
-    return plant, handles
-
-
-__all__ = ["DEFAULT_IIWA_URL", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa",
-           "joint_limits", "make_arm_plant", "register_models"]
+__all__ = ["CAMERA_MOUNT_RPY_DEG", "CAMERA_MOUNT_XYZ_M", "DEFAULT_IIWA_URL", "DEFAULT_X_L7C", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa",
+           "joint_limits", "register_models"]

@@ -1,0 +1,56 @@
+"""The free-flying station: an ideal camera that moves with its commanded twist (eq. 14).
+
+    camera_twist ─► CameraKinematics ─► camera.features (= camera.true_features), camera.pose,
+                                        camera.point_depths;  constant 1 ─► camera.features_valid
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from ..scenarios import Scenario, validate
+from ..systems import CameraKinematics, MarkerFeatureDetector
+from . import ports
+
+
+@dataclasses.dataclass(kw_only=True)
+class Station:
+    """What every station builder returns: the Diagram (ports in ``ports.py``) and handles."""
+
+    diagram: Diagram
+    # The analytic camera (ground truth): CameraKinematics or ArmCamera.
+    camera: object
+    # Rate (Hz) at which camera.features are measured; None = continuously (ideal camera).
+    frame_rate_hz: float | None = None
+    # The marker detector of a rendered camera, else None.
+    detector: MarkerFeatureDetector | None = None
+
+
+@dataclasses.dataclass(kw_only=True)
+class FreeFlyingStation(Station):
+    camera: CameraKinematics
+
+
+def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
+    """The station of the module docstring; the camera starts at the scenario's initial pose."""
+    s = validate(scenario)
+    builder = DiagramBuilder()
+    camera = builder.AddSystem(CameraKinematics(s.A(), s.target_points_world(), s.X_WC_initial()))
+    camera.set_name("camera")
+    valid = builder.AddSystem(ConstantVectorSource([1.0]))
+    valid.set_name("features_valid")
+    builder.ExportInput(camera.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
+    builder.ExportOutput(camera.GetOutputPort("features"), ports.FEATURES)
+    builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
+    builder.ExportOutput(camera.GetOutputPort("features"), ports.TRUE_FEATURES)
+    builder.ExportOutput(camera.GetOutputPort("camera_pose"), ports.CAMERA_POSE)
+    builder.ExportOutput(camera.GetOutputPort("point_depths"), ports.POINT_DEPTHS)
+    diagram = builder.Build()
+    diagram.set_name("free_flying_station")
+    return FreeFlyingStation(diagram=diagram, camera=camera)
+
+
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station"]

@@ -1,0 +1,103 @@
+"""The closed loop: a station and a servo controller joined by port name, plus loggers.
+
+    station ─camera.features, camera.features_valid─► servo controller ─camera_twist─► station
+
+:func:`build_loop` picks the station for ``scenario.robot.kind`` and the servo controller
+for ``scenario.controller``; it connects them only through the names of ``ports.py``, adds
+a ``VectorLogSink`` per logged signal, and re-exports the station's outputs and the
+commanded twist (so monitors read ``loop.diagram.GetOutputPort("camera.true_features")``,
+users ``loop.diagram.GetOutputPort("iiwa.state")`` and ``"servo.camera_twist"``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+
+from ..kinds import RobotKind
+from ..scenarios import Scenario, validate
+from . import ports
+from .free_flying_station import Station, build_free_flying_station
+from .iiwa_station import IiwaStation, build_iiwa_station
+from .servo_controller import ServoController, build_servo_controller, frame_rate_of
+
+
+@dataclasses.dataclass
+class ServoLoop:
+    """A built closed loop with typed handles to its parts and loggers."""
+
+    diagram: Diagram
+    station: Station  # FreeFlyingStation or IiwaStation
+    servo: ServoController
+    loggers: dict[str, VectorLogSink]  # log name (ports.LOGGED_SIGNALS) -> sink
+    scenario: Scenario
+
+    @property
+    def planner(self):
+        return self.servo.planner
+
+    @property
+    def controller(self):
+        return self.servo.controller
+
+    @property
+    def camera(self):
+        """The analytic (ground-truth) camera system of the station."""
+        return self.station.camera
+
+
+def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) -> Station:
+    """The station for ``scenario.robot.kind``. ``meshcat`` and ``record_every`` apply to the
+    iiwa station (the free-flying camera has no geometry to show and no frames)."""
+    if scenario.robot.kind == RobotKind.IIWA:
+        return build_iiwa_station(scenario, meshcat=meshcat, record_every=record_every)
+    return build_free_flying_station(scenario)
+
+
+def logged_signals(station: Station) -> list[tuple[str, str, str]]:
+    """The signals a loop with ``station`` logs (see ``ports.py``)."""
+    signals = list(ports.LOGGED_SIGNALS)
+    if isinstance(station, IiwaStation):
+        signals += ports.ARM_LOGGED_SIGNALS
+    if station.detector is not None:
+        signals += ports.DETECTOR_LOGGED_SIGNALS
+    return signals
+
+
+def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_every: int = 0) -> ServoLoop:
+    """The closed loop of the module docstring. ``log``: add the loggers (every integrator
+    step when ``scenario.log_period_s`` is 0); ``meshcat`` / ``record_every``: see
+    :func:`build_station`."""
+    s = validate(scenario)
+    builder = DiagramBuilder()
+    station = build_station(s, meshcat=meshcat, record_every=record_every)
+    servo = build_servo_controller(s, frame_rate_hz=frame_rate_of(s))
+    station_sys = builder.AddSystem(station.diagram)
+    servo_sys = builder.AddSystem(servo.diagram)
+    builder.Connect(station_sys.GetOutputPort(ports.FEATURES), servo_sys.GetInputPort(ports.SERVO_FEATURES))
+    builder.Connect(station_sys.GetOutputPort(ports.FEATURES_VALID),
+                    servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
+    if servo_sys.HasInputPort(ports.SERVO_POINT_DEPTHS):  # IBVS with true depths: a ground-truth check
+        builder.Connect(station_sys.GetOutputPort(ports.POINT_DEPTHS), servo_sys.GetInputPort(ports.SERVO_POINT_DEPTHS))
+    builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), station_sys.GetInputPort(ports.CAMERA_TWIST))
+    # Re-export the station's outputs under their own names (camera.*, iiwa.*) and the
+    # commanded twist as servo.camera_twist; the servo's diagnostics reach the loggers directly.
+    for i in range(station_sys.num_output_ports()):
+        port = station_sys.get_output_port(i)
+        builder.ExportOutput(port, port.get_name())
+    builder.ExportOutput(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), "servo.camera_twist")
+    owners = {"station": station_sys, "servo": servo_sys}
+    loggers = {}
+    if log:
+        for name, owner, port in logged_signals(station):
+            sink = LogVectorOutput(owners[owner].GetOutputPort(port), builder, s.log_period_s)
+            sink.set_name(f"log_{name}")
+            loggers[name] = sink
+    diagram = builder.Build()
+    diagram.set_name(f"{s.robot.kind}_{s.name}")
+    return ServoLoop(diagram=diagram, station=station, servo=servo, loggers=loggers, scenario=s)
+
+
+__all__ = ["ServoLoop", "build_loop", "build_station", "logged_signals"]

@@ -1,0 +1,119 @@
+"""The servo controller: a Diagram from measured features to a commanded camera twist.
+
+    features ─┬─► planner (Υ_d, eq. 28; or the baselines' GoalReference)
+              │        │ upsilon_d ─[FrameSampleHold at the frame times]─┐
+              │        └ upsilon_d_dot ──────────────────────────────────┤
+              └─────────────────────────────────────────► controller (eqs. 40–42 or a baseline)
+    features_valid ─────────────────────────► TwistHold ◄─ camera_twist ─┘
+                                                  └─► camera_twist
+
+Inputs ``features`` (8, px), ``features_valid`` (1), and ``point_depths`` (4, m) only for IBVS
+with true depths; output ``camera_twist`` (6: v_c m/s, ω_c rad/s), zero while the features
+are not valid. Every output of the planner and the controller is exported as
+``planner.<port>`` / ``controller.<port>`` for loggers and monitors.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+
+from ..core.navigation_function import NavigationFunction
+from ..core.time_scaling import SpeedLimits
+from ..core.tracking_law import TrackingGains
+from ..kinds import CameraKind, ControllerKind
+from ..scenarios import Scenario, validate
+from ..systems import (AdaptiveHomographyController, BaselineController, FrameSampleHold, GoalReference,
+                       NavigationFunctionPlanner, TwistHold)
+from . import ports
+
+
+@dataclasses.dataclass
+class ServoController:
+    """A built servo controller and named handles to its systems."""
+
+    diagram: Diagram
+    planner: LeafSystem  # NavigationFunctionPlanner, or GoalReference for a baseline
+    controller: LeafSystem  # AdaptiveHomographyController or BaselineController
+    twist_hold: TwistHold
+    # Υ_d sampled at the camera's frame times (frame-based cameras only), else None.
+    upsilon_d_hold: FrameSampleHold | None = None
+
+
+def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> LeafSystem:
+    """The scenario's planner; ``speed_limits`` defaults to the scenario's time scaling.
+    For a baseline controller (``s.controller`` != ``nf``) a GoalReference with the
+    planner's port names takes its place."""
+    if s.controller != ControllerKind.NF:
+        ref = GoalReference(s.goal_features(), s.n_star_prior)
+        ref.set_name("planner")
+        return ref
+    if speed_limits is None:
+        speed_limits = s.speed_limits.planner_limits()
+    nav = NavigationFunction(s.goal_features(), s.gains.K, s.gains.kappa, s.image_bounds)
+    planner = NavigationFunctionPlanner(s.A(), s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits,
+                                        s.planner_phi_hold)
+    planner.set_name("planner")
+    return planner
+
+
+def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
+    """The scenario's controller; the twist saturation defaults to the scenario's."""
+    if v_max is None and omega_max is None:
+        v_max, omega_max = s.speed_limits.twist_limits()
+    if s.controller != ControllerKind.NF:
+        b = s.baseline
+        c = BaselineController(s.controller, s.A(), s.goal_features(), s.n_star_prior, gain=b.gain,
+                               depth_m=b.depth_estimate_m, interaction=b.ibvs_interaction, depth=b.ibvs_depth,
+                               v_max_mps=v_max, omega_max_radps=omega_max)
+    else:
+        gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2)
+        c = AdaptiveHomographyController(s.A(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m,
+                                         v_max, omega_max)
+    c.set_name("controller")
+    return c
+
+
+def frame_rate_of(s: Scenario) -> float | None:
+    """The rate (Hz) at which the scenario's camera delivers features; None = continuously."""
+    return s.camera.frame_rate_hz if s.camera.kind == CameraKind.RENDERED else None
+
+
+def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = None) -> ServoController:
+    """The servo controller of the module docstring for ``scenario``. ``frame_rate_hz``:
+    the camera's frame rate when features arrive frame by frame (Υ_d is then sampled at
+    the same instants, so each frame is compared with the desired pose of its own time)."""
+    s = validate(scenario)
+    builder = DiagramBuilder()
+    planner = builder.AddSystem(make_planner(s))
+    controller = builder.AddSystem(make_controller(s))
+    hold = builder.AddSystem(TwistHold())
+    hold.set_name("twist_hold")
+    builder.ExportInput(planner.GetInputPort("features"), ports.SERVO_FEATURES)
+    builder.ConnectInput(ports.SERVO_FEATURES, controller.GetInputPort("features"))
+    builder.ExportInput(hold.GetInputPort("valid"), ports.SERVO_FEATURES_VALID)
+    if controller.HasInputPort("point_depths"):
+        builder.ExportInput(controller.GetInputPort("point_depths"), ports.SERVO_POINT_DEPTHS)
+    upsilon_d_hold = None
+    if frame_rate_hz is not None:
+        upsilon_d_hold = builder.AddSystem(FrameSampleHold(6, frame_rate_hz))
+        upsilon_d_hold.set_name("upsilon_d_at_frame")
+        builder.Connect(planner.GetOutputPort("upsilon_d"), upsilon_d_hold.GetInputPort("u"))
+        builder.Connect(upsilon_d_hold.GetOutputPort("y"), controller.GetInputPort("upsilon_d"))
+    else:
+        builder.Connect(planner.GetOutputPort("upsilon_d"), controller.GetInputPort("upsilon_d"))
+    builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
+    builder.Connect(controller.GetOutputPort("camera_twist"), hold.GetInputPort("camera_twist"))
+    builder.ExportOutput(hold.GetOutputPort("camera_twist"), ports.SERVO_CAMERA_TWIST)
+    for prefix, system in (("planner", planner), ("controller", controller)):
+        for i in range(system.num_output_ports()):
+            port = system.get_output_port(i)
+            builder.ExportOutput(port, f"{prefix}.{port.get_name()}")
+    diagram = builder.Build()
+    diagram.set_name("servo_controller")
+    return ServoController(diagram=diagram, planner=planner, controller=controller, twist_hold=hold,
+                           upsilon_d_hold=upsilon_d_hold)
+
+
+__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller", "make_planner"]

@@ -1,0 +1,99 @@
+"""The simulator monitor of a run: records events, stops the simulation when one is
+terminal, tracks the smallest border margin and prints progress.
+
+It reads only the loop's exported ports (``camera.true_features``, ``camera.point_depths``,
+and for a frame-based camera ``camera.features_valid``, ``camera.marker_valid``,
+``camera.frame_time``) and the detector's per-context log; it never decides the run's
+status (see ``status.py``).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.framework import EventStatus
+
+from ..builders import ports
+from ..builders.loop import ServoLoop
+from .status import DivergedEvent, FeaturesLostEvent, FovExitEvent, RunEvents
+
+
+class RunMonitor:
+    """Call with the root context after every step (``Simulator.set_monitor``).
+
+    Stops the run when a target point gets behind the camera or leaves the image (unless
+    ``stop_at_fov_exit`` is False: then it only records the first exit), when a point gets
+    farther than ``divergence_depth_factor`` × z1*, and when the rendered camera's features
+    have been lost for ``camera.features_lost_hold_s``. Prints a progress line every 10 %
+    of ``duration`` when ``progress``.
+    """
+
+    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True):
+        self.loop, self.duration, self.progress = loop, duration, progress
+        self.stop_at_fov_exit = stop_at_fov_exit
+        s = loop.scenario
+        self.max_depth = s.divergence_depth_factor * s.z1_star_true_m()
+        self.bounds = s.image_bounds
+        self.min_margin = math.inf
+        self.events = RunEvents()
+        self.next_report = 0.0
+        self.t_wall = time.perf_counter()
+        self.detector = loop.station.detector
+        self.hold_s = s.camera.features_lost_hold_s
+        d = loop.diagram
+        self._features = d.GetOutputPort(ports.TRUE_FEATURES)
+        self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
+        if self.detector is not None:
+            self._valid = d.GetOutputPort(ports.FEATURES_VALID)
+            self._marker_valid = d.GetOutputPort("camera.marker_valid")
+            self._frame_time = d.GetOutputPort("camera.frame_time")
+
+    def __call__(self, root_context):
+        t = root_context.get_time()
+        features = self._features.Eval(root_context)
+        depths = self._depths.Eval(root_context)
+        margin = self.bounds.border_margin(features) if np.all(np.isfinite(features)) else -math.inf
+        self.min_margin = min(self.min_margin, margin)
+        if self.progress and t >= self.next_report:
+            print(f"[{self.loop.scenario.name}] t = {t:6.2f} / {self.duration:.2f} s  "
+                  f"({100 * t / self.duration:3.0f} %)  wall {time.perf_counter() - self.t_wall:6.1f} s  "
+                  f"border margin {margin:6.1f} px", file=sys.stderr, flush=True)
+            self.next_report += self.duration / 10.0
+        ev = self.events
+        if self.detector is not None:
+            if ev.features_lost is None and self._valid.Eval(root_context)[0] < 0.5:
+                ok = self._marker_valid.Eval(root_context) > 0.5
+                frame_t = float(self._frame_time.Eval(root_context)[0])
+                losses = self.detector.FindLog(root_context).loss_events
+                ev.features_lost = FeaturesLostEvent(time_s=frame_t, missing_markers=np.flatnonzero(~ok).tolist(),
+                                                     reasons=list(losses[-1].reasons) if losses else [],
+                                                     hold_s=self.hold_s)
+                if self.progress:
+                    print(f"[{self.loop.scenario.name}] marker(s) {ev.features_lost.missing_markers} lost at "
+                          f"t = {frame_t:.3f} s ({ev.features_lost.reasons}); commanding zero twist",
+                          file=sys.stderr, flush=True)
+            if ev.features_lost is not None and t >= ev.features_lost.time_s + self.hold_s:
+                return EventStatus.ReachedTermination(self.loop.diagram, ev.features_lost.message())
+        if np.max(depths) > self.max_depth:
+            ev.diverged = DivergedEvent(time_s=t, max_depth_m=float(np.max(depths)),
+                                        depth_factor=self.loop.scenario.divergence_depth_factor)
+            return EventStatus.ReachedTermination(self.loop.diagram, ev.diverged.message())
+        if np.any(depths <= 0.0) or margin <= 0.0:
+            if ev.fov_exit is None:
+                pts = np.flatnonzero((depths <= 0.0) | ~self._inside(features)).tolist()
+                ev.fov_exit = FovExitEvent(time_s=t, points=pts, margin_px=margin)
+            if self.stop_at_fov_exit or np.any(depths <= 0.0):
+                return EventStatus.ReachedTermination(self.loop.diagram, ev.fov_exit.message())
+        return EventStatus.Succeeded()
+
+    def _inside(self, features):
+        p = np.asarray(features).reshape(4, 2)
+        b = self.bounds
+        with np.errstate(invalid="ignore"):
+            return (p[:, 0] > b.u_min) & (p[:, 0] < b.u_max) & (p[:, 1] > b.v_min) & (p[:, 1] < b.v_max)
+
+
+__all__ = ["RunMonitor"]

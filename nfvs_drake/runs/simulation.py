@@ -1,0 +1,106 @@
+"""Run a scenario with Drake's Simulator: build the loop, monitor, simulate, classify,
+compute the metrics."""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+
+from ..builders.iiwa_station import IiwaStation
+from ..builders.loop import ServoLoop, build_loop
+from ..scenarios import Scenario
+from ..systems import DetectorLog
+from .metrics import compute_metrics
+from .monitor import RunMonitor
+from .status import ConvergenceCheck, RunEvents, RunStatus, classify_run
+
+
+@dataclasses.dataclass
+class RunResult:
+    """Outcome of :func:`run`: status, metrics, the logged signals (name → (N, n) arrays,
+    plus ``t``), the monitor's events, the loop (for its handles) and the detector's log."""
+
+    scenario: Scenario
+    status: RunStatus
+    message: str
+    metrics: dict
+    logs: dict[str, np.ndarray]
+    events: RunEvents
+    loop: ServoLoop | None = None
+    # The rendered camera's detector log at the end of the run (loss events, timing,
+    # recorded frames), else None.
+    detector_log: DetectorLog | None = None
+
+
+def collect_logs(loop: ServoLoop, context) -> dict[str, np.ndarray]:
+    """Logged signals as arrays: ``t`` (N,) and one (N, n) array per signal."""
+    logs = {}
+    for name, sink in loop.loggers.items():
+        log = sink.FindLog(context)
+        logs.setdefault("t", log.sample_times().copy())
+        logs[name] = log.data().T.copy()
+    return logs
+
+
+def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_loop,
+        meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True) -> RunResult:
+    """Build the scenario's loop, simulate it for ``duration`` s (default: the scenario's)
+    and compute its metrics.
+
+    Never raises for a failing run: the status (:class:`~nfvs_drake.runs.status.RunStatus`)
+    says how it ended — ``converged``, ``features_left_fov``, ``features_lost`` (rendered
+    camera), ``diverged``, ``timeout`` or ``error`` (with the message).
+    ``stop_at_fov_exit=False`` keeps simulating after a feature leaves the image (to measure
+    how far it goes; the status still reports it). Invalid scenarios raise
+    :class:`~nfvs_drake.scenarios.ScenarioError` before simulating.
+    """
+    kwargs = {}
+    if meshcat is not None:
+        kwargs["meshcat"] = meshcat
+    if record_every:
+        kwargs["record_every"] = record_every
+    loop = build(scenario, **kwargs)
+    duration = scenario.duration_s if duration is None else float(duration)
+    simulator = Simulator(loop.diagram)
+    ApplySimulatorConfig(scenario.simulator, simulator)
+    monitor = RunMonitor(loop, duration, progress, stop_at_fov_exit)
+    simulator.set_monitor(monitor)
+    t0 = time.perf_counter()
+    try:
+        simulator.Initialize()
+        simulator.AdvanceTo(duration)
+    except Exception as err:  # a numerical failure inside a system: report, do not crash
+        monitor.events.error = f"{type(err).__name__}: {err}"
+    wall = time.perf_counter() - t0
+    context = simulator.get_context()
+    logs = collect_logs(loop, context)
+    integrator = simulator.get_integrator()
+    events = monitor.events
+    run_info = {
+        "wall_time_s": wall,
+        "sim_time_s": context.get_time(),
+        "integrator_steps": integrator.get_num_steps_taken(),
+        "derivative_evaluations": integrator.get_num_derivative_evaluations(),
+        "min_border_margin_px": monitor.min_margin,
+        "fov_event": dataclasses.asdict(events.fov_exit) if events.fov_exit else None,
+        "desired_speed_scale_m": 1.0 if loop.planner.speed_limits else scenario.z1_star_true_m(),
+        "joint_limits": loop.station.limits if isinstance(loop.station, IiwaStation) else None,
+        "features_lost_event": dataclasses.asdict(events.features_lost) if events.features_lost else None,
+        "diverged_event": dataclasses.asdict(events.diverged) if events.diverged else None,
+    }
+    metrics = compute_metrics(scenario, logs, run_info)
+    status, message = classify_run(events, ConvergenceCheck(
+        final_error_px=metrics["final_feature_error_px"], time_to_converge_s=metrics["time_to_converge_s"],
+        threshold_px=scenario.convergence_threshold_px, min_border_margin_px=monitor.min_margin), duration)
+    metrics["status"] = status.value
+    metrics["message"] = message
+    metrics["converged"] = status == RunStatus.CONVERGED
+    detector = loop.station.detector
+    return RunResult(scenario=scenario, status=status, message=message, metrics=metrics, logs=logs, events=events,
+                     loop=loop, detector_log=detector.FindLog(context) if detector is not None else None)
+
+
+__all__ = ["RunResult", "collect_logs", "run"]

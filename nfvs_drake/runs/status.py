@@ -1,0 +1,106 @@
+"""How a run ended: one status per way, and the one function that decides it.
+
+The monitor (``monitor.py``) records what happened during the simulation as events; after
+the run, :func:`classify_run` turns the events and the convergence check into a
+:class:`RunStatus` and its message. Metrics, the CLI and the comparison table all read that
+status; nothing else decides it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from ..kinds import StrKind
+
+
+class RunStatus(StrKind):
+    """Every way a run can end (precedence: the first that applies, in this order)."""
+
+    ERROR = "error"  # an exception inside a system (numerical failure); the message says which
+    DIVERGED = "diverged"  # a target point got farther than divergence_depth_factor × z1*
+    FEATURES_LOST = "features_lost"  # the rendered camera lost a marker and the hold time ran out
+    FEATURES_LEFT_FOV = "features_left_fov"  # a target point left the image or got behind the camera
+    CONVERGED = "converged"  # the feature error ended and stayed below the threshold
+    TIMEOUT = "timeout"  # none of the above, but not converged within the duration
+
+
+@dataclasses.dataclass
+class FovExitEvent:
+    """The first time a target point was outside the image bounds or behind the camera."""
+
+    time_s: float
+    points: list[int]  # 0-based indices of the points outside (or behind)
+    margin_px: float  # border margin at that time (negative outside, -inf behind)
+
+    def message(self) -> str:
+        return f"target point(s) {self.points} left the field of view at t = {self.time_s:.3f} s"
+
+
+@dataclasses.dataclass
+class DivergedEvent:
+    """A target point got too far from the camera."""
+
+    time_s: float
+    max_depth_m: float
+    depth_factor: float  # the scenario's divergence_depth_factor
+
+    def message(self) -> str:
+        return (f"the camera diverged: a target point {self.max_depth_m:.2f} m away "
+                f"(> {self.depth_factor:g} × z1*) at t = {self.time_s:.3f} s")
+
+
+@dataclasses.dataclass
+class FeaturesLostEvent:
+    """The first frame in which the detector missed a marker."""
+
+    time_s: float
+    missing_markers: list[int]
+    reasons: list[str]  # per marker, '' where valid
+    hold_s: float  # how long the arm holds before the run ends
+
+    def message(self) -> str:
+        return (f"marker(s) {self.missing_markers} lost at t = {self.time_s:.3f} s "
+                f"({'; '.join(r for r in self.reasons if r)}); the arm held for {self.hold_s} s")
+
+
+@dataclasses.dataclass
+class RunEvents:
+    """What the monitor (and the simulator) recorded; None where it did not happen."""
+
+    error: str | None = None  # "ExceptionType: message"
+    diverged: DivergedEvent | None = None
+    features_lost: FeaturesLostEvent | None = None
+    fov_exit: FovExitEvent | None = None
+
+
+@dataclasses.dataclass(frozen=True)
+class ConvergenceCheck:
+    """The numbers convergence is judged on (from the metrics of the true features)."""
+
+    final_error_px: float  # max over the 8 coordinates at the end, px
+    time_to_converge_s: float | None  # first time after which the error stays below the threshold
+    threshold_px: float
+    min_border_margin_px: float  # over the whole run, px
+
+    def converged(self) -> bool:
+        return (self.min_border_margin_px > 0 and self.time_to_converge_s is not None
+                and self.final_error_px < self.threshold_px)
+
+
+def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: float) -> tuple[RunStatus, str]:
+    """(status, message) of a finished run; the message is empty for ``converged``."""
+    if events.error is not None:
+        return RunStatus.ERROR, events.error
+    if events.diverged is not None:
+        return RunStatus.DIVERGED, events.diverged.message()
+    if events.features_lost is not None:
+        return RunStatus.FEATURES_LOST, events.features_lost.message()
+    if events.fov_exit is not None:
+        return RunStatus.FEATURES_LEFT_FOV, events.fov_exit.message()
+    if convergence.converged():
+        return RunStatus.CONVERGED, ""
+    return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s} s"
+
+
+__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "RunEvents", "RunStatus",
+           "classify_run"]

@@ -1,0 +1,113 @@
+"""Scenario YAML: loading (files, text, built-in names), overlays, and writing.
+
+An **overlay** is YAML applied on top of a scenario with
+``yaml_load_typed(..., defaults=scenario)``: only the fields it names change, nested
+sections merge. ``nfvs-drake run --set 'gains.k1: 2e5' --set-file lab.yaml`` applies them
+in order, and every other command-line override (``--duration``, ``--controller``, …) is
+an overlay too, so a run is always "a scenario plus overlays", validated once.
+
+:func:`dump_scenario` writes only the fields that differ from a base (the schema's
+defaults unless given), so a scenario file reads like a list of its choices.
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+
+from .builtins import builtin_scenarios
+from .schema import Scenario, ScenarioError
+from .validation import validate
+
+YAML_SUFFIXES = (".yaml", ".yml")
+
+
+def _load(text: str | None, filename: str | None, defaults: Scenario, what: str) -> Scenario:
+    try:
+        if filename is not None:
+            return yaml_load_typed(schema=Scenario, filename=filename, defaults=copy.deepcopy(defaults))
+        return yaml_load_typed(schema=Scenario, data=text, defaults=copy.deepcopy(defaults))
+    except Exception as err:  # yaml_load_typed raises RuntimeError / TypeError for schema errors
+        raise ScenarioError(f"invalid {what}: {err}") from None
+
+
+def load_scenario(path_or_text: str | Path) -> Scenario:
+    """Load and validate a scenario YAML file (or YAML text). Fields the YAML leaves out
+    keep the schema's defaults."""
+    p = Path(path_or_text)
+    if p.suffix in YAML_SUFFIXES:
+        if not p.exists():
+            raise ScenarioError(f"scenario file '{p}' does not exist")
+        s = _load(None, str(p), Scenario(), f"scenario file {p}")
+    else:
+        s = _load(str(path_or_text), None, Scenario(), "scenario text")
+    return validate(s)
+
+
+def get_scenario(name_or_path: str) -> Scenario:
+    """A built-in scenario by name, or a YAML file path."""
+    builtins = builtin_scenarios()
+    if name_or_path in builtins:
+        return validate(builtins[name_or_path])
+    if Path(name_or_path).suffix in YAML_SUFFIXES:
+        return load_scenario(name_or_path)
+    raise ScenarioError(f"unknown scenario '{name_or_path}': use one of {sorted(builtins)} or a path to a .yaml file")
+
+
+def apply_overlay(s: Scenario, yaml_text: str, source: str = "overlay") -> Scenario:
+    """A validated copy of ``s`` with the YAML mapping ``yaml_text`` applied on top."""
+    return validate(_load(yaml_text, None, s, source))
+
+
+def apply_overlay_file(s: Scenario, path: str | Path) -> Scenario:
+    """:func:`apply_overlay` with the contents of a YAML file."""
+    p = Path(path)
+    if not p.is_file():
+        raise ScenarioError(f"overlay file '{p}' does not exist")
+    return validate(_load(None, str(p), s, f"overlay file {p}"))
+
+
+def overlay_from_assignment(assignment: str) -> str:
+    """YAML text for one ``--set`` argument ``'section.field: value'`` (value in YAML,
+    e.g. ``'gains.K_v: [1, 1, 2]'``). The dotted path is checked against the schema so a
+    typo gets a "did you mean" instead of a parse error."""
+    key, sep, value = assignment.partition(":")
+    key = key.strip()
+    if not sep or not key or not value.strip():
+        raise ScenarioError(f"--set expects 'FIELD: VALUE' (e.g. 'gains.k1: 2e5'), got '{assignment}'")
+    _check_field_path(key)
+    text = value.strip()
+    for part in reversed(key.split(".")):
+        text = f"{{{part}: {text}}}"
+    return text
+
+
+def _check_field_path(key: str) -> None:
+    node, path = Scenario(), []
+    for part in key.split("."):
+        fields = list(vars(node)) if hasattr(node, "__dataclass_fields__") else []
+        if not fields:
+            return  # below a dataclass (a Transform, SimulatorConfig or dict): the loader checks it
+        if part not in fields:
+            where = ".".join(path) or "the scenario"
+            close = difflib.get_close_matches(part, fields, n=1)
+            hint = f"; did you mean '{'.'.join(path + close)}'?" if close else f"; fields: {', '.join(fields)}"
+            raise ScenarioError(f"--set {key}: {where} has no field '{part}'{hint}")
+        node = getattr(node, part)
+        path.append(part)
+
+
+def dump_scenario(s: Scenario, header: str = "", base: Scenario | None = None) -> str:
+    """YAML of the fields of ``s`` that differ from ``base`` (default: ``Scenario()``),
+    preceded by ``header`` as comment lines. :func:`load_scenario` reads it back to ``s``."""
+    text = yaml_dump_typed(s, defaults=Scenario() if base is None else base)
+    if header:
+        text = "".join(f"# {line}\n" if line else "#\n" for line in header.splitlines()) + text
+    return text
+
+
+__all__ = ["apply_overlay", "apply_overlay_file", "dump_scenario", "get_scenario", "load_scenario",
+           "overlay_from_assignment"]

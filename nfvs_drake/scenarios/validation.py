@@ -1,0 +1,157 @@
+"""Checks of a :class:`~nfvs_drake.scenarios.schema.Scenario` before it is simulated.
+
+:func:`validate` raises :class:`~nfvs_drake.scenarios.schema.ScenarioError` with a message
+that names the field and says what to change, and normalises the kind fields to the
+spellings of :mod:`nfvs_drake.kinds` (a deprecated spelling is replaced, with a warning).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..core.camera_model import project_points
+from ..core.homography import estimate_projective_homography
+from ..kinds import CameraKind, ControllerKind, IbvsDepth, IbvsInteraction, KindError, RobotKind, parse_kind
+from .schema import Scenario, ScenarioError
+
+
+def validate(s: Scenario) -> Scenario:
+    """Check ``s`` (and normalise its kind fields in place); returns ``s``."""
+    def fail(msg):
+        raise ScenarioError(f"scenario '{s.name}': {msg}")
+
+    for check in (_check_kinds, _check_target, _check_camera, _check_gains, _check_run, _check_baseline,
+                  _check_robot, _check_views):
+        message = check(s)
+        if message:
+            fail(message)
+    return s
+
+
+def _check_kinds(s: Scenario) -> str | None:
+    try:
+        s.controller = parse_kind(ControllerKind, s.controller, "controller").value
+        s.camera.kind = parse_kind(CameraKind, s.camera.kind, "camera.kind").value
+        s.robot.kind = parse_kind(RobotKind, s.robot.kind, "robot.kind").value
+        s.baseline.ibvs_interaction = parse_kind(IbvsInteraction, s.baseline.ibvs_interaction,
+                                                 "baseline.ibvs_interaction").value
+        s.baseline.ibvs_depth = parse_kind(IbvsDepth, s.baseline.ibvs_depth, "baseline.ibvs_depth").value
+    except KindError as err:
+        return str(err)
+    if s.camera.kind == CameraKind.RENDERED and s.robot.kind != RobotKind.IIWA:
+        return "camera.kind 'rendered' needs robot.kind 'iiwa' (the RgbdSensor rides the arm)"
+    return None
+
+
+def _check_target(s: Scenario) -> str | None:
+    pts = np.asarray(s.target.points, dtype=float)
+    if pts.shape != (4, 3):
+        return f"target.points must be 4 points [x, y, z] in m, got shape {pts.shape}"
+    if not np.all(np.isfinite(pts)):
+        return "target.points contain NaN or inf"
+    if np.any(np.abs(pts[:, 2]) > 1e-12):
+        return "target.points must lie on the target plane z = 0 (they are coplanar by assumption, section 2)"
+    try:
+        estimate_projective_homography(pts[:, :2], pts[:, :2])
+    except ValueError as err:
+        return f"target.points: {err}"
+    if not s.target.marker_radius_m > 0:
+        return "target.marker_radius_m must be positive (m)"
+    n = np.asarray(s.n_star_prior, dtype=float)
+    if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
+        return "n_star_prior must be a non-zero 3-vector"
+    return None
+
+
+def _check_camera(s: Scenario) -> str | None:
+    try:
+        s.A()
+    except ValueError as err:
+        return f"camera: {err}"
+    b = s.image_bounds
+    if not (b.u_max > b.u_min and b.v_max > b.v_min):
+        return "image_bounds must satisfy u_max > u_min and v_max > v_min"
+    c = s.camera
+    if not (c.frame_rate_hz > 0 and c.features_lost_hold_s >= 0):
+        return "camera.frame_rate_hz must be positive and camera.features_lost_hold_s >= 0"
+    return None
+
+
+def _check_gains(s: Scenario) -> str | None:
+    g = s.gains
+    if len(g.K) != 8 or min(g.K) <= 0:
+        return "gains.K must have 8 positive diagonal entries"
+    if len(g.K_v) != 3 or len(g.K_omega) != 3 or min(*g.K_v, *g.K_omega) <= 0:
+        return "gains.K_v and gains.K_omega must have 3 positive entries each"
+    for name in ("k1", "k2", "kappa"):
+        if not getattr(g, name) > 0:
+            return f"gains.{name} must be positive"
+    if not s.z1_hat_initial_m > 0:
+        return "z1_hat_initial_m must be a positive depth in m"
+    lim = s.speed_limits
+    if min(lim.planner_v_max_mps, lim.planner_omega_max_radps, lim.twist_v_max_mps, lim.twist_omega_max_radps) < 0:
+        return "speed_limits: bounds must be >= 0 (0 switches a bound off)"
+    if not lim.z1_star_max_m > 0:
+        return "speed_limits.z1_star_max_m must be a positive depth bound in m"
+    return None
+
+
+def _check_run(s: Scenario) -> str | None:
+    if not s.duration_s > 0:
+        return "duration_s must be positive"
+    if not s.log_period_s >= 0:
+        return "log_period_s must be >= 0 (0 logs every integrator step)"
+    if not s.divergence_depth_factor > 1:
+        return "divergence_depth_factor must be > 1"
+    return None
+
+
+def _check_baseline(s: Scenario) -> str | None:
+    if not (s.baseline.gain > 0 and s.baseline.depth_estimate_m > 0):
+        return "baseline.gain and baseline.depth_estimate_m must be positive"
+    return None
+
+
+def _check_robot(s: Scenario) -> str | None:
+    r = s.robot
+    if not (r.control_period_s > 0 and r.kp > 0 and r.kd > 0):
+        return "robot.control_period_s, robot.kp and robot.kd must be positive"
+    if not 0 < r.joint_velocity_fraction <= 1:
+        return "robot.joint_velocity_fraction must be in (0, 1]"
+    if not r.joint_limit_margin_rad >= 0:
+        return "robot.joint_limit_margin_rad must be >= 0"
+    if len(r.ik_seed_deg) != 7:
+        return "robot.ik_seed_deg must have 7 joint angles (deg)"
+    return None
+
+
+def _check_views(s: Scenario) -> str | None:
+    """The goal and initial images: every point in front of the camera and inside the
+    image, in general position; with the rendered camera no marker cut by the border."""
+    bounds = s.image_bounds
+    for label, X in (("goal", s.X_WG()), ("initial", s.X_WC_initial())):
+        P = s.points_in_camera(X)
+        if np.any(P[:, 2] <= 1e-6):
+            return (f"the {label} camera has target point(s) {np.flatnonzero(P[:, 2] <= 1e-6).tolist()} at or behind "
+                    "it; the camera must look at the target plane from its front side")
+        p = project_points(s.A(), P)
+        margin = bounds.border_margin(p)
+        if margin <= 0:
+            return (f"in the {label} image a target point is outside the image bounds (margin {margin:.1f} px); "
+                    "move the camera so all four points are visible")
+        try:
+            estimate_projective_homography(p, p)
+        except ValueError as err:
+            return f"{label} image: {err}"
+        if s.camera.kind == CameraKind.RENDERED:
+            r_px = s.A()[0, 0] * s.target.marker_radius_m / P[:, 2]
+            m_px = np.array([bounds.border_margin(q) for q in p])
+            bad = np.flatnonzero(r_px + 1.0 >= m_px)
+            if len(bad):
+                return (f"rendered camera: in the {label} image marker(s) {bad.tolist()} (radius about "
+                        f"{r_px.max():.0f} px) would be cut by the image border; use a smaller "
+                        "target.marker_radius_m or move the markers inside the image")
+    return None
+
+
+__all__ = ["validate"]
