@@ -239,5 +239,5 @@ def test_loop_joins_station_and_servo_by_port_name_only():
     d = loop.diagram
     assert d.num_input_ports() == 0
     names = {d.get_output_port(i).get_name() for i in range(d.num_output_ports())}
-    assert set(CAMERA_PORT_SIZES) | {"servo.camera_twist"} == names
+    assert set(CAMERA_PORT_SIZES) | {"servo.camera_twist"} | set(ports.MONITORED_SERVO_OUTPUTS) == names
     assert loop.planner is loop.servo.planner and loop.camera is loop.station.camera

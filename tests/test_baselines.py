@@ -118,11 +118,12 @@ def test_compare_reproduces_the_expected_picture(tmp_path):
     assert by["rot180", "ibvs"]["status"] == "diverged"
     assert by["rot180", "2.5d"]["status"] == "features_left_fov"
     # The paper's method does not survive an exact half turn either (reported honestly):
-    # its path retreats by metres until the desired camera would cross the target plane.
-    assert by["rot180", "nf"]["status"] == "error" and by["rot180", "nf"]["max_camera_retreat_m"] > 1.0
+    # its path retreats by metres, then the desired camera swings onto the target plane.
+    assert by["rot180", "nf"]["status"] == "self_occlusion" and by["rot180", "nf"]["max_camera_retreat_m"] > 1.0
+    assert by["rot180", "nf"]["self_occlusion_event"]["camera"] == "desired"
     assert by["rot180", "nf"]["max_feature_excursion_px"] == 0.0
     md = (tmp_path / "compare.md").read_text()
-    assert "| general_large | nf | converged" in md and "rot180 / nf: **error**" in md
+    assert "| general_large | nf | converged" in md and "rot180 / nf: **self_occlusion**" in md
     assert (tmp_path / "compare.csv").read_text().count("\n") == len(rows) + 1
     assert (tmp_path / "traj_general_large.png").exists() and (tmp_path / "traj_rot180.png").exists()
 

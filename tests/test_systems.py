@@ -21,7 +21,7 @@ def _ports(system):
 def test_controller_sees_only_pixels_and_the_plan():
     s = builtin_scenarios()["task4"]
     ins, outs = _ports(make_controller(s))
-    assert ins == ["features", "upsilon_d", "upsilon_d_dot"]
+    assert ins == ["features", "upsilon_d", "upsilon_d_dot", "n_star"]  # n_star: the planner's plane normal
     for name in ["camera_twist", "e_v", "e_omega", "upsilon", "alpha1", "gamma", "z1_hat"]:
         assert name in outs
     loop = build_loop(s, log=False)

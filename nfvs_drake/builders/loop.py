@@ -88,6 +88,8 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
         port = station_sys.get_output_port(i)
         builder.ExportOutput(port, port.get_name())
     builder.ExportOutput(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), "servo.camera_twist")
+    for name in ports.MONITORED_SERVO_OUTPUTS:  # what the run monitor watches
+        builder.ExportOutput(servo_sys.GetOutputPort(name), name)
     owners = {"station": station_sys, "servo": servo_sys}
     loggers = {}
     if log:

@@ -42,6 +42,10 @@ SERVO_FEATURES_VALID = "features_valid"
 SERVO_POINT_DEPTHS = "point_depths"
 SERVO_CAMERA_TWIST = "camera_twist"
 
+# Servo outputs a loop re-exports for the run monitor (self-occlusion and planner stalls).
+MONITORED_SERVO_OUTPUTS = ("planner.gamma_d", "planner.navigation_function", "planner.stall_measure",
+                           "planner.upsilon_d", "controller.gamma")
+
 # Signals a loop logs: (log name, "station" | "servo", exported port). Log names are the
 # keys of ``log.npz`` and of RunResult.logs.
 LOGGED_SIGNALS = [
@@ -61,6 +65,11 @@ LOGGED_SIGNALS = [
     ("alpha1", "servo", "controller.alpha1"),
     ("gamma", "servo", "controller.gamma"),
     ("z1_hat", "servo", "controller.z1_hat"),
+    ("n_star", "servo", "planner.n_star"),
+    ("gamma_d", "servo", "planner.gamma_d"),
+    ("stall_measure", "servo", "planner.stall_measure"),
+    ("branch_normal", "servo", "controller.branch_normal"),
+    ("applied_camera_twist", "servo", SERVO_CAMERA_TWIST),
 ]
 ARM_LOGGED_SIGNALS = [
     ("joint_state", "station", "iiwa.state"),

@@ -2,7 +2,8 @@
 
     features ─┬─► planner (Υ_d, eq. 28; or the baselines' GoalReference)
               │        │ upsilon_d ─[FrameSampleHold at the frame times]─┐
-              │        └ upsilon_d_dot ──────────────────────────────────┤
+              │        ├ upsilon_d_dot ──────────────────────────────────┤
+              │        └ n_star (the planner's plane normal) ────────────┤
               └─────────────────────────────────────────► controller (eqs. 40–42 or a baseline)
     features_valid ─────────────────────────► TwistHold ◄─ camera_twist ─┘
                                                   └─► camera_twist
@@ -104,6 +105,8 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
     else:
         builder.Connect(planner.GetOutputPort("upsilon_d"), controller.GetInputPort("upsilon_d"))
     builder.Connect(planner.GetOutputPort("upsilon_d_dot"), controller.GetInputPort("upsilon_d_dot"))
+    if controller.HasInputPort("n_star"):  # one plane normal for the planner's Π and the decomposition
+        builder.Connect(planner.GetOutputPort("n_star"), controller.GetInputPort("n_star"))
     builder.Connect(controller.GetOutputPort("camera_twist"), hold.GetInputPort("camera_twist"))
     builder.ExportOutput(hold.GetOutputPort("camera_twist"), ports.SERVO_CAMERA_TWIST)
     for prefix, system in (("planner", planner), ("controller", controller)):

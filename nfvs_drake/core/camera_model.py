@@ -104,3 +104,21 @@ def a_e(A, u: float, v: float) -> np.ndarray:
     Ae[0, 2] -= u
     Ae[1, 2] -= v
     return Ae
+
+
+def point_rates(points_in_camera, twist) -> np.ndarray:
+    """d/dt m̄_i = −v_c + [m̄_i]ₓ ω_c (Appendix A) of world-fixed points (N, 3) seen from a
+    camera moving with ``twist`` = [v_c m/s; ω_c rad/s] in its own frame; (N, 3), m/s."""
+    P = np.asarray(points_in_camera, dtype=float).reshape(-1, 3)
+    tw = np.asarray(twist, dtype=float).reshape(6)
+    return -tw[:3][None, :] + np.cross(P, tw[3:][None, :])
+
+
+def feature_rates(A, points_in_camera, twist) -> np.ndarray:
+    """ṗ̄ (2N,), px/s: the image velocity of the points' projections p_i = A m̄_i / z_i (eq. 8)
+    under the camera twist (:func:`point_rates`)."""
+    P = np.asarray(points_in_camera, dtype=float).reshape(-1, 3)
+    Pd = point_rates(P, twist)
+    z, zd = P[:, 2:3], Pd[:, 2:3]
+    m_dot = (Pd * z - P * zd) / (z * z)  # d/dt (m̄ / z)
+    return (m_dot @ np.asarray(A, dtype=float).T)[:, :2].reshape(-1)

@@ -245,25 +245,24 @@ class HomographyEstimator:
         self._last = None
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
-        """The estimate for ``pixels``; the last result is reused when the same pixels (and
-        prior) come again — e.g. features held between camera frames while the integrator
-        evaluates the controller several times per frame. Treat the result as read-only."""
-        key = (np.asarray(pixels, dtype=float).tobytes(), None if n_prior is None else np.asarray(n_prior).tobytes())
-        if self._last is not None and self._last[0] == key:
-            return self._last[1]
-        result = self._estimate(pixels, n_prior)
-        self._last = (key, result)
-        return result
+        """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
+        (default: the estimator's prior). The homography and its decomposition are reused
+        when the same pixels come again — e.g. features held between camera frames, or the
+        same image decided against another reference normal. Treat the result as read-only."""
+        key = np.asarray(pixels, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self._decompose(pixels))
+        G, H, alphas, sols = self._last[1]
+        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
+        return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
+                                  gamma=float(np.linalg.det(H)), solutions=tuple(sols))
 
-    def _estimate(self, pixels, n_prior=None) -> HomographyEstimate:
+    def _decompose(self, pixels):
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)
         m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self.A_inv.T
         H, alphas = euclidean_homography(G, self.A, self.goal_normalized)
-        sols = decompose_euclidean_homography(H, self.goal_normalized, m)
-        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
-        return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
-                                  gamma=float(np.linalg.det(H)), solutions=tuple(sols))
+        return G, H, alphas, decompose_euclidean_homography(H, self.goal_normalized, m)
 
 
 def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimate:

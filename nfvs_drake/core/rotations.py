@@ -101,3 +101,8 @@ def l_omega_inverse(theta_vec) -> np.ndarray:
         a = (1.0 - np.cos(th)) / th**2
         b = (th - np.sin(th)) / th**3
     return np.eye(3) + a * W + b * (W @ W)
+
+
+def angle_deg(a, b) -> float:
+    """Angle between two unit vectors, deg."""
+    return float(np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))))

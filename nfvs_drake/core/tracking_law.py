@@ -47,21 +47,23 @@ class TrackingResult:
     homography: HomographyEstimate
 
 
-def measured_pose(features, estimator: HomographyEstimator) -> tuple[np.ndarray, HomographyEstimate]:
+def measured_pose(features, estimator: HomographyEstimator, n_reference=None) -> tuple[np.ndarray, HomographyEstimate]:
     """Υ = [u_1, v_1, −ln α_1, Θᵀ]ᵀ (eqs. 11–13) from pixels, via the homography that
-    ``estimator`` (prepared for the goal image, A and the prior n*) estimates."""
-    est = estimator.estimate(features)
+    ``estimator`` (prepared for the goal image, A and the prior n*) estimates; of the two
+    decompositions the one whose n* is nearest to ``n_reference`` (default: the prior)."""
+    est = estimator.estimate(features, n_reference)
     theta = axis_angle_from_rotation(est.R)
     return PoseImageMap.upsilon_from(features, est.alphas[0], theta), est
 
 
 def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_dot, z1_hat: float,
-                 gains: TrackingGains) -> TrackingResult:
+                 gains: TrackingGains, n_reference=None) -> TrackingResult:
     """Evaluate ω_c (40), v_c (41) and ż1* (42) for the current ``features`` (8, px).
 
     ``estimator`` holds the goal image p̄*, the intrinsics A and the prior n* used to pick
     the decomposition (footnote 2); Υ_d, Υ̇_d come from the planner, ẑ1* (m) is the
-    adaptive depth estimate.
+    adaptive depth estimate. ``n_reference``: the normal the decomposition branch is chosen
+    by (nearest n*; default the estimator's prior).
 
     ω_c = L_ω⁻¹ (K_ω e_ω − Θ̇_d)
     v_c = (1/α_1) A_e1⁻¹ (K_v e_v − ẑ1* ṗ_ed1) + (1/α_1) [m_1]ₓ ω_c ẑ1*
@@ -72,7 +74,7 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
-    upsilon, est = measured_pose(features, estimator)
+    upsilon, est = measured_pose(features, estimator, n_reference)
     p = np.asarray(features, dtype=float).reshape(-1)
     e_v = upsilon[:3] - y_d[:3]  # (37)
     e_w = upsilon[3:] - y_d[3:]  # (36)

@@ -8,11 +8,12 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 
-from ..core.rotations import axis_angle_from_rotation
+from ..core.rotations import angle_deg, axis_angle_from_rotation
 from ..core.tracking_law import lyapunov_v2
 from ..kinds import ControllerKind
 from ..scenarios import Scenario
 from ..systems import CameraKinematics
+from .event_times import depth_interpolant, feature_interpolant, refined_max, refined_time_to_converge
 
 
 def _finite_or_none(x):
@@ -63,7 +64,9 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         feat = logs["features"]
     err = np.max(np.abs(feat - goal[None, :]), axis=1)
     final_err = float(err[-1])
-    ttc = time_to_converge(t, err, s.convergence_threshold_px)
+    ttc_steps = time_to_converge(t, err, s.convergence_threshold_px)
+    interp = feature_interpolant(s.A(), logs, realised_twist_key(logs))
+    ttc = ttc_steps if interp is None else refined_time_to_converge(interp, goal, s.convergence_threshold_px, err)
     X_WC = CameraKinematics.vector_to_pose(logs["camera_pose"][-1])
     rot_err, trans_err = pose_errors(X_WC, s.X_WG())
     z1_true = s.z1_star_true_m()
@@ -82,7 +85,8 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         "min_border_margin_px": _finite_or_none(run_info["min_border_margin_px"]),
         "fov_event": run_info["fov_event"],
         "final_feature_error_px": final_err,
-        "time_to_converge_s": ttc,
+        "time_to_converge_s": ttc,  # from the continuous solution (event_times.py)
+        "time_to_converge_at_steps_s": ttc_steps,  # the first logged step after it
         "final_rotation_error_rad": rot_err,
         "final_translation_error_m": trans_err,
         "z1_hat_final_m": float(logs["z1_hat"][-1, 0]),
@@ -105,8 +109,11 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     if "joint_state" in logs and run_info.get("joint_limits") is not None:
         metrics.update(arm_metrics(logs, run_info["joint_limits"]))
     metrics.update(path_metrics(s, logs))
+    metrics.update(plane_normal_metrics(s, logs, run_info))
     metrics["controller"] = s.controller
     metrics["diverged_event"] = run_info.get("diverged_event")
+    metrics["self_occlusion_event"] = run_info.get("self_occlusion_event")
+    metrics["planner_stall_event"] = run_info.get("planner_stall_event")
     if s.controller != ControllerKind.NF:  # V1, V2 are the NF method's Lyapunov functions
         for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
             metrics[k] = None
@@ -171,13 +178,35 @@ def path_metrics(s: Scenario, logs: dict) -> dict:
     p = np.array([CameraKinematics.vector_to_pose(x).translation() for x in logs["camera_pose"][ok]])
     depth = np.nanmean(logs["point_depths"][ok], axis=1)
     z_goal = float(np.mean(s.points_in_camera(s.X_WG())[:, 2]))
+    depth_interp = depth_interpolant(s.A(), {k: v[ok] for k, v in logs.items()}, realised_twist_key(logs))
+    max_depth = refined_max(depth_interp) if depth_interp is not None and len(depth) > 1 else float(depth.max())
     return {
         "max_feature_excursion_px": float(max(0.0, outside.max())) if outside.size else None,
         "image_path_length_px": seg.tolist(),
         "image_path_straightness": float(np.mean(ratio)),  # path / straight line, mean over points (1 = straight)
         "camera_path_length_m": float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0,
-        "max_camera_retreat_m": float(max(0.0, depth.max() - max(depth[0], z_goal))),
+        "max_camera_retreat_m": float(max(0.0, max_depth - max(depth[0], z_goal))),
     }
+
+
+def realised_twist_key(logs: dict) -> str:
+    """The log of the twist the camera really moved with: the arm's realised twist, else
+    the servo controller's applied command (the free-flying camera moves with it)."""
+    return "realised_camera_twist" if "realised_camera_twist" in logs else "applied_camera_twist"
+
+
+def plane_normal_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
+    """Which plane normal the run used and how far it was from the true one (deg): the
+    planner's n* (its Π), the decomposition branch the controller chose at the start and
+    at the end, and the branch switches the controller logged."""
+    true = s.n_star_true()
+    out = {"n_star_true": true.tolist(), "branch_switches": run_info.get("branch_switches") or []}
+    for key, name, row in (("n_star", "n_star_planner", 0), ("branch_normal", "branch_normal_initial", 0),
+                           ("branch_normal", "branch_normal_final", -1)):
+        n = logs[key][row] if key in logs else np.full(3, np.nan)
+        out[name] = n.tolist()
+        out[f"{name}_error_deg"] = angle_deg(n, true) if np.all(np.isfinite(n)) else None
+    return out
 
 
 def same_time_deviation_px(logs_a: dict, logs_b: dict, samples: int = 1500) -> float:

@@ -18,7 +18,8 @@ from pydrake.systems.framework import EventStatus
 
 from ..builders import ports
 from ..builders.loop import ServoLoop
-from .status import DivergedEvent, FeaturesLostEvent, FovExitEvent, RunEvents
+from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, PlannerStallEvent, RunEvents,
+                     SelfOcclusionEvent)
 
 
 class RunMonitor:
@@ -27,8 +28,10 @@ class RunMonitor:
     Stops the run when a target point gets behind the camera or leaves the image (unless
     ``stop_at_fov_exit`` is False: then it only records the first exit), when a point gets
     farther than ``divergence_depth_factor`` × z1*, and when the rendered camera's features
-    have been lost for ``camera.features_lost_hold_s``. Prints a progress line every 10 %
-    of ``duration`` when ``progress``.
+    have been lost for ``camera.features_lost_hold_s``, when the desired or actual camera
+    reaches the target plane (γ < ``self_occlusion_gamma``) and when the planner stalls in a
+    spurious minimum (``planner_stall_*``). Prints a progress line every 10 % of
+    ``duration`` when ``progress``.
     """
 
     def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True):
@@ -46,6 +49,11 @@ class RunMonitor:
         d = loop.diagram
         self._features = d.GetOutputPort(ports.TRUE_FEATURES)
         self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
+        self._gamma = {"desired": d.GetOutputPort("planner.gamma_d"), "actual": d.GetOutputPort("controller.gamma")}
+        self._phi = d.GetOutputPort("planner.navigation_function")
+        self._stall = d.GetOutputPort("planner.stall_measure")
+        self._upsilon_d = d.GetOutputPort("planner.upsilon_d")
+        self._stall_since: float | None = None
         if self.detector is not None:
             self._valid = d.GetOutputPort(ports.FEATURES_VALID)
             self._marker_valid = d.GetOutputPort("camera.marker_valid")
@@ -77,6 +85,16 @@ class RunMonitor:
                           file=sys.stderr, flush=True)
             if ev.features_lost is not None and t >= ev.features_lost.time_s + self.hold_s:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.features_lost.message())
+        s = self.loop.scenario
+        for camera, port in self._gamma.items():
+            gamma = float(port.Eval(root_context)[0])
+            if gamma < s.self_occlusion_gamma:
+                ev.self_occlusion = SelfOcclusionEvent(time_s=t, camera=camera, gamma=gamma,
+                                                       threshold=s.self_occlusion_gamma)
+                return EventStatus.ReachedTermination(self.loop.diagram, ev.self_occlusion.message())
+        stall = self._check_stall(root_context, t)
+        if stall is not None:
+            return stall
         if np.max(depths) > self.max_depth:
             ev.diverged = DivergedEvent(time_s=t, max_depth_m=float(np.max(depths)),
                                         depth_factor=self.loop.scenario.divergence_depth_factor)
@@ -88,6 +106,21 @@ class RunMonitor:
             if self.stop_at_fov_exit or np.any(depths <= 0.0):
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.fov_exit.message())
         return EventStatus.Succeeded()
+
+    def _check_stall(self, root_context, t):
+        s = self.loop.scenario
+        phi = float(self._phi.Eval(root_context)[0])
+        ratio = float(self._stall.Eval(root_context)[0])
+        if not (phi > s.planner_stall_phi and ratio < s.planner_stall_ratio):
+            self._stall_since = None
+            return None
+        if self._stall_since is None:
+            self._stall_since = t
+        if t - self._stall_since < s.planner_stall_time_s:
+            return None
+        self.events.planner_stall = PlannerStallEvent(time_s=t, since_s=self._stall_since, phi=phi, stall_measure=ratio,
+                                                      upsilon_d=self._upsilon_d.Eval(root_context).tolist())
+        return EventStatus.ReachedTermination(self.loop.diagram, self.events.planner_stall.message())
 
     def _inside(self, features):
         p = np.asarray(features).reshape(4, 2)

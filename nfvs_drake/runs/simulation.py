@@ -13,7 +13,8 @@ from ..builders.iiwa_station import IiwaStation
 from ..builders.loop import ServoLoop, build_loop
 from ..scenarios import Scenario
 from ..systems import DetectorLog
-from .metrics import compute_metrics
+from .event_times import feature_interpolant, refined_fov_exit_time
+from .metrics import compute_metrics, realised_twist_key
 from .monitor import RunMonitor
 from .status import ConvergenceCheck, RunEvents, RunStatus, classify_run
 
@@ -52,7 +53,8 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
 
     Never raises for a failing run: the status (:class:`~nfvs_drake.runs.status.RunStatus`)
     says how it ended — ``converged``, ``features_left_fov``, ``features_lost`` (rendered
-    camera), ``diverged``, ``timeout`` or ``error`` (with the message).
+    camera), ``diverged``, ``self_occlusion``, ``planner_local_minimum``, ``timeout`` or
+    ``error`` (unexpected; with the message and the time).
     ``stop_at_fov_exit=False`` keeps simulating after a feature leaves the image (to measure
     how far it goes; the status still reports it). Invalid scenarios raise
     :class:`~nfvs_drake.scenarios.ScenarioError` before simulating.
@@ -72,13 +74,18 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     try:
         simulator.Initialize()
         simulator.AdvanceTo(duration)
-    except Exception as err:  # a numerical failure inside a system: report, do not crash
-        monitor.events.error = f"{type(err).__name__}: {err}"
+    except Exception as err:  # an unexpected failure inside a system: report, do not crash
+        monitor.events.error = f"{type(err).__name__}: {err} (at t = {simulator.get_context().get_time():.3f} s)"
     wall = time.perf_counter() - t0
     context = simulator.get_context()
     logs = collect_logs(loop, context)
     integrator = simulator.get_integrator()
     events = monitor.events
+    if events.fov_exit is not None:  # the step that detected it ended after the exit: find when
+        interp = feature_interpolant(scenario.A(), logs, realised_twist_key(logs))
+        if interp is not None:
+            events.fov_exit.time_s = refined_fov_exit_time(interp, scenario.image_bounds, events.fov_exit.time_s)
+    branch_log = loop.controller.FindLog(context) if hasattr(loop.controller, "FindLog") else None
     run_info = {
         "wall_time_s": wall,
         "sim_time_s": context.get_time(),
@@ -90,6 +97,9 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         "joint_limits": loop.station.limits if isinstance(loop.station, IiwaStation) else None,
         "features_lost_event": dataclasses.asdict(events.features_lost) if events.features_lost else None,
         "diverged_event": dataclasses.asdict(events.diverged) if events.diverged else None,
+        "self_occlusion_event": dataclasses.asdict(events.self_occlusion) if events.self_occlusion else None,
+        "planner_stall_event": dataclasses.asdict(events.planner_stall) if events.planner_stall else None,
+        "branch_switches": [dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [],
     }
     metrics = compute_metrics(scenario, logs, run_info)
     status, message = classify_run(events, ConvergenceCheck(

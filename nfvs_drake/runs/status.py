@@ -16,8 +16,10 @@ from ..kinds import StrKind
 class RunStatus(StrKind):
     """Every way a run can end (precedence: the first that applies, in this order)."""
 
-    ERROR = "error"  # an exception inside a system (numerical failure); the message says which
+    ERROR = "error"  # an unexpected exception inside a system; the message says which, and when
     DIVERGED = "diverged"  # a target point got farther than divergence_depth_factor × z1*
+    SELF_OCCLUSION = "self_occlusion"  # the desired or actual camera reached the target plane (γ → 0, eq. 55)
+    PLANNER_LOCAL_MINIMUM = "planner_local_minimum"  # eq. 28 stalled with ∇φ ∈ NS(L_Υdᵀ) (Remark 2)
     FEATURES_LOST = "features_lost"  # the rendered camera lost a marker and the hold time ran out
     FEATURES_LEFT_FOV = "features_left_fov"  # a target point left the image or got behind the camera
     CONVERGED = "converged"  # the feature error ended and stayed below the threshold
@@ -50,6 +52,39 @@ class DivergedEvent:
 
 
 @dataclasses.dataclass
+class SelfOcclusionEvent:
+    """The desired (planner) or actual (homography) camera came within the scenario's
+    ``self_occlusion_gamma`` of the target plane: γ = d/d* (eq. 55) fell below it."""
+
+    time_s: float
+    camera: str  # "desired" or "actual"
+    gamma: float
+    threshold: float
+
+    def message(self) -> str:
+        return (f"the {self.camera} camera reached the target plane: γ = d/d* = {self.gamma:.3g} "
+                f"< {self.threshold:g} at t = {self.time_s:.3f} s (eq. 55)")
+
+
+@dataclasses.dataclass
+class PlannerStallEvent:
+    """The planner stopped short of the goal: φ stayed above ``planner_stall_phi`` while
+    ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖) stayed below ``planner_stall_ratio`` for ``planner_stall_time_s``
+    — a critical point of φ∘Π that is not the goal (Theorem 1's assumption fails)."""
+
+    time_s: float  # when the stall was confirmed
+    since_s: float  # when it began
+    phi: float
+    stall_measure: float
+    upsilon_d: list[float]
+
+    def message(self) -> str:
+        return (f"the planner stalled in a spurious minimum at t = {self.since_s:.3f} s: φ = {self.phi:.3g}, "
+                f"‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖) = {self.stall_measure:.2g}, Υ_d = "
+                f"{[round(v, 4) for v in self.upsilon_d]}")
+
+
+@dataclasses.dataclass
 class FeaturesLostEvent:
     """The first frame in which the detector missed a marker."""
 
@@ -67,8 +102,10 @@ class FeaturesLostEvent:
 class RunEvents:
     """What the monitor (and the simulator) recorded; None where it did not happen."""
 
-    error: str | None = None  # "ExceptionType: message"
+    error: str | None = None  # "ExceptionType: message at t = … s"
     diverged: DivergedEvent | None = None
+    self_occlusion: SelfOcclusionEvent | None = None
+    planner_stall: PlannerStallEvent | None = None
     features_lost: FeaturesLostEvent | None = None
     fov_exit: FovExitEvent | None = None
 
@@ -93,6 +130,10 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
         return RunStatus.ERROR, events.error
     if events.diverged is not None:
         return RunStatus.DIVERGED, events.diverged.message()
+    if events.self_occlusion is not None:
+        return RunStatus.SELF_OCCLUSION, events.self_occlusion.message()
+    if events.planner_stall is not None:
+        return RunStatus.PLANNER_LOCAL_MINIMUM, events.planner_stall.message()
     if events.features_lost is not None:
         return RunStatus.FEATURES_LOST, events.features_lost.message()
     if events.fov_exit is not None:
@@ -102,5 +143,5 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
     return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s} s"
 
 
-__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "RunEvents", "RunStatus",
-           "classify_run"]
+__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "PlannerStallEvent", "RunEvents",
+           "RunStatus", "SelfOcclusionEvent", "classify_run"]

@@ -209,6 +209,14 @@ class Scenario:
     baseline: BaselineConfig = dc.field(default_factory=BaselineConfig)
     # A run ends as ``diverged`` when a target point gets this many times z1* away, -.
     divergence_depth_factor: float = 20.0
+    # A run ends as ``self_occlusion`` when the desired (planner) or the actual camera gets
+    # this close to the target plane: γ = d/d* (eq. 55) below it, -.
+    self_occlusion_gamma: float = 0.1
+    # A run ends as ``planner_local_minimum`` when φ stays above planner_stall_phi while
+    # ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖) stays below planner_stall_ratio for planner_stall_time_s (s).
+    planner_stall_phi: float = 1e-3
+    planner_stall_ratio: float = 1e-6
+    planner_stall_time_s: float = 0.5
 
     # ----- derived quantities -----
     def A(self) -> np.ndarray:

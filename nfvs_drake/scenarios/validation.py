@@ -103,6 +103,10 @@ def _check_run(s: Scenario) -> str | None:
         return "log_period_s must be >= 0 (0 logs every integrator step)"
     if not s.divergence_depth_factor > 1:
         return "divergence_depth_factor must be > 1"
+    if not 0 <= s.self_occlusion_gamma < 1:
+        return "self_occlusion_gamma must be in [0, 1) (γ = d/d* is 1 at the goal)"
+    if not (s.planner_stall_phi > 0 and 0 <= s.planner_stall_ratio < 1 and s.planner_stall_time_s > 0):
+        return "planner_stall_phi and planner_stall_time_s must be positive, planner_stall_ratio in [0, 1)"
     return None
 
 

@@ -2,10 +2,12 @@
 
 Each is a drop-in replacement in the diagrams: the same inputs (``features`` px,
 ``upsilon_d``, ``upsilon_d_dot`` — the last two are ignored, these laws regulate to the goal
-image directly) and the same outputs. Besides ``camera_twist`` the outputs hold the common
+image directly; ``n_star``, the reference normal of the decomposition, defaults to the
+prior when unconnected) and the same outputs. Besides ``camera_twist`` the outputs hold the common
 yardstick of the paper, relative to the goal: ``e_v`` = p_e − p_e* (eq. 37 with Υ_d = Υ*),
 ``e_omega`` = Θ (eq. 36 with Θ_d = 0), ``upsilon``, ``alpha1``, ``gamma`` from the homography,
-``saturation`` and ``z1_hat`` (the fixed depth estimate the law uses, m). No state.
+``saturation``, ``z1_hat`` (the fixed depth estimate the law uses, m) and ``branch_normal``
+(n* of the decomposition used: the one nearest the prior, at every evaluation). No state.
 The laws and their sources are in :mod:`nfvs_drake.baseline_laws`.
 """
 
@@ -62,6 +64,7 @@ class BaselineController(LeafSystem):
         self._features = self.DeclareVectorInputPort("features", 8)
         self.DeclareVectorInputPort("upsilon_d", 6)
         self.DeclareVectorInputPort("upsilon_d_dot", 6)
+        self._n_star = self.DeclareVectorInputPort("n_star", 3)
         self._depths = (self.DeclareVectorInputPort("point_depths", 4)
                         if (kind == ControllerKind.IBVS and depth == IbvsDepth.TRUE) else None)
         deps = {self.all_input_ports_ticket()}
@@ -72,12 +75,12 @@ class BaselineController(LeafSystem):
                                          prerequisites_of_calc=deps)
 
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
-                           ("gamma", 1), ("saturation", 1), ("z1_hat", 1)]:
+                           ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("z1_hat", 1)]:
             out(name, size, name)
 
     def _compute(self, context):
         p = self._features.Eval(context).reshape(4, 2)
-        est = self._estimator.estimate(p)
+        est = self._estimator.estimate(p, self._n_star.Eval(context) if self._n_star.HasValue(context) else None)
         m = normalized_coordinates(self.A, p)
         if self.kind == ControllerKind.IBVS:
             if self.depth == IbvsDepth.TRUE:
@@ -96,7 +99,8 @@ class BaselineController(LeafSystem):
         upsilon = PoseImageMap.upsilon_from(p.reshape(8), est.alphas[0], theta)
         e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
         return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
-                "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m}
+                "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
+                "branch_normal": est.n_star}
 
 
 __all__ = ["BaselineController"]

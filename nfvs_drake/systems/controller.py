@@ -2,30 +2,70 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography import HomographyEstimator
+from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
 from .cached_value import declare_object_cache
+from .context_log import context_log, declare_context_log
+
+# A step in which the chosen decomposition's normal turns by more than this is a branch
+# switch (logged): along a continuous motion the chosen normal moves by far less per step.
+BRANCH_SWITCH_DEG = 5.0
+
+
+@dataclasses.dataclass
+class BranchSwitchEvent:
+    """The decomposition branch in use changed abruptly between two steps."""
+
+    time_s: float
+    angle_deg: float  # between the previous and the new branch normal
+    n_previous: list[float]
+    n_new: list[float]
+
+
+@dataclasses.dataclass
+class BranchLog:
+    """What an :class:`AdaptiveHomographyController` recorded in one Context."""
+
+    switches: list[BranchSwitchEvent] = dataclasses.field(default_factory=list)
 
 
 class AdaptiveHomographyController(LeafSystem):
     """Camera twist (v_c, ω_c) from pixels and the planner's Υ_d, Υ̇_d (eqs. 40–41).
 
     The only measurement is the 8-vector of pixel features; R, α_1 and γ come from the
-    homography between the current and goal images (eq. 10) decomposed with the prior n*.
-    No ground-truth pose enters this system.
+    homography between the current and goal images (eq. 10). No ground-truth pose enters
+    this system.
+
+    **One continuous decomposition branch.** A planar homography has two physically valid
+    decompositions (R, x_f/d*, n*); at any single instant both explain the image exactly
+    (footnote 2). The controller uses the planner's n* (input ``n_star``, the normal its
+    path Π(Υ_d) is computed with) to choose the branch at the start, then keeps that branch
+    continuously: at every integrator step the branch whose normal is nearest to the one in
+    use at the previous step is chosen, and its normal becomes the state ``branch_normal``.
+    Within a step (all integrator stages, rejected trial steps included) the choice is fixed
+    by that state, so it is reproducible. The true branch's normal is constant (the plane
+    does not move in the goal frame); the other one drifts with the camera, so the two never
+    trade places along a continuous motion unless they meet. A step in which the chosen
+    normal turns by more than ``BRANCH_SWITCH_DEG`` is logged (:meth:`FindLog`).
 
     Ports:
-      inputs ``features`` (8, px), ``upsilon_d`` (6), ``upsilon_d_dot`` (6).
+      inputs ``features`` (8, px), ``upsilon_d`` (6), ``upsilon_d_dot`` (6), ``n_star``
+      (3: the planner's plane normal, goal frame; if unconnected, the constructor's prior).
       outputs ``camera_twist`` (6: v_c m/s then ω_c rad/s, camera frame — the paper's
       order, not Drake's [ω; v]), ``e_v`` (3, eq. 37), ``e_omega`` (3, rad, eq. 36),
       ``upsilon`` (6, eq. 11), ``alpha1`` (1, eq. 5), ``gamma`` (1, d/d*, eq. 55),
-      ``z1_hat`` (1, m), ``saturation`` (1, factor applied to the twist, 1 = none).
-    State: continuous ẑ1* (1, m), updated by eq. (42).
+      ``z1_hat`` (1, m), ``saturation`` (1, factor applied to the twist, 1 = none),
+      ``branch_normal`` (3: n* of the decomposition in use, goal frame).
+    State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3, NaN
+    until the first step), updated at the start of every step.
 
     Optional ``v_max_mps`` / ``omega_max_radps`` saturate the commanded twist as a whole
     vector (direction kept) so a large tracking error cannot exceed a robot's limits; the
@@ -46,9 +86,13 @@ class AdaptiveHomographyController(LeafSystem):
         self._features = self.DeclareVectorInputPort("features", 8)
         self._yd = self.DeclareVectorInputPort("upsilon_d", 6)
         self._yd_dot = self.DeclareVectorInputPort("upsilon_d_dot", 6)
+        self._n_star = self.DeclareVectorInputPort("n_star", 3)
         self.z1_hat_initial_m = float(z1_hat_initial_m)
         self.DeclareContinuousState(BasicVector([self.z1_hat_initial_m]))
-        deps = {self.all_input_ports_ticket(), self.xc_ticket()}
+        self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
+        self._log = declare_context_log(self, "branch log", BranchLog)
+        deps = {self.all_input_ports_ticket(), self.xc_ticket(), self.xd_ticket()}
         self._law = declare_object_cache(self, "tracking law", self._compute, deps)
 
         def out(name, size, fn, prereq=deps):
@@ -62,15 +106,41 @@ class AdaptiveHomographyController(LeafSystem):
         out("alpha1", 1, lambda r: r["law"].alpha1)
         out("gamma", 1, lambda r: r["law"].gamma)
         out("saturation", 1, lambda r: r["saturation"])
+        out("branch_normal", 3, lambda r: r["law"].homography.n_star)
         self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
                                      prerequisites_of_calc={self.xc_ticket()})
+
+    def FindLog(self, context) -> BranchLog:
+        """The branch switches recorded in ``context`` (the controller's or the root Context)."""
+        return context_log(self._log, self.GetMyContextFromRoot(context))
+
+    def reference_normal(self, context) -> np.ndarray:
+        """The normal the branch is chosen by: the state, else the planner's n*, else the prior."""
+        n = context.get_discrete_state(self._branch).value()
+        if np.all(np.isfinite(n)):
+            return n
+        return self._n_star.Eval(context) if self._n_star.HasValue(context) else self.n_star_prior
 
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
         law = tracking_law(self._estimator, self._features.Eval(context), self._yd.Eval(context),
-                           self._yd_dot.Eval(context), z1_hat, self.gains)
+                           self._yd_dot.Eval(context), z1_hat, self.gains, self.reference_normal(context))
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 
+    def _track_branch(self, context, discrete_state):
+        n_new = self._law.Eval(context)["law"].homography.n_star
+        n_old = context.get_discrete_state(self._branch).value()
+        if not np.all(np.isfinite(n_new)):  # pure rotation: n* undetermined, keep the branch
+            n_new = n_old
+        elif np.all(np.isfinite(n_old)) and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG:
+            context_log(self._log, context).switches.append(BranchSwitchEvent(
+                time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
+                n_new=n_new.tolist()))
+        discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
+
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context)["law"].z1_hat_dot])
+
+
+__all__ = ["AdaptiveHomographyController", "BRANCH_SWITCH_DEG", "BranchLog", "BranchSwitchEvent"]

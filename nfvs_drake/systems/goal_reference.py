@@ -10,7 +10,8 @@ class GoalReference(LeafSystem):
     """Stands in for the planner when a baseline regulates straight to the goal: constant
     outputs with the planner's port names — ``upsilon_d`` = Υ* (6), ``upsilon_d_dot`` = 0,
     ``desired_features`` = goal image (8, px), ``navigation_function`` = 0,
-    ``time_scaling`` = 1, ``desired_camera_twist`` = 0 (6), ``n_star`` = prior (3). Its
+    ``time_scaling`` = 1, ``desired_camera_twist`` = 0 (6), ``n_star`` = prior (3),
+    ``gamma_d`` = 1 (the goal camera's d/d*), ``stall_measure`` = 1. Its
     ``features`` input (like the planner's) is not read."""
 
     def __init__(self, goal_features, n_star_prior):
@@ -19,7 +20,8 @@ class GoalReference(LeafSystem):
         self.DeclareVectorInputPort("features", 8)
         values = {"upsilon_d": np.r_[g[:2], np.zeros(4)], "upsilon_d_dot": np.zeros(6), "desired_features": g,
                   "navigation_function": np.zeros(1), "time_scaling": np.ones(1), "desired_camera_twist": np.zeros(6),
-                  "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior)}
+                  "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior),
+                  "gamma_d": np.ones(1), "stall_measure": np.ones(1)}
         self.speed_limits = None
         for name, value in values.items():
             self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),

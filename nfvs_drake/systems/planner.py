@@ -25,6 +25,8 @@ class PlannerEvaluation:
     scale: float
     v_cd: np.ndarray
     omega_cd: np.ndarray
+    gamma_d: float  # d_d / d* of the desired camera: det(H_d) = 1 + n*ᵀ R_dᵀ (x_fd/d*) (eq. 55)
+    stall: float  # ‖L_Υdᵀ∇φ‖ / (‖L_Υd‖ ‖∇φ‖): 0 when ∇φ lies in the null space of L_Υdᵀ (Remark 2)
 
 
 class NavigationFunctionPlanner(LeafSystem):
@@ -52,8 +54,13 @@ class NavigationFunctionPlanner(LeafSystem):
       input ``features`` (8, px): measured image, read once at initialisation (p̄_d(0) = p̄(0)).
       outputs ``upsilon_d`` (6: px, px, 1, rad), ``upsilon_d_dot`` (6, per s),
       ``desired_features`` (8, px), ``navigation_function`` (1, φ = V1),
-      ``time_scaling`` (1, s), ``desired_camera_twist`` (6: v_cd m/s, ω_cd rad/s),
-      ``n_star`` (3, the plane normal used by Π).
+      ``time_scaling`` (1, s), ``desired_camera_twist`` (6: ω_cd in rad/s; v_cd in m/s with
+      ``speed_limits`` — evaluated with their bound z1*_max — and without them in m/s per
+      metre of z1*, i.e. v_cd / z1*, since eq. (B.3) needs the unknown z1*),
+      ``n_star`` (3, the plane normal used by Π), ``gamma_d`` (1: d_d/d* of the desired
+      camera, eq. 55 — it reaches 0 when the desired camera reaches the target plane),
+      ``stall_measure`` (1: ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖), near 0 at a spurious critical point
+      where ∇φ ∈ NS(L_Υdᵀ), Remark 2).
     State: continuous Υ_d (6); discrete n* (3), set at initialisation: the prior n* when
     Π(Υ(0)) computed with it reproduces the first image within 0.5 px (the image does not
     contradict it — then one noisy image is a worse estimate), else the normal decomposed
@@ -83,6 +90,7 @@ class NavigationFunctionPlanner(LeafSystem):
         for name, size, field in [
             ("upsilon_d", 6, "upsilon_d"), ("upsilon_d_dot", 6, "upsilon_d_dot"),
             ("desired_features", 8, "features"), ("navigation_function", 1, "phi"), ("time_scaling", 1, "scale"),
+            ("gamma_d", 1, "gamma_d"), ("stall_measure", 1, "stall"),
         ]:
             self.DeclareVectorOutputPort(name, size, self._make_output(field), prerequisites_of_calc=state)
         self.DeclareVectorOutputPort(
@@ -136,9 +144,13 @@ class NavigationFunctionPlanner(LeafSystem):
         v_cd, w_cd = desired_camera_twist(pim, upsilon_d, y_dot, img,
                                           self.speed_limits.z1_star_max_m if self.speed_limits else None)
         s = time_scaling_factor(v_cd, w_cd, self.speed_limits)
+        reduced = L.T @ grad
+        denom = np.linalg.norm(L) * np.linalg.norm(grad)
         return PlannerEvaluation(upsilon_d=np.asarray(upsilon_d, float).copy(), upsilon_d_dot=s * y_dot,
                                  features=img.features, phi=phi, scale=s,
-                                 v_cd=s * v_cd, omega_cd=s * w_cd)
+                                 v_cd=s * v_cd, omega_cd=s * w_cd,
+                                 gamma_d=float(1.0 + pim.n_star @ (img.R_d.T @ img.t_d)),
+                                 stall=float(np.linalg.norm(reduced) / denom) if denom > 0 else 0.0)
 
     def evaluate_context(self, context) -> PlannerEvaluation:
         y = context.get_continuous_state_vector().CopyToVector()
