@@ -62,10 +62,11 @@ def test_right_first_branch_is_kept_and_follows_the_true_prior_run(tilted):
     assert np.max(np.diff(V2)) <= 1e-4 * V2[0]
 
 
-def test_wrong_first_branch_is_followed_continuously_until_it_becomes_invalid(tilted):
+def test_a_wrong_first_branch_is_left_once_logged_and_re_planned(tilted):
     """Both decompositions explain the first image exactly; the wrong one's normal drifts as
-    the camera moves until it puts points behind a camera — then the data force the switch,
-    which is logged. Between switches the branch normal moves continuously and V2 falls."""
+    the camera moves while the true one stays put, until the true one is the nearer to the
+    planned n*: one logged switch, the planner re-plans with the true normal, and between
+    switches the branch normal moves continuously and V2 falls."""
     r, _ = tilted["wrong"]
     m = r.metrics
     assert m["branch_normal_initial_error_deg"] > 1.0  # the first choice was wrong
@@ -76,7 +77,8 @@ def test_wrong_first_branch_is_followed_continuously_until_it_becomes_invalid(ti
     steps = [angle_deg(a, b) for a, b in zip(n[before][:-1], n[before][1:])]
     assert max(steps) < 5.0  # no silent jump before the logged switch
     after = t > t_switch
-    assert max(angle_deg(x, r.scenario.n_star_true()) for x in n[after]) < 1e-4  # then the true normal, kept
+    assert max(angle_deg(x, r.scenario.n_star_true()) for x in n[after]) < 1e-2  # then the true normal, kept
+    assert angle_deg(r.logs["n_star"][-1], r.scenario.n_star_true()) < 1e-2  # the planner re-planned with it
     V2 = _v2(r)
     k = int(np.searchsorted(t, t_switch))
     inc = np.diff(V2)

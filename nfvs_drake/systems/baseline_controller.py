@@ -7,7 +7,8 @@ prior when unconnected) and the same outputs. Besides ``camera_twist`` the outpu
 yardstick of the paper, relative to the goal: ``e_v`` = p_e − p_e* (eq. 37 with Υ_d = Υ*),
 ``e_omega`` = Θ (eq. 36 with Θ_d = 0), ``upsilon``, ``alpha1``, ``gamma`` from the homography,
 ``saturation``, ``z1_hat`` (the fixed depth estimate the law uses, m) and ``branch_normal``
-(n* of the decomposition used: the one nearest the prior, at every evaluation). No state.
+(n* of the decomposition used: the one nearest the prior, at every evaluation) and
+``branch_switch_count`` (always 0: no branch is tracked). No state.
 The laws and their sources are in :mod:`nfvs_drake.baseline_laws`.
 """
 
@@ -75,7 +76,7 @@ class BaselineController(LeafSystem):
                                          prerequisites_of_calc=deps)
 
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
-                           ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("z1_hat", 1)]:
+                           ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_switch_count", 1), ("z1_hat", 1)]:
             out(name, size, name)
 
     def _compute(self, context):
@@ -100,7 +101,7 @@ class BaselineController(LeafSystem):
         e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
         return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
-                "branch_normal": est.n_star}
+                "branch_normal": est.n_star, "branch_switch_count": 0.0}
 
 
 __all__ = ["BaselineController"]

@@ -15,9 +15,12 @@ from ..core.tracking_law import TrackingGains, tracking_law
 from .cached_value import declare_object_cache
 from .context_log import context_log, declare_context_log
 
-# A step in which the chosen decomposition's normal turns by more than this is a branch
-# switch (logged): along a continuous motion the chosen normal moves by far less per step.
+# A step in which the chosen decomposition's normal turns by more than this, while the two
+# decompositions' normals are at least twice as far apart, is a branch switch.
 BRANCH_SWITCH_DEG = 5.0
+# Below this ‖x_f/d*‖ the normal is not determined by the data (it is undefined for a pure
+# rotation, and measured pixels make it noise there): no switch is counted.
+BRANCH_MIN_TRANSLATION = 0.02
 
 
 @dataclasses.dataclass
@@ -25,9 +28,11 @@ class BranchSwitchEvent:
     """The decomposition branch in use changed abruptly between two steps."""
 
     time_s: float
-    angle_deg: float  # between the previous and the new branch normal
+    angle_deg: float  # between the old and the new branch normal
     n_previous: list[float]
     n_new: list[float]
+    reason: str  # "drift": the branch in use drifted from the planned n* past the other one;
+    #             "invalid": the branch in use stopped being a valid decomposition
 
 
 @dataclasses.dataclass
@@ -44,17 +49,21 @@ class AdaptiveHomographyController(LeafSystem):
     homography between the current and goal images (eq. 10). No ground-truth pose enters
     this system.
 
-    **One continuous decomposition branch.** A planar homography has two physically valid
-    decompositions (R, x_f/d*, n*); at any single instant both explain the image exactly
-    (footnote 2). The controller uses the planner's n* (input ``n_star``, the normal its
-    path Π(Υ_d) is computed with) to choose the branch at the start, then keeps that branch
-    continuously: at every integrator step the branch whose normal is nearest to the one in
-    use at the previous step is chosen, and its normal becomes the state ``branch_normal``.
-    Within a step (all integrator stages, rejected trial steps included) the choice is fixed
-    by that state, so it is reproducible. The true branch's normal is constant (the plane
-    does not move in the goal frame); the other one drifts with the camera, so the two never
-    trade places along a continuous motion unless they meet. A step in which the chosen
-    normal turns by more than ``BRANCH_SWITCH_DEG`` is logged (:meth:`FindLog`).
+    **One plane normal, one branch at a time.** A planar homography has two physically
+    valid decompositions (R, x_f/d*, n*); at any single instant both explain the image
+    exactly (footnote 2). The controller chooses the decomposition whose n* is nearest to
+    the planner's (input ``n_star``, the normal the path Π(Υ_d) is computed with), so planner
+    and controller share one normal. The true branch's normal is constant in the goal frame
+    while the other one drifts as the camera moves; so if the plan was made with the wrong
+    branch, its normal eventually drifts farther from the planned n* than the true one is, or
+    stops being a valid decomposition, and the choice moves to the true branch. That step is
+    a **branch switch**: it is detected at the start of the step (the chosen normal turned by
+    more than ``BRANCH_SWITCH_DEG`` while the two candidates are well apart and
+    ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``), logged (:meth:`FindLog`) and counted
+    (``branch_switch_count``), and the planner re-plans with the new normal (see
+    NavigationFunctionPlanner). The choice depends only on the inputs and the planner's
+    state, so every integrator stage of a step — rejected trial steps included — sees the
+    same branch.
 
     Ports:
       inputs ``features`` (8, px), ``upsilon_d`` (6), ``upsilon_d_dot`` (6), ``n_star``
@@ -63,9 +72,11 @@ class AdaptiveHomographyController(LeafSystem):
       order, not Drake's [ω; v]), ``e_v`` (3, eq. 37), ``e_omega`` (3, rad, eq. 36),
       ``upsilon`` (6, eq. 11), ``alpha1`` (1, eq. 5), ``gamma`` (1, d/d*, eq. 55),
       ``z1_hat`` (1, m), ``saturation`` (1, factor applied to the twist, 1 = none),
-      ``branch_normal`` (3: n* of the decomposition in use, goal frame).
-    State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3, NaN
-    until the first step), updated at the start of every step.
+      ``branch_normal`` (3: n* of the decomposition in use, goal frame),
+      ``branch_switch_count`` (1: branch switches so far).
+    State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3: the
+    chosen normal at the start of the last step; NaN before the first) and ``switch_count``
+    (1), updated at the start of every step.
 
     Optional ``v_max_mps`` / ``omega_max_radps`` saturate the commanded twist as a whole
     vector (direction kept) so a large tracking error cannot exceed a robot's limits; the
@@ -90,6 +101,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.z1_hat_initial_m = float(z1_hat_initial_m)
         self.DeclareContinuousState(BasicVector([self.z1_hat_initial_m]))
         self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
         self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
         self._log = declare_context_log(self, "branch log", BranchLog)
         deps = {self.all_input_ports_ticket(), self.xc_ticket(), self.xd_ticket()}
@@ -107,6 +119,9 @@ class AdaptiveHomographyController(LeafSystem):
         out("gamma", 1, lambda r: r["law"].gamma)
         out("saturation", 1, lambda r: r["saturation"])
         out("branch_normal", 3, lambda r: r["law"].homography.n_star)
+        self.DeclareVectorOutputPort("branch_switch_count", 1,
+                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value()),
+                                     prerequisites_of_calc={self.xd_ticket()})
         self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
                                      prerequisites_of_calc={self.xc_ticket()})
 
@@ -115,10 +130,7 @@ class AdaptiveHomographyController(LeafSystem):
         return context_log(self._log, self.GetMyContextFromRoot(context))
 
     def reference_normal(self, context) -> np.ndarray:
-        """The normal the branch is chosen by: the state, else the planner's n*, else the prior."""
-        n = context.get_discrete_state(self._branch).value()
-        if np.all(np.isfinite(n)):
-            return n
+        """The normal the branch is chosen by: the planner's n*, else the prior."""
         return self._n_star.Eval(context) if self._n_star.HasValue(context) else self.n_star_prior
 
     def _compute(self, context):
@@ -129,18 +141,24 @@ class AdaptiveHomographyController(LeafSystem):
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 
     def _track_branch(self, context, discrete_state):
-        n_new = self._law.Eval(context)["law"].homography.n_star
-        n_old = context.get_discrete_state(self._branch).value()
-        if not np.all(np.isfinite(n_new)):  # pure rotation: n* undetermined, keep the branch
-            n_new = n_old
-        elif np.all(np.isfinite(n_old)) and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG:
+        est = self._law.Eval(context)["law"].homography
+        n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
+        if not np.all(np.isfinite(n_new)):
+            return
+        normals = [s.n_star for s in est.solutions if np.all(np.isfinite(s.n_star))]
+        apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
+        if (np.all(np.isfinite(n_old)) and np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
+                and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG):
             context_log(self._log, context).switches.append(BranchSwitchEvent(
                 time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
-                n_new=n_new.tolist()))
+                n_new=n_new.tolist(), reason="drift" if len(normals) > 1 else "invalid"))
+            count = context.get_discrete_state(self._switch_count).value()[0]
+            discrete_state.get_mutable_vector(self._switch_count).SetFromVector([count + 1])
         discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context)["law"].z1_hat_dot])
 
 
-__all__ = ["AdaptiveHomographyController", "BRANCH_SWITCH_DEG", "BranchLog", "BranchSwitchEvent"]
+__all__ = ["AdaptiveHomographyController", "BRANCH_MIN_TRANSLATION", "BRANCH_SWITCH_DEG", "BranchLog",
+           "BranchSwitchEvent"]

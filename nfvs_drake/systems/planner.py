@@ -50,8 +50,16 @@ class NavigationFunctionPlanner(LeafSystem):
     after the path has arrived; φ = 1e-14 corresponds to ≈ 4e-6 px of image error. V̇1 = 0
     there, so V1 stays non-increasing; convergence becomes convergence to that sublevel set.
 
+    Re-planning: inputs ``branch_normal`` (3) and ``branch_switch_count`` (1), optional, come
+    from the controller. When the count grows (the data forced the controller onto the other
+    decomposition branch: the one the path was planned with became physically invalid), a
+    per-step update re-plans from the current image: Υ_d ← Υ measured with that branch,
+    n* ← its normal. Planner and controller then again share one n*, and
+    V1 restarts from φ of the current image (eq. 28 holds again from there).
+
     Ports:
-      input ``features`` (8, px): measured image, read once at initialisation (p̄_d(0) = p̄(0)).
+      input ``features`` (8, px): measured image, read at initialisation (p̄_d(0) = p̄(0)) and
+      when re-planning; ``branch_normal``, ``branch_switch_count`` (optional, see above).
       outputs ``upsilon_d`` (6: px, px, 1, rad), ``upsilon_d_dot`` (6, per s),
       ``desired_features`` (8, px), ``navigation_function`` (1, φ = V1),
       ``time_scaling`` (1, s), ``desired_camera_twist`` (6: ω_cd in rad/s; v_cd in m/s with
@@ -61,7 +69,8 @@ class NavigationFunctionPlanner(LeafSystem):
       camera, eq. 55 — it reaches 0 when the desired camera reaches the target plane),
       ``stall_measure`` (1: ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖), near 0 at a spurious critical point
       where ∇φ ∈ NS(L_Υdᵀ), Remark 2).
-    State: continuous Υ_d (6); discrete n* (3), set at initialisation: the prior n* when
+    State: continuous Υ_d (6); discrete ``switches_seen`` (1) and n* (3), the latter set at
+    initialisation: the prior n* when
     Π(Υ(0)) computed with it reproduces the first image within 0.5 px (the image does not
     contradict it — then one noisy image is a worse estimate), else the normal decomposed
     from the first image's homography.
@@ -85,6 +94,12 @@ class NavigationFunctionPlanner(LeafSystem):
         self.DeclareContinuousState(BasicVector(np.concatenate([self.goal_features[:2], np.zeros(4)])))
         self._n_index = self.DeclareDiscreteState(self.n_star_prior / np.linalg.norm(self.n_star_prior))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        # The controller's decomposition branch: when the data force it onto the other branch,
+        # the path is re-planned from the current image with that branch's normal.
+        self._branch_in = self.DeclareVectorInputPort("branch_normal", 3)
+        self._switches_in = self.DeclareVectorInputPort("branch_switch_count", 1)
+        self._seen_index = self.DeclareDiscreteState(BasicVector([0.0]))
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
         state = {self.xc_ticket(), self.xd_ticket()}
         self._eval = declare_object_cache(self, "planner evaluation", self.evaluate_context, state)
         for name, size, field in [
@@ -131,6 +146,20 @@ class NavigationFunctionPlanner(LeafSystem):
             n_star = prior
         state.get_mutable_continuous_state().SetFromVector(upsilon)
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
+
+    def _follow_branch(self, context, state):
+        if not (self._branch_in.HasValue(context) and self._switches_in.HasValue(context)):
+            return
+        count = self._switches_in.Eval(context)[0]
+        if count <= context.get_discrete_state(self._seen_index).value()[0]:
+            return
+        n_branch = self._branch_in.Eval(context)
+        features = self._features_in.Eval(context)
+        upsilon, _ = measured_pose(features, HomographyEstimator(self.goal_features.reshape(4, 2), self.A, n_branch),
+                                   n_branch)
+        state.get_mutable_continuous_state().SetFromVector(upsilon)
+        state.get_mutable_discrete_state(self._n_index).SetFromVector(n_branch)
+        state.get_mutable_discrete_state(self._seen_index).SetFromVector([count])
 
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
         """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*."""
