@@ -52,3 +52,16 @@ def test_ibvs_convergence_time_within_a_millisecond_of_the_closed_form():
     assert r.status == "converged"
     assert abs(m["time_to_converge_s"] - exact) < 1e-3, (m["time_to_converge_s"], exact)
     assert m["time_to_converge_at_steps_s"] - exact > 1e-3  # the step-sampled time is late
+
+
+def test_fov_exit_time_within_a_millisecond_of_a_high_accuracy_run():
+    """2.5D servoing pushes a feature out of the image on the 160° turn: the exit time on the
+    interpolant of the default run (steps up to 50 ms) agrees with a run at accuracy 1e-9
+    and 1 ms steps; the step at which the monitor saw it ended about 19 ms later."""
+    s = apply_overlay(get_scenario("rot160"), "{controller: 2.5d}")
+    r = run(s, progress=False)
+    ref = run(apply_overlay(s, "{simulator: {accuracy: 1e-9, max_step_size: 0.001}}"), progress=False)
+    assert r.status == ref.status == "features_left_fov"
+    t, t_ref = r.metrics["fov_event"]["time_s"], ref.metrics["fov_event"]["time_s"]
+    assert abs(t - t_ref) < 1e-3
+    assert r.logs["t"][-1] - t_ref > 1e-2  # the step that detected the exit ended much later
