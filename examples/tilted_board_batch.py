@@ -5,9 +5,9 @@ branch choice was right? (issue: one plane normal and a continuous branch).
 For each board tilt, random feasible initial poses are drawn (every point ≥ 10 px inside
 the image at t = 0); each is run twice on the free-flying camera with the task-4 gains:
 with the default prior and with the true normal as the prior. Printed per tilt: runs,
-how often the first branch was wrong, statuses, the largest V2 increase between branch
-switches (relative to V2(0)), Θ jumps and logged branch switches, and the image-path
-deviation from the true-prior run for the runs whose first branch was right.
+how often the first branch was wrong, statuses, the largest V2 increase (relative to V2(0),
+switches included), Θ jumps and logged branch switches, and the image-path deviation from
+the true-prior run for the runs whose first branch was right.
 
     python examples/tilted_board_batch.py [--tilts 10 20 35 50] [--samples 13] [--seed 1]
 """
@@ -59,17 +59,12 @@ def theta_jumps(logs) -> int:
     return int(np.sum(dth > bound))
 
 
-def v2_increase_between_switches(result) -> float:
-    """Largest relative increase of V2 (eq. 47) between consecutive samples, leaving out the
-    steps in which the controller logged a branch switch (V2 jumps with Θ there)."""
+def v2_increase(result) -> float:
+    """Largest increase of V2 (eq. 47) between consecutive samples, relative to V2(0) —
+    along the whole run, branch switches included."""
     s, logs = result.scenario, result.logs
     V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], s.z1_star_true_m(), logs["z1_hat"][:, 0], s.gains.k2)
-    keep = np.ones(len(V2) - 1, dtype=bool)
-    for sw in result.metrics["branch_switches"]:
-        k = int(np.searchsorted(logs["t"], sw["time_s"]))
-        keep[max(k - 2, 0):k + 1] = False
-    inc = np.diff(V2)[keep]
-    return float(max(inc.max(initial=0.0), 0.0) / V2[0])
+    return float(max(np.max(np.diff(V2)), 0.0) / V2[0])
 
 
 def one_case(s) -> dict:
@@ -79,7 +74,7 @@ def one_case(s) -> dict:
     b = run(truth, progress=False)
     m = a.metrics
     return {"status": a.status.value, "wrong_first_branch": m["branch_normal_initial_error_deg"] > 1.0,
-            "v2_increase": v2_increase_between_switches(a), "theta_jumps": theta_jumps(a.logs),
+            "v2_increase": v2_increase(a), "theta_jumps": theta_jumps(a.logs),
             "switches": len(m["branch_switches"]), "path_dev_px": image_path_deviation_px(a.logs, b.logs),
             "status_true_prior": b.status.value, "n_err_deg": m["branch_normal_final_error_deg"]}
 

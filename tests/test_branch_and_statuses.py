@@ -65,8 +65,8 @@ def test_right_first_branch_is_kept_and_follows_the_true_prior_run(tilted):
 def test_a_wrong_first_branch_is_left_once_logged_and_re_planned(tilted):
     """Both decompositions explain the first image exactly; the wrong one's normal drifts as
     the camera moves while the true one stays put, until the true one is the nearer to the
-    planned n*: one logged switch, the planner re-plans with the true normal, and between
-    switches the branch normal moves continuously and V2 falls."""
+    planned n*: one logged switch, the planner re-plans with the true normal in the same
+    step, the branch normal moves continuously otherwise and V2 never rises."""
     r, _ = tilted["wrong"]
     m = r.metrics
     assert m["branch_normal_initial_error_deg"] > 1.0  # the first choice was wrong
@@ -79,11 +79,11 @@ def test_a_wrong_first_branch_is_left_once_logged_and_re_planned(tilted):
     after = t > t_switch
     assert max(angle_deg(x, r.scenario.n_star_true()) for x in n[after]) < 1e-2  # then the true normal, kept
     assert angle_deg(r.logs["n_star"][-1], r.scenario.n_star_true()) < 1e-2  # the planner re-planned with it
+    # V2 falls along the whole run: at the switch the re-plan sets Υ_d = Υ, so e_ω = e_v = 0.
     V2 = _v2(r)
+    assert np.max(np.diff(V2)) <= 1e-4 * V2[0]
     k = int(np.searchsorted(t, t_switch))
-    inc = np.diff(V2)
-    inc[max(k - 2, 0):k + 1] = 0.0  # the switch step itself
-    assert inc.max() <= 1e-4 * V2[0]
+    np.testing.assert_allclose(r.logs["e_omega"][k + 1], 0.0, atol=1e-9)  # [k]: logged before the step
     assert r.status == "converged"
 
 

@@ -73,7 +73,8 @@ class AdaptiveHomographyController(LeafSystem):
       ``upsilon`` (6, eq. 11), ``alpha1`` (1, eq. 5), ``gamma`` (1, d/d*, eq. 55),
       ``z1_hat`` (1, m), ``saturation`` (1, factor applied to the twist, 1 = none),
       ``branch_normal`` (3: n* of the decomposition in use, goal frame),
-      ``branch_switch_count`` (1: branch switches so far).
+      ``branch_switch_count`` (1: branch switches so far, including one happening now — so
+      the planner can re-plan at the start of the very step the switch is seen).
     State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3: the
     chosen normal at the start of the last step; NaN before the first) and ``switch_count``
     (1), updated at the start of every step.
@@ -119,9 +120,10 @@ class AdaptiveHomographyController(LeafSystem):
         out("gamma", 1, lambda r: r["law"].gamma)
         out("saturation", 1, lambda r: r["saturation"])
         out("branch_normal", 3, lambda r: r["law"].homography.n_star)
-        self.DeclareVectorOutputPort("branch_switch_count", 1,
-                                     lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value()),
-                                     prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort(
+            "branch_switch_count", 1,
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._switching(c)),
+            prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
                                      prerequisites_of_calc={self.xc_ticket()})
 
@@ -140,18 +142,28 @@ class AdaptiveHomographyController(LeafSystem):
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 
+    def _switching(self, context) -> bool:
+        """Whether the branch chosen now differs from the one at the start of the last step:
+        the chosen normal turned by more than BRANCH_SWITCH_DEG, the two candidates are well
+        apart and the translation determines n*."""
+        est = self._law.Eval(context)["law"].homography
+        n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
+        if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
+            return False
+        normals = [s.n_star for s in est.solutions if np.all(np.isfinite(s.n_star))]
+        apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
+        return bool(np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
+                    and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG)
+
     def _track_branch(self, context, discrete_state):
         est = self._law.Eval(context)["law"].homography
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not np.all(np.isfinite(n_new)):
             return
-        normals = [s.n_star for s in est.solutions if np.all(np.isfinite(s.n_star))]
-        apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
-        if (np.all(np.isfinite(n_old)) and np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
-                and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG):
+        if self._switching(context):
             context_log(self._log, context).switches.append(BranchSwitchEvent(
                 time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
-                n_new=n_new.tolist(), reason="drift" if len(normals) > 1 else "invalid"))
+                n_new=n_new.tolist(), reason="drift" if len(est.solutions) > 1 else "invalid"))
             count = context.get_discrete_state(self._switch_count).value()[0]
             discrete_state.get_mutable_vector(self._switch_count).SetFromVector([count + 1])
         discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
