@@ -108,7 +108,7 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
     if controller.HasInputPort("n_star"):  # one plane normal for the planner's Π and the decomposition
         builder.Connect(planner.GetOutputPort("n_star"), controller.GetInputPort("n_star"))
     if planner.HasInputPort("branch_normal"):  # re-plan when the data force the other branch
-        builder.Connect(controller.GetOutputPort("branch_normal"), planner.GetInputPort("branch_normal"))
+        builder.Connect(controller.GetOutputPort("branch_candidate"), planner.GetInputPort("branch_normal"))
         builder.Connect(controller.GetOutputPort("branch_switch_count"), planner.GetInputPort("branch_switch_count"))
     builder.Connect(controller.GetOutputPort("camera_twist"), hold.GetInputPort("camera_twist"))
     builder.ExportOutput(hold.GetOutputPort("camera_twist"), ports.SERVO_CAMERA_TWIST)

@@ -76,7 +76,8 @@ class BaselineController(LeafSystem):
                                          prerequisites_of_calc=deps)
 
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
-                           ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_switch_count", 1), ("z1_hat", 1)]:
+                           ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_candidate", 3),
+                           ("branch_switch_count", 1), ("z1_hat", 1)]:
             out(name, size, name)
 
     def _compute(self, context):
@@ -101,7 +102,7 @@ class BaselineController(LeafSystem):
         e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
         return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
-                "branch_normal": est.n_star, "branch_switch_count": 0.0}
+                "branch_normal": est.n_star, "branch_candidate": est.n_star, "branch_switch_count": 0.0}
 
 
 __all__ = ["BaselineController"]

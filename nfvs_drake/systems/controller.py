@@ -51,19 +51,21 @@ class AdaptiveHomographyController(LeafSystem):
 
     **One plane normal, one branch at a time.** A planar homography has two physically
     valid decompositions (R, x_f/d*, n*); at any single instant both explain the image
-    exactly (footnote 2). The controller chooses the decomposition whose n* is nearest to
-    the planner's (input ``n_star``, the normal the path Π(Υ_d) is computed with), so planner
-    and controller share one normal. The true branch's normal is constant in the goal frame
-    while the other one drifts as the camera moves; so if the plan was made with the wrong
-    branch, its normal eventually drifts farther from the planned n* than the true one is, or
-    stops being a valid decomposition, and the choice moves to the true branch. That step is
-    a **branch switch**: it is detected at the start of the step (the chosen normal turned by
-    more than ``BRANCH_SWITCH_DEG`` while the two candidates are well apart and
-    ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``), logged (:meth:`FindLog`) and counted
-    (``branch_switch_count``), and the planner re-plans with the new normal (see
-    NavigationFunctionPlanner). The choice depends only on the inputs and the planner's
-    state, so every integrator stage of a step — rejected trial steps included — sees the
-    same branch.
+    exactly (footnote 2). At the start of every integrator step the controller decides for
+    the decomposition whose n* is nearest to the planner's (input ``n_star``, the normal the
+    path Π(Υ_d) is computed with) and stores its normal (state ``branch_normal``); within the
+    step — all integrator stages, rejected trial steps included — it takes the decomposition
+    nearest to that stored normal, so the choice is fixed per step and reproducible. The
+    true branch's normal is constant in the goal frame while the other one drifts as the
+    camera moves; so if the plan was made with the wrong branch, the true one eventually is
+    the nearer to the planned n* (or the wrong one stops being valid) and the decision moves
+    to it. That is a **branch switch** (the decided normal turned by more than
+    ``BRANCH_SWITCH_DEG`` while the two candidates are well apart and
+    ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``): it is logged (:meth:`FindLog`) and counted
+    (``branch_switch_count``), and the planner re-plans with the new normal at the start of
+    the same step (see NavigationFunctionPlanner), which sets e_ω = e_v = 0. Anchoring the
+    decision to the planner's n*, not to the last noisy decomposition, keeps measured pixels
+    near a degenerate geometry from walking the branch away.
 
     Ports:
       inputs ``features`` (8, px), ``upsilon_d`` (6), ``upsilon_d_dot`` (6), ``n_star``
@@ -73,10 +75,11 @@ class AdaptiveHomographyController(LeafSystem):
       ``upsilon`` (6, eq. 11), ``alpha1`` (1, eq. 5), ``gamma`` (1, d/d*, eq. 55),
       ``z1_hat`` (1, m), ``saturation`` (1, factor applied to the twist, 1 = none),
       ``branch_normal`` (3: n* of the decomposition in use, goal frame),
+      ``branch_candidate`` (3: n* of the decomposition nearest to the planner's, now),
       ``branch_switch_count`` (1: branch switches so far, including one happening now — so
       the planner can re-plan at the start of the very step the switch is seen).
     State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3: the
-    chosen normal at the start of the last step; NaN before the first) and ``switch_count``
+    normal decided at the start of the last step; NaN before the first) and ``switch_count``
     (1), updated at the start of every step.
 
     Optional ``v_max_mps`` / ``omega_max_radps`` saturate the commanded twist as a whole
@@ -120,6 +123,9 @@ class AdaptiveHomographyController(LeafSystem):
         out("gamma", 1, lambda r: r["law"].gamma)
         out("saturation", 1, lambda r: r["saturation"])
         out("branch_normal", 3, lambda r: r["law"].homography.n_star)
+        self.DeclareVectorOutputPort("branch_candidate", 3,
+                                     lambda c, o: o.SetFromVector(self.anchored_choice(c).n_star),
+                                     prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort(
             "branch_switch_count", 1,
             lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._switching(c)),
@@ -131,9 +137,20 @@ class AdaptiveHomographyController(LeafSystem):
         """The branch switches recorded in ``context`` (the controller's or the root Context)."""
         return context_log(self._log, self.GetMyContextFromRoot(context))
 
-    def reference_normal(self, context) -> np.ndarray:
-        """The normal the branch is chosen by: the planner's n*, else the prior."""
+    def planned_normal(self, context) -> np.ndarray:
+        """The planner's n* (input ``n_star``), else the prior."""
         return self._n_star.Eval(context) if self._n_star.HasValue(context) else self.n_star_prior
+
+    def reference_normal(self, context) -> np.ndarray:
+        """The normal the branch is chosen by within a step: the one decided at the start of
+        the step (state), else the planner's n*."""
+        n = context.get_discrete_state(self._branch).value()
+        return n if np.all(np.isfinite(n)) else self.planned_normal(context)
+
+    def anchored_choice(self, context):
+        """The decomposition whose n* is nearest to the planner's — the decision taken at the
+        start of every step."""
+        return self._estimator.estimate(self._features.Eval(context), self.planned_normal(context))
 
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
@@ -143,10 +160,10 @@ class AdaptiveHomographyController(LeafSystem):
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
 
     def _switching(self, context) -> bool:
-        """Whether the branch chosen now differs from the one at the start of the last step:
-        the chosen normal turned by more than BRANCH_SWITCH_DEG, the two candidates are well
-        apart and the translation determines n*."""
-        est = self._law.Eval(context)["law"].homography
+        """Whether the decision now (:meth:`anchored_choice`) differs from the branch decided at
+        the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG, the two
+        candidates are well apart and the translation determines n*."""
+        est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
             return False
@@ -156,7 +173,7 @@ class AdaptiveHomographyController(LeafSystem):
                     and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG)
 
     def _track_branch(self, context, discrete_state):
-        est = self._law.Eval(context)["law"].homography
+        est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not np.all(np.isfinite(n_new)):
             return
