@@ -59,12 +59,17 @@ def theta_jumps(logs) -> int:
     return int(np.sum(dth > bound))
 
 
-def v2_increase(result) -> float:
-    """Largest increase of V2 (eq. 47) between consecutive samples, relative to V2(0) —
-    along the whole run, branch switches included."""
+def v2_increase(result, between_switches: bool = False) -> float:
+    """Largest increase of V2 (eq. 47) between consecutive samples, relative to V2(0): along
+    the whole run, or leaving out the integrator step in which a branch switch happened."""
     s, logs = result.scenario, result.logs
     V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], s.z1_star_true_m(), logs["z1_hat"][:, 0], s.gains.k2)
-    return float(max(np.max(np.diff(V2)), 0.0) / V2[0])
+    inc = np.diff(V2)
+    if between_switches:
+        for sw in result.metrics["branch_switches"]:
+            k = int(np.searchsorted(logs["t"], sw["time_s"]))  # the step ending at the switch
+            inc[max(k - 1, 0):k] = 0.0
+    return float(max(inc.max(initial=0.0), 0.0) / V2[0])
 
 
 def one_case(s) -> dict:
@@ -74,7 +79,7 @@ def one_case(s) -> dict:
     b = run(truth, progress=False)
     m = a.metrics
     return {"status": a.status.value, "wrong_first_branch": m["branch_normal_initial_error_deg"] > 1.0,
-            "v2_increase": v2_increase(a), "theta_jumps": theta_jumps(a.logs),
+            "v2_increase": v2_increase(a), "v2_increase_between_switches": v2_increase(a, True), "theta_jumps": theta_jumps(a.logs),
             "switches": len(m["branch_switches"]), "path_dev_px": image_path_deviation_px(a.logs, b.logs),
             "status_true_prior": b.status.value, "n_err_deg": m["branch_normal_final_error_deg"]}
 
@@ -86,8 +91,8 @@ def main(argv=None) -> int:
     parser.add_argument("--seed", type=int, default=1)
     args = parser.parse_args(argv)
     rng = np.random.default_rng(args.seed)
-    print(f"{'tilt':>5s} {'runs':>4s} {'wrong 1st':>9s} {'max V2 incr (right/wrong)':>26s} {'Θ jumps':>7s} "
-          f"{'switches':>8s} {'path dev right [px]':>19s}  statuses")
+    print(f"{'tilt':>5s} {'runs':>4s} {'wrong 1st':>9s} {'max V2 incr (right/wrong)':>26s} {'between sw.':>11s} "
+          f"{'Θ jumps':>7s} {'switches':>8s} {'path dev right [px]':>19s}  statuses")
     for tilt in args.tilts:
         rows = []
         while len(rows) < args.samples:
@@ -99,8 +104,10 @@ def main(argv=None) -> int:
         wrong = [r for r in rows if r["wrong_first_branch"]]
         v2r = max((r["v2_increase"] for r in right), default=0.0)
         v2w = max((r["v2_increase"] for r in wrong), default=0.0)
+        v2b = max((r["v2_increase_between_switches"] for r in rows), default=0.0)
         dev = max((r["path_dev_px"] for r in right), default=0.0)
-        print(f"{tilt:5g} {len(rows):4d} {len(wrong):9d} {v2r:12.2e} / {v2w:11.2e} {sum(r['theta_jumps'] for r in rows):7d} "
+        print(f"{tilt:5g} {len(rows):4d} {len(wrong):9d} {v2r:12.2e} / {v2w:11.2e} {v2b:11.2e} "
+              f"{sum(r['theta_jumps'] for r in rows):7d} "
               f"{sum(r['switches'] for r in rows):8d} {dev:19.3f}  {dict(Counter(r['status'] for r in rows))}")
     return 0
 
