@@ -144,3 +144,25 @@ def test_a_planner_stalled_at_a_spurious_critical_point_ends_with_its_own_status
     # The same φ with its gradient in the range of L is no critical point: the planner moves.
     r = run(s, progress=False, build=_stalled_planner_loop(s, w_in_null_space=False))
     assert r.status != "planner_local_minimum" and r.metrics["planner_stall_event"] is None
+
+
+# A real spurious minimum of the navigation function through Π (found by orbiting the goal
+# camera 95.9° about the target centroid on a board tilted 40°, true n* as the prior).
+SPURIOUS_MINIMUM = """{name: spurious_minimum, duration_s: 8.0,
+  target: {pose: {rotation: !Rpy {deg: [-16.32978435365951, 36.84329169554448, 0.0]}}},
+  n_star_prior: [-0.575438992078, 0.281165611396, 0.767994703995],
+  initial_camera_in_goal: {translation: [0.228964080259, 0.270127357796, 0.212081291953],
+                           rotation: !Rpy {deg: [-40.777625167, -51.92470404, 97.619615251]}}}"""
+
+
+def test_the_paper_planner_stalls_in_a_real_spurious_minimum_and_the_run_says_so():
+    """Theorem 1 assumes ∇φ ∉ NS(L_Υdᵀ); here eq. (28) drives Υ_d to a point where the
+    reduced gradient vanishes (ratio ~1e-13) while φ ≈ 0.07 and the image is ~20 px from
+    the goal, about 76° of rotation away from it: the run stops early with its own status."""
+    s = apply_overlay(get_scenario("task4"), SPURIOUS_MINIMUM)
+    r = run(s, progress=False)
+    ev = r.metrics["planner_stall_event"]
+    assert r.status == "planner_local_minimum", r.message
+    assert 0.05 < ev["phi"] < 0.1 and ev["stall_measure"] < 1e-9
+    assert np.degrees(np.linalg.norm(ev["upsilon_d"][3:])) > 60  # far from the goal orientation
+    assert r.metrics["sim_time_s"] < 3.0 and r.metrics["final_feature_error_px"] > 5
