@@ -156,18 +156,45 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     H = np.asarray(H, dtype=float)
     ms = np.asarray(goal_normalized, dtype=float)
     m = np.asarray(current_normalized, dtype=float)
+    candidates = algebraic_solutions(H)
+    if candidates is None:
+        return [_nearest_rotation_solution(H)]
+    solutions = [c for c in candidates if visibility_margin(c, ms, m) > 0.0]
+    if not solutions and _eigen_gap(H) < _NEAR_ROTATION_GAP:
+        # Measured (noisy) pixels of a camera almost at the goal: the translation is below
+        # the noise and n* is undetermined, so the visibility tests can fail for both
+        # branches. Treat it as the pure rotation it nearly is.
+        return [_nearest_rotation_solution(H)]
+    return solutions
+
+
+def _eigen_gap(H) -> float:
+    evals = np.linalg.eigvalsh(H.T @ H)
+    return float(max(evals.max(), 0.0) - max(evals.min(), 0.0))
+
+
+def visibility_margin(solution: HomographySolution, goal_normalized, current_normalized) -> float:
+    """min_i of n*ᵀ m_i* and (R n*)ᵀ m_i (normalised coordinates): positive when every point
+    is in front of both cameras — the physical validity of a decomposition."""
+    n, R = solution.n_star, solution.R
+    return float(min(np.min(goal_normalized @ n), np.min(current_normalized @ (R @ n))))
+
+
+def algebraic_solutions(H) -> list[HomographySolution] | None:
+    """The four algebraic solutions (R, x_f/d*, ±n*) of H = R + t nᵀ (Ma et al. 2004,
+    sec. 5.3.3), valid or not; None for a pure rotation (σ1 = σ3)."""
     evals, V = np.linalg.eigh(H.T @ H)
     order = np.argsort(evals)[::-1]
     s1, _, s3 = np.clip(evals[order], 0.0, None)
     V = V[:, order]
     if s1 - s3 < _PURE_ROTATION_GAP:
-        return [_nearest_rotation_solution(H)]
+        return None
     v1, v2, v3 = V[:, 0], V[:, 1], V[:, 2]
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
     c = np.sqrt(s1 - s3)
     Hv2 = H @ v2
-    solutions = []
+    out = []
     for u in ((a * v1 + b * v3) / c, (a * v1 - b * v3) / c):
         N = _cross(v2, u)
         U = np.column_stack([v2, u, N])
@@ -179,16 +206,8 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
             R = Ur @ np.diag([1.0, 1.0, np.linalg.det(Ur @ Vr)]) @ Vr
         N = N / np.sqrt(N @ N)
         T = (H - R) @ N
-        for sign in (1.0, -1.0):
-            n, t = sign * N, sign * T
-            if np.all(ms @ n > 0.0) and np.all(m @ (R @ n) > 0.0):
-                solutions.append(HomographySolution(R=R, t=t, n_star=n))
-    if not solutions and s1 - s3 < _NEAR_ROTATION_GAP:
-        # Measured (noisy) pixels of a camera almost at the goal: the translation is below
-        # the noise and n* is undetermined, so the visibility tests can fail for both
-        # branches. Treat it as the pure rotation it nearly is.
-        return [_nearest_rotation_solution(H)]
-    return solutions
+        out += [HomographySolution(R=R, t=sign * T, n_star=sign * N) for sign in (1.0, -1.0)]
+    return out
 
 
 def _nearest_rotation_solution(H) -> HomographySolution:
@@ -275,7 +294,6 @@ def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimat
     return HomographyEstimator(goal_pixels, A, n_prior).estimate(pixels)
 
 
-__all__ = [
-    "HomographyEstimate", "HomographyEstimator", "HomographySolution", "decompose_euclidean_homography",
-    "estimate_projective_homography", "euclidean_homography", "homography_from_pixels", "select_solution",
-]
+__all__ = ["HomographyEstimate", "HomographyEstimator", "HomographySolution", "algebraic_solutions",
+           "decompose_euclidean_homography", "estimate_projective_homography", "euclidean_homography",
+           "homography_from_pixels", "select_solution", "visibility_margin"]

@@ -68,6 +68,8 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     duration = scenario.duration_s if duration is None else float(duration)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(scenario.simulator, simulator)
+    # Witness functions (the controller's branch validity) are isolated to this accuracy.
+    simulator.get_mutable_context().SetAccuracy(scenario.simulator.accuracy)
     monitor = RunMonitor(loop, duration, progress, stop_at_fov_exit)
     simulator.set_monitor(monitor)
     t0 = time.perf_counter()

@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, LeafSystem, WitnessFunctionDirection
 
 from ..core.camera_model import check_intrinsics
-from ..core.homography import HomographyEstimator
+from ..core.homography import HomographyEstimator, algebraic_solutions, visibility_margin
 from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
@@ -21,6 +21,9 @@ BRANCH_SWITCH_DEG = 5.0
 # Below this ‖x_f/d*‖ the normal is not determined by the data (it is undefined for a pure
 # rotation, and measured pixels make it noise there): no switch is counted.
 BRANCH_MIN_TRANSLATION = 0.02
+# A branch whose visibility margin (normalised coordinates) is below this counts as gone: the
+# witness function ends the step when the branch in use reaches it, while it is still valid.
+BRANCH_MARGIN = 1e-3
 
 
 @dataclasses.dataclass
@@ -63,7 +66,9 @@ class AdaptiveHomographyController(LeafSystem):
     ``BRANCH_SWITCH_DEG`` while the two candidates are well apart and
     ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``): it is logged (:meth:`FindLog`) and counted
     (``branch_switch_count``), and the planner re-plans with the new normal at the start of
-    the same step (see NavigationFunctionPlanner), which sets e_ω = e_v = 0. Anchoring the
+    the same step (see NavigationFunctionPlanner), which sets e_ω = e_v = 0. A witness
+    function (the visibility margin of the branch in use) ends the integrator step at the
+    instant that branch becomes invalid, so no step integrates across a switch. Anchoring the
     decision to the planner's n*, not to the last noisy decomposition, keeps measured pixels
     near a degenerate geometry from walking the branch away.
 
@@ -107,6 +112,11 @@ class AdaptiveHomographyController(LeafSystem):
         self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
         self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
         self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
+        # Ends an integrator step exactly when the branch in use stops being valid, so the
+        # switch (and the planner's re-plan) happens at a step boundary, never mid-step.
+        self._validity_witness = self.MakeWitnessFunction(
+            "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
         deps = {self.all_input_ports_ticket(), self.xc_ticket(), self.xd_ticket()}
         self._law = declare_object_cache(self, "tracking law", self._compute, deps)
@@ -148,9 +158,22 @@ class AdaptiveHomographyController(LeafSystem):
         return n if np.all(np.isfinite(n)) else self.planned_normal(context)
 
     def anchored_choice(self, context):
-        """The decomposition whose n* is nearest to the planner's — the decision taken at the
-        start of every step."""
-        return self._estimator.estimate(self._features.Eval(context), self.planned_normal(context))
+        """The decomposition whose n* is nearest to the planner's among those whose
+        visibility margin exceeds BRANCH_MARGIN — the decision taken at the start of every
+        step."""
+        p = self._features.Eval(context)
+        est = self._estimator.estimate(p, self.planned_normal(context))
+        if len(est.solutions) > 1 and self._margin(est.solutions, est.n_star, p) <= BRANCH_MARGIN:
+            others = [s for s in est.solutions if float(s.n_star @ est.n_star) < 1.0 - 1e-12]
+            if others and self._margin(est.solutions, others[0].n_star, p) > BRANCH_MARGIN:
+                est = self._estimator.estimate(p, others[0].n_star)
+        return est
+
+    def _margin(self, candidates, n, p) -> float:
+        """Visibility margin of the candidate whose normal is nearest to ``n``."""
+        nearest = max(candidates, key=lambda c: float(c.n_star @ n))
+        m = np.column_stack([np.asarray(p).reshape(4, 2), np.ones(4)]) @ self._estimator.A_inv.T
+        return visibility_margin(nearest, self._estimator.goal_normalized, m)
 
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
@@ -158,6 +181,21 @@ class AdaptiveHomographyController(LeafSystem):
                            self._yd_dot.Eval(context), z1_hat, self.gains, self.reference_normal(context))
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
         return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._validity_witness]
+
+    def _branch_margin(self, context) -> float:
+        """Visibility margin (:func:`~nfvs_drake.core.homography.visibility_margin`) of the
+        algebraic decomposition whose normal is nearest to the branch decided at the start
+        of the step, minus BRANCH_MARGIN: it crosses zero just before that branch becomes
+        invalid."""
+        n_s = context.get_discrete_state(self._branch).value()
+        if not np.all(np.isfinite(n_s)):
+            return 1.0
+        p = self._features.Eval(context)
+        candidates = algebraic_solutions(self._estimator.estimate(p, n_s).H)
+        return 1.0 if candidates is None else self._margin(candidates, n_s, p) - BRANCH_MARGIN
 
     def _switching(self, context) -> bool:
         """Whether the decision now (:meth:`anchored_choice`) differs from the branch decided at
