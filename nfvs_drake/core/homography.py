@@ -261,17 +261,18 @@ class HomographyEstimator:
         self._goal = _prepare("goal_pixels", goal_pixels)
         self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
         self.A_inv = np.linalg.inv(self.A)
-        self._last = None
+        self._recent: dict[bytes, tuple] = {}
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
-        (default: the estimator's prior). The homography and its decomposition are reused
-        when the same pixels come again — e.g. features held between camera frames, or the
-        same image decided against another reference normal. Treat the result as read-only."""
+        (default: the estimator's prior). The decompositions of the last few images are
+        reused (held camera frames, integrator stages, events). Treat the result as read-only."""
         key = np.asarray(pixels, dtype=float).tobytes()
-        if self._last is None or self._last[0] != key:
-            self._last = (key, self._decompose(pixels))
-        G, H, alphas, sols = self._last[1]
+        if key not in self._recent:
+            if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
+                self._recent.pop(next(iter(self._recent)))
+            self._recent[key] = self._decompose(pixels)
+        G, H, alphas, sols = self._recent[key]
         best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
         return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
                                   gamma=float(np.linalg.det(H)), solutions=tuple(sols))

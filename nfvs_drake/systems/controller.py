@@ -5,10 +5,10 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem, WitnessFunctionDirection
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
 from ..core.camera_model import check_intrinsics
-from ..core.homography import HomographyEstimator, algebraic_solutions, visibility_margin
+from ..core.homography import HomographyEstimator, visibility_margin
 from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
@@ -63,8 +63,8 @@ class AdaptiveHomographyController(LeafSystem):
     camera moves; so if the plan was made with the wrong branch, the true one eventually is
     the nearer to the planned n* (or the wrong one stops being valid) and the decision moves
     to it. That is a **branch switch** (the decided normal turned by more than
-    ``BRANCH_SWITCH_DEG`` while the two candidates are well apart and
-    ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``): it is logged (:meth:`FindLog`) and counted
+    ``BRANCH_SWITCH_DEG`` away from the last one and from the planned n*, while the two
+    candidates are well apart and ‖x_f/d*‖ ≥ ``BRANCH_MIN_TRANSLATION``): it is logged (:meth:`FindLog`) and counted
     (``branch_switch_count``), and the planner re-plans with the new normal at the start of
     the same step (see NavigationFunctionPlanner), which sets e_ω = e_v = 0. A witness
     function (the visibility margin of the branch in use) ends the integrator step at the
@@ -84,8 +84,9 @@ class AdaptiveHomographyController(LeafSystem):
       ``branch_switch_count`` (1: branch switches so far, including one happening now — so
       the planner can re-plan at the start of the very step the switch is seen).
     State: continuous ẑ1* (1, m), updated by eq. (42); discrete ``branch_normal`` (3: the
-    normal decided at the start of the last step; NaN before the first) and ``switch_count``
-    (1), updated at the start of every step.
+    normal decided at the start of the last step; NaN before the first), ``switch_count``
+    (1) and ``plan_seen`` (3: the planner's n* at that decision), updated at the start of a
+    step when the decision changes.
 
     Optional ``v_max_mps`` / ``omega_max_radps`` saturate the commanded twist as a whole
     vector (direction kept) so a large tracking error cannot exceed a robot's limits; the
@@ -111,6 +112,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.DeclareContinuousState(BasicVector([self.z1_hat_initial_m]))
         self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
         self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
+        self._plan_seen = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
         self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
         # Ends an integrator step exactly when the branch in use stops being valid, so the
         # switch (and the planner's re-plan) happens at a step boundary, never mid-step.
@@ -187,34 +189,45 @@ class AdaptiveHomographyController(LeafSystem):
 
     def _branch_margin(self, context) -> float:
         """Visibility margin (:func:`~nfvs_drake.core.homography.visibility_margin`) of the
-        algebraic decomposition whose normal is nearest to the branch decided at the start
-        of the step, minus BRANCH_MARGIN: it crosses zero just before that branch becomes
-        invalid."""
+        branch decided at the start of the step, minus BRANCH_MARGIN: it crosses zero just
+        before that branch becomes invalid (−BRANCH_MARGIN once it is)."""
         n_s = context.get_discrete_state(self._branch).value()
         if not np.all(np.isfinite(n_s)):
             return 1.0
-        p = self._features.Eval(context)
-        candidates = algebraic_solutions(self._estimator.estimate(p, n_s).H)
-        return 1.0 if candidates is None else self._margin(candidates, n_s, p) - BRANCH_MARGIN
+        est = self._law.Eval(context)["law"].homography  # the step's evaluation, usually cached
+        valid = [s for s in est.solutions if np.all(np.isfinite(s.n_star))]
+        if not valid:
+            return 1.0  # pure rotation: n* undetermined, nothing to lose
+        nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
+        if angle_deg(nearest.n_star, n_s) > BRANCH_SWITCH_DEG:
+            return -BRANCH_MARGIN  # the branch in use is no longer among the valid ones
+        return self._margin([nearest], n_s, self._features.Eval(context)) - BRANCH_MARGIN
 
     def _switching(self, context) -> bool:
         """Whether the decision now (:meth:`anchored_choice`) differs from the branch decided at
-        the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG, the two
-        candidates are well apart and the translation determines n*."""
+        the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG from that
+        branch and from the planner's n*, the two candidates are well apart and the
+        translation determines n*."""
         est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
             return False
         normals = [s.n_star for s in est.solutions if np.all(np.isfinite(s.n_star))]
         apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
+        # A switch moves the decision away from the branch in use *and* away from the plan
+        # (noise that brings a measured normal back towards the planned one is no switch).
+        plan = context.get_discrete_state(self._plan_seen).value()  # n* the last decision saw
+        plan = plan if np.all(np.isfinite(plan)) else self.planned_normal(context)
         return bool(np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
-                    and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG)
+                    and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG and angle_deg(plan, n_new) > BRANCH_SWITCH_DEG)
 
     def _track_branch(self, context, discrete_state):
         est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        if not np.all(np.isfinite(n_new)):
-            return
+        known = np.all(np.isfinite(n_old))
+        undetermined = np.linalg.norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
+        if not np.all(np.isfinite(n_new)) or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
+            return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
         if self._switching(context):
             context_log(self._log, context).switches.append(BranchSwitchEvent(
                 time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
@@ -222,6 +235,8 @@ class AdaptiveHomographyController(LeafSystem):
             count = context.get_discrete_state(self._switch_count).value()[0]
             discrete_state.get_mutable_vector(self._switch_count).SetFromVector([count + 1])
         discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
+        discrete_state.get_mutable_vector(self._plan_seen).SetFromVector(self.planned_normal(context))
+        return EventStatus.Succeeded()
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context)["law"].z1_hat_dot])

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography import HomographyEstimator
@@ -148,11 +148,12 @@ class NavigationFunctionPlanner(LeafSystem):
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
 
     def _follow_branch(self, context, state):
+        # DidNothing leaves the state (and every cache that depends on it) untouched.
         if not (self._branch_in.HasValue(context) and self._switches_in.HasValue(context)):
-            return
+            return EventStatus.DidNothing()
         count = self._switches_in.Eval(context)[0]
         if count <= context.get_discrete_state(self._seen_index).value()[0]:
-            return
+            return EventStatus.DidNothing()
         n_branch = self._branch_in.Eval(context)
         features = self._features_in.Eval(context)
         upsilon, _ = measured_pose(features, HomographyEstimator(self.goal_features.reshape(4, 2), self.A, n_branch),
@@ -160,6 +161,7 @@ class NavigationFunctionPlanner(LeafSystem):
         state.get_mutable_continuous_state().SetFromVector(upsilon)
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_branch)
         state.get_mutable_discrete_state(self._seen_index).SetFromVector([count])
+        return EventStatus.Succeeded()
 
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
         """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*."""
