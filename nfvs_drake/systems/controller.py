@@ -122,6 +122,9 @@ class AdaptiveHomographyController(LeafSystem):
         self._log = declare_context_log(self, "branch log", BranchLog)
         deps = {self.all_input_ports_ticket(), self.xc_ticket(), self.xd_ticket()}
         self._law = declare_object_cache(self, "tracking law", self._compute, deps)
+        # The step-start decision (anchored choice and whether it is a switch), once per context.
+        self._decision = declare_object_cache(
+            self, "branch decision", lambda c: (self._anchored(c), self._is_switch(c)), deps)
 
         def out(name, size, fn, prereq=deps):
             self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(fn(self._law.Eval(c)))),
@@ -136,11 +139,11 @@ class AdaptiveHomographyController(LeafSystem):
         out("saturation", 1, lambda r: r["saturation"])
         out("branch_normal", 3, lambda r: r["law"].homography.n_star)
         self.DeclareVectorOutputPort("branch_candidate", 3,
-                                     lambda c, o: o.SetFromVector(self.anchored_choice(c).n_star),
+                                     lambda c, o: o.SetFromVector(self._decision.Eval(c)[0].n_star),
                                      prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort(
             "branch_switch_count", 1,
-            lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._switching(c)),
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._decision.Eval(c)[1]),
             prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
                                      prerequisites_of_calc={self.xc_ticket()})
@@ -160,6 +163,12 @@ class AdaptiveHomographyController(LeafSystem):
         return n if np.all(np.isfinite(n)) else self.planned_normal(context)
 
     def anchored_choice(self, context):
+        """The decomposition whose n* is nearest to the planner's among those whose
+        visibility margin exceeds BRANCH_MARGIN — the decision taken at the start of every
+        step (cached per context)."""
+        return self._decision.Eval(context)[0]
+
+    def _anchored(self, context):
         """The decomposition whose n* is nearest to the planner's among those whose
         visibility margin exceeds BRANCH_MARGIN — the decision taken at the start of every
         step."""
@@ -203,12 +212,12 @@ class AdaptiveHomographyController(LeafSystem):
             return -BRANCH_MARGIN  # the branch in use is no longer among the valid ones
         return self._margin([nearest], n_s, self._features.Eval(context)) - BRANCH_MARGIN
 
-    def _switching(self, context) -> bool:
+    def _is_switch(self, context) -> bool:
         """Whether the decision now (:meth:`anchored_choice`) differs from the branch decided at
         the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG from that
         branch and from the planner's n*, the two candidates are well apart and the
         translation determines n*."""
-        est = self.anchored_choice(context)
+        est = self._anchored(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
             return False
@@ -228,7 +237,7 @@ class AdaptiveHomographyController(LeafSystem):
         undetermined = np.linalg.norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
         if not np.all(np.isfinite(n_new)) or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
             return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
-        if self._switching(context):
+        if self._decision.Eval(context)[1]:
             context_log(self._log, context).switches.append(BranchSwitchEvent(
                 time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
                 n_new=n_new.tolist(), reason="drift" if len(est.solutions) > 1 else "invalid"))
