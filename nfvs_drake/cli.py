@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import warnings
 from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from .kinds import CameraKind, ControllerKind, RobotKind, spellings
+from .kinds import CameraKind, ControllerKind, KindError, RobotKind, parse_kind, spellings
 from .report.comparison import DEFAULT_SCENARIOS, compare
 from .report.diagram_export import export_diagrams
 from .report.figures import save_figures
@@ -151,11 +152,17 @@ def _cmd_list(args) -> int:
 
 
 def _controller_choice(text: str) -> str:
-    """argparse type for controller names: the kinds plus deprecated spellings (mapped)."""
-    if text == "hbvs":
-        print("note: controller 'hbvs' is deprecated, write '2.5d'", file=sys.stderr)
-        return ControllerKind.HYBRID.value
-    return text
+    """argparse type for controller names: a ControllerKind spelling; a deprecated one (see
+    ``kinds.parse_kind``) is mapped, with a note on stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", FutureWarning)
+        try:
+            kind = parse_kind(ControllerKind, text, "--controller")
+        except KindError as err:
+            raise argparse.ArgumentTypeError(str(err)) from None
+    for w in caught:
+        print(f"note: {w.message}", file=sys.stderr)
+    return kind.value
 
 
 def build_parser() -> argparse.ArgumentParser:

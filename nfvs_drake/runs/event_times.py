@@ -62,32 +62,36 @@ def bisect(f, a: float, b: float, tol_s: float = 1e-7) -> float:
     return 0.5 * (a + b)
 
 
+def _points_and_twists(A, logs: dict, twist_key: str):
+    """Per logged sample, (m̄_i (4, 3) in the camera frame, m — rebuilt from the features
+    and point depths — or None where a point is not in front, and the realised twist);
+    None when the logs lack the twist or the depths."""
+    if twist_key not in logs or "point_depths" not in logs or len(logs["t"]) < 2:
+        return None
+    out = []
+    for p, z, twist in zip(logs["features"], logs["point_depths"], logs[twist_key]):
+        ok = np.all(np.isfinite(p)) and np.all(z > 0)
+        out.append((normalized_coordinates(A, p) * z[:, None] if ok else None, twist))
+    return out
+
+
 def feature_interpolant(A, logs: dict, twist_key: str) -> CubicHermite | None:
     """Hermite interpolant of the true features (``logs['features']``) with slopes from the
     point depths and the realised camera twist ``logs[twist_key]``; None if not logged."""
-    if twist_key not in logs or "point_depths" not in logs or len(logs["t"]) < 2:
+    samples = _points_and_twists(A, logs, twist_key)
+    if samples is None:
         return None
-    feats, depths, twist = logs["features"], logs["point_depths"], logs[twist_key]
-    rates = np.zeros_like(feats)
-    for k in range(len(feats)):
-        if np.all(np.isfinite(feats[k])) and np.all(depths[k] > 0):
-            P = normalized_coordinates(A, feats[k]) * depths[k][:, None]
-            rates[k] = feature_rates(A, P, twist[k])
-        else:
-            rates[k] = np.nan
-    return CubicHermite(logs["t"], feats, rates)
+    rates = np.array([feature_rates(A, P, tw) if P is not None else np.full(8, np.nan) for P, tw in samples])
+    return CubicHermite(logs["t"], logs["features"], rates)
 
 
 def depth_interpolant(A, logs: dict, twist_key: str) -> CubicHermite | None:
     """Hermite interpolant of the mean point depth (m) with its rate from the twist."""
-    if twist_key not in logs or "point_depths" not in logs or len(logs["t"]) < 2:
+    samples = _points_and_twists(A, logs, twist_key)
+    if samples is None:
         return None
-    depths, twist = logs["point_depths"], logs[twist_key]
-    mean, rate = np.full(len(depths), np.nan), np.full(len(depths), np.nan)
-    for k in range(len(depths)):
-        if np.all(np.isfinite(logs["features"][k])) and np.all(depths[k] > 0):
-            P = normalized_coordinates(A, logs["features"][k]) * depths[k][:, None]
-            mean[k], rate[k] = depths[k].mean(), point_rates(P, twist[k])[:, 2].mean()
+    mean = np.array([P[:, 2].mean() if P is not None else np.nan for P, _ in samples])
+    rate = np.array([point_rates(P, tw)[:, 2].mean() if P is not None else np.nan for P, tw in samples])
     return CubicHermite(logs["t"], mean, rate)
 
 

@@ -123,8 +123,7 @@ class AdaptiveHomographyController(LeafSystem):
         deps = {self.all_input_ports_ticket(), self.xc_ticket(), self.xd_ticket()}
         self._law = declare_object_cache(self, "tracking law", self._compute, deps)
         # The step-start decision (anchored choice and whether it is a switch), once per context.
-        self._decision = declare_object_cache(
-            self, "branch decision", lambda c: (self._anchored(c), self._is_switch(c)), deps)
+        self._decision = declare_object_cache(self, "branch decision", self._decide, deps)
 
         def out(name, size, fn, prereq=deps):
             self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(fn(self._law.Eval(c)))),
@@ -212,12 +211,16 @@ class AdaptiveHomographyController(LeafSystem):
             return -BRANCH_MARGIN  # the branch in use is no longer among the valid ones
         return self._margin([nearest], n_s, self._features.Eval(context)) - BRANCH_MARGIN
 
-    def _is_switch(self, context) -> bool:
-        """Whether the decision now (:meth:`anchored_choice`) differs from the branch decided at
-        the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG from that
-        branch and from the planner's n*, the two candidates are well apart and the
-        translation determines n*."""
+    def _decide(self, context):
+        """(anchored choice, whether it is a branch switch) for the cache entry."""
         est = self._anchored(context)
+        return est, self._is_switch(context, est)
+
+    def _is_switch(self, context, est) -> bool:
+        """Whether the decision ``est`` (:meth:`anchored_choice`) differs from the branch decided
+        at the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG from
+        that branch and from the planner's n*, the two candidates are well apart and the
+        translation determines n*."""
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
             return False

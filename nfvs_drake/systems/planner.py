@@ -51,10 +51,10 @@ class NavigationFunctionPlanner(LeafSystem):
     there, so V1 stays non-increasing; convergence becomes convergence to that sublevel set.
 
     Re-planning: inputs ``branch_normal`` (3) and ``branch_switch_count`` (1), optional, come
-    from the controller. When the count grows (the data forced the controller onto the other
-    decomposition branch: the one the path was planned with became physically invalid), a
-    per-step update re-plans from the current image: Υ_d ← Υ measured with that branch,
-    n* ← its normal. Planner and controller then again share one n*, and
+    from the controller. When the count grows (the controller's decision left the branch the
+    path was planned with: that branch drifted past the other one or became physically
+    invalid), a per-step update re-plans from the current image: Υ_d ← Υ measured with the
+    new branch, n* ← its normal. Planner and controller then again share one n*, and
     V1 restarts from φ of the current image (eq. 28 holds again from there).
 
     Ports:
@@ -89,6 +89,9 @@ class NavigationFunctionPlanner(LeafSystem):
         self.speed_limits = speed_limits
         self.phi_hold = float(phi_hold)
         self._maps: dict[tuple, PoseImageMap] = {}
+        # Measures Υ of the first image (prior n*) and of the image a re-plan starts from.
+        self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A,
+                                              self.n_star_prior / np.linalg.norm(self.n_star_prior))
         self._features_in = self.DeclareVectorInputPort("features", 8)
         # Until the initialisation event reads the first image, Υ_d holds the goal pose Υ*.
         self.DeclareContinuousState(BasicVector(np.concatenate([self.goal_features[:2], np.zeros(4)])))
@@ -136,7 +139,7 @@ class NavigationFunctionPlanner(LeafSystem):
     def _initialize(self, context, state):
         features = self._features_in.Eval(context)
         prior = self.n_star_prior / np.linalg.norm(self.n_star_prior)
-        upsilon, est = measured_pose(features, HomographyEstimator(self.goal_features.reshape(4, 2), self.A, prior))
+        upsilon, est = measured_pose(features, self._estimator)
         n_star = est.n_star
         try:
             residual = float(np.max(np.abs(self.pose_image_map(prior).features(upsilon) - features)))
@@ -156,8 +159,7 @@ class NavigationFunctionPlanner(LeafSystem):
             return EventStatus.DidNothing()
         n_branch = self._branch_in.Eval(context)
         features = self._features_in.Eval(context)
-        upsilon, _ = measured_pose(features, HomographyEstimator(self.goal_features.reshape(4, 2), self.A, n_branch),
-                                   n_branch)
+        upsilon, _ = measured_pose(features, self._estimator, n_branch)
         state.get_mutable_continuous_state().SetFromVector(upsilon)
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_branch)
         state.get_mutable_discrete_state(self._seen_index).SetFromVector([count])
