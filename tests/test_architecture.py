@@ -105,7 +105,7 @@ def test_one_function_classifies_every_ending():
     ok = ConvergenceCheck(final_error_px=0.1, time_to_converge_s=2.0, threshold_px=1.0, min_border_margin_px=50.0)
     slow = ConvergenceCheck(final_error_px=3.0, time_to_converge_s=None, threshold_px=1.0, min_border_margin_px=50.0)
     assert classify_run(RunEvents(), ok, 10.0) == (RunStatus.CONVERGED, "")
-    assert classify_run(RunEvents(), slow, 10.0) == (RunStatus.TIMEOUT, "feature error 3 px after 10.0 s")
+    assert classify_run(RunEvents(), slow, 10.0) == (RunStatus.TIMEOUT, "feature error 3 px after 10 s")
     fov = RunEvents(fov_exit=FovExitEvent(time_s=0.5, points=[2], margin_px=-1.0))
     assert classify_run(fov, ok, 10.0)[0] == RunStatus.FEATURES_LEFT_FOV  # an exit is never "converged"
     assert classify_run(RunEvents(error="ValueError: x", fov_exit=fov.fov_exit), ok, 10.0) == (RunStatus.ERROR,

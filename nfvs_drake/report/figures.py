@@ -11,12 +11,14 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from ..core.tracking_law import lyapunov_v2  # noqa: E402
+from ..kinds import CameraKind  # noqa: E402
 from ..scenarios import Scenario  # noqa: E402
 
 _COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
 
 
 def plot_image_trajectory(ax, features, goal, bounds, title):
+    """Image paths of the 4 points (px), their start (○) and goal (★), the image border."""
     p = features.reshape(len(features), 4, 2)
     for i in range(4):
         ax.plot(p[:, i, 0], p[:, i, 1], color=_COLORS[i], lw=1.2, label=f"point {i + 1}")
@@ -24,26 +26,64 @@ def plot_image_trajectory(ax, features, goal, bounds, title):
         ax.plot(goal[2 * i], goal[2 * i + 1], "*", color=_COLORS[i], ms=10)
     ax.add_patch(plt.Rectangle((bounds.u_min, bounds.v_min), bounds.u_max - bounds.u_min, bounds.v_max - bounds.v_min,
                                fill=False, ls="--", color="gray"))
+    ax.plot([], [], "o", color="k", mfc="none", label="start")
+    ax.plot([], [], "*", color="k", ms=9, label="goal")
+    ax.plot([], [], "--", color="gray", label="image border")
     ax.set_xlim(bounds.u_min - 10, bounds.u_max + 10)
     ax.set_ylim(bounds.v_max + 10, bounds.v_min - 10)  # image v axis points down
     ax.set_aspect("equal")
     ax.set_xlabel("u [px]")
     ax.set_ylabel("v [px]")
-    ax.set_title(title)
-    ax.legend(loc="lower right", fontsize=7)
+    ax.set_title(title, fontsize=10)
+    ax.legend(loc="lower right", fontsize=7, ncol=2)
 
 
-def _time_plot(path, t, data, labels, ylabel, title):
-    fig, axes = plt.subplots(len(labels), 1, figsize=(6, 1.6 * len(labels) + 0.6), sharex=True)
-    for k, ax in enumerate(np.atleast_1d(axes)):
-        ax.plot(t, data[:, k], lw=1.2)
-        ax.set_ylabel(labels[k])
-        ax.grid(alpha=0.3)
-    np.atleast_1d(axes)[-1].set_xlabel("time [s]")
-    fig.suptitle(f"{title} ({ylabel})")
+def transient_end(t, data, fraction: float = 0.01) -> float:
+    """The time after which every column of ``data`` stays within ``fraction`` of its
+    largest excursion from its final value (s): where the action ends."""
+    t = np.asarray(t, dtype=float)
+    if len(t) < 2:
+        return float(t[-1]) if len(t) else 0.0
+    dev = np.abs(np.asarray(data, dtype=float) - np.asarray(data, dtype=float)[-1])
+    scale = np.nanmax(dev, axis=0)
+    busy = np.any(dev > fraction * np.where(scale > 0, scale, np.inf), axis=1)
+    idx = np.flatnonzero(busy)
+    return float(t[min(idx[-1] + 1, len(t) - 1)]) if len(idx) else float(t[0])
+
+
+def _time_plot(path, t, series, labels, title, overlays=None):
+    """One row per label; a second column zooms on the transient when it is short (the
+    paper's signals settle in well under a second of a 10 s run). ``overlays``: per row
+    an optional (values, label) drawn dashed, e.g. the true z1*."""
+    t_end = transient_end(t, series) if len(t) > 1 else 0.0
+    zoom = len(t) > 1 and t_end < 0.5 * (t[-1] - t[0])
+    t_zoom = min(t[-1], max(1.3 * t_end, 0.05)) if zoom else None
+    rows = len(labels)
+    fig, axes = plt.subplots(rows, 2 if zoom else 1, figsize=(10 if zoom else 6, 1.6 * rows + 0.7), sharex="col",
+                             squeeze=False)
+    for k in range(rows):
+        for c, ax in enumerate(axes[k]):
+            ax.plot(t, series[:, k], lw=1.2)
+            if overlays and overlays[k] is not None:
+                ax.plot(t, overlays[k][0], lw=1.0, ls="--", color="k", label=overlays[k][1])
+                ax.legend(fontsize=7, loc="best")
+            ax.grid(alpha=0.3)
+            if c == 1:
+                ax.set_xlim(t[0], t_zoom)
+        axes[k, 0].set_ylabel(labels[k])
+    axes[-1, 0].set_xlabel("time [s]")
+    axes[0, 0].set_title("whole run", fontsize=9)
+    if zoom:
+        axes[-1, 1].set_xlabel("time [s]")
+        axes[0, 1].set_title(f"first {t_zoom:.3g} s (the transient)", fontsize=9)
+    fig.suptitle(title)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+def _figure_name_suffix(s: Scenario) -> str:
+    return " — rendered camera (features measured in the images)" if s.camera.kind == CameraKind.RENDERED else ""
 
 
 def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Path]:
@@ -54,29 +94,32 @@ def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Pa
     goal = s.goal_features()
     t = logs["t"]
     files = []
+    label = f"{s.name}{_figure_name_suffix(s)}"
 
     for key, name, title in [("desired_features", "fig2_desired_image_trajectory.png", "Desired image trajectory"),
                              ("features", "fig3_actual_image_trajectory.png", "Actual image trajectory")]:
-        fig, ax = plt.subplots(figsize=(5.5, 5.5))
-        plot_image_trajectory(ax, logs[key], goal, bounds, f"{title} — {s.name}")
+        fig, ax = plt.subplots(figsize=(5.8, 6.0))
+        plot_image_trajectory(ax, logs[key], goal, bounds, f"{title}\n{label}")
         fig.tight_layout()
         fig.savefig(out / name, dpi=110)
         plt.close(fig)
         files.append(out / name)
 
+    z1 = s.z1_star_true_m()
     specs = [
-        ("fig4_translational_error.png", logs["e_v"], ["e_v1 [px]", "e_v2 [px]", "e_v3 [-]"], "e_v (eq. 37)",
-         "Translational tracking error"),
-        ("fig5_rotational_error.png", logs["e_omega"], ["e_ω1", "e_ω2", "e_ω3"], "rad, eq. 36", "Rotational tracking error"),
-        ("fig6_z1_hat.png", np.column_stack([logs["z1_hat"][:, 0], np.full(len(t), s.z1_star_true_m())]),
-         ["ẑ1* [m]", "z1* true [m]"], "m, eq. 42", "Depth estimate"),
-        ("fig7_angular_velocity.png", logs["camera_twist"][:, 3:], ["ω_c1", "ω_c2", "ω_c3"], "rad/s, eq. 40",
-         "Angular velocity input"),
-        ("fig8_linear_velocity.png", logs["camera_twist"][:, :3], ["v_c1", "v_c2", "v_c3"], "m/s, eq. 41",
-         "Linear velocity input"),
+        ("fig4_translational_error.png", logs["e_v"], ["e_v1 [px]", "e_v2 [px]", "e_v3 [-]"], None,
+         "Translational tracking error e_v (eq. 37)"),
+        ("fig5_rotational_error.png", logs["e_omega"], ["e_ω1 [rad]", "e_ω2 [rad]", "e_ω3 [rad]"], None,
+         "Rotational tracking error e_ω (eq. 36)"),
+        ("fig6_z1_hat.png", logs["z1_hat"][:, :1], ["depth [m]"], [(np.full(len(t), z1), f"true z1* = {z1:.3f} m")],
+         "Depth estimate ẑ1* (eq. 42) and the true z1*"),
+        ("fig7_angular_velocity.png", logs["camera_twist"][:, 3:], ["ω_c1 [rad/s]", "ω_c2 [rad/s]", "ω_c3 [rad/s]"],
+         None, "Angular velocity input ω_c (eq. 40)"),
+        ("fig8_linear_velocity.png", logs["camera_twist"][:, :3], ["v_c1 [m/s]", "v_c2 [m/s]", "v_c3 [m/s]"], None,
+         "Linear velocity input v_c (eq. 41)"),
     ]
-    for name, data, labels, unit, title in specs:
-        _time_plot(out / name, t, data, labels, unit, f"{title} — {s.name}")
+    for name, data, labels, overlays, title in specs:
+        _time_plot(out / name, t, data, labels, f"{title}\n{label}", overlays)
         files.append(out / name)
 
     V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], s.z1_star_true_m(), logs["z1_hat"][:, 0], s.gains.k2)
@@ -88,7 +131,7 @@ def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Pa
     axes[1].set_xlabel("time [s]")
     for ax in axes:
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Lyapunov functions — {s.name}")
+    fig.suptitle(f"Lyapunov functions — {label}")
     fig.tight_layout()
     fig.savefig(out / "fig9_lyapunov.png", dpi=110)
     plt.close(fig)

@@ -6,7 +6,29 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from PIL import Image, ImageDraw
+from PIL import Image, ImageDraw, ImageFont
+
+
+def _font(size: int):
+    return ImageFont.load_default(size=size)  # Pillow's bundled scalable font
+
+
+def _legend(draw, size, t: float, valid: bool) -> None:
+    """Top band: time and detection state; bottom band: what the symbols mean."""
+    w, h = size
+    big = _font(max(14, h // 28))
+    draw.rectangle([(0, 0), (w, h // 14)], fill=(255, 255, 255))
+    state = "all 4 markers detected" if valid else "MARKER LOST"
+    draw.text((8, 4), f"t = {t:5.2f} s   {state}", fill=(0, 0, 0) if valid else (200, 0, 0), font=big)
+    y = h - h // 14
+    draw.rectangle([(0, y), (w, h)], fill=(255, 255, 255))
+    cy, r = y + h // 28, 6
+    draw.ellipse([(12 - r, cy - r), (12 + r, cy + r)], outline=(0, 0, 0), width=2)
+    draw.text((24, cy - big.size // 2 - 1), "detected", fill=(0, 0, 0), font=big)
+    x = 24 + int(draw.textlength("detected", font=big)) + 30
+    draw.line([(x - 8, cy), (x + 8, cy)], fill=(255, 0, 255), width=2)
+    draw.line([(x, cy - 8), (x, cy + 8)], fill=(255, 0, 255), width=2)
+    draw.text((x + 14, cy - big.size // 2 - 1), "desired (planner)", fill=(0, 0, 0), font=big)
 
 
 def write_camera_video(path, frames, logs: dict, fps: float, scale: float = 1.0) -> Path:
@@ -27,12 +49,11 @@ def write_camera_video(path, frames, logs: dict, fps: float, scale: float = 1.0)
             du, dv = d[2 * i] * scale, d[2 * i + 1] * scale
             draw.line([(du - 9, dv), (du + 9, dv)], fill=(255, 0, 255), width=2)
             draw.line([(du, dv - 9), (du, dv + 9)], fill=(255, 0, 255), width=2)
-            draw.text((du + 6, dv + 4), str(i + 1), fill=(120, 0, 120))
+            draw.text((du + 6, dv + 4), str(i + 1), fill=(120, 0, 120), font=_font(14))
             u, v = feats[2 * i] * scale, feats[2 * i + 1] * scale
             if np.isfinite(u) and np.isfinite(v):
                 draw.ellipse([(u - 5, v - 5), (u + 5, v + 5)], outline=(0, 0, 0), width=2)
-        draw.text((6, 6), f"t = {t:5.2f} s  {'all markers' if valid else 'MARKER LOST'}  "
-                          "o detected  + desired (magenta)", fill=(0, 0, 0) if valid else (200, 0, 0))
+        _legend(draw, img.size, t, valid)
         images.append(img.convert("P", palette=Image.ADAPTIVE, colors=128))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -39,6 +39,21 @@ class RobotModelError(ValueError):
     """A robot model that cannot be loaded or lacks the expected joints/bodies."""
 
 
+def model_url_from(text: str) -> str:
+    """The URL Drake's parser loads for a robot model given as a ``package://`` or
+    ``file://`` URL or as a plain file path (absolute, or relative to the working folder;
+    it becomes an absolute ``file://`` URL). RobotModelError if a file does not exist."""
+    if "://" in text:
+        if text.startswith("file://") and not Path(text[len("file://"):]).is_file():
+            raise RobotModelError(f"robot model file '{text[len('file://'):]}' does not exist (from '{text}')")
+        return text
+    path = Path(text).expanduser()
+    if not path.is_file():
+        raise RobotModelError(f"robot model file '{text}' does not exist; give an SDF/URDF file path, or a "
+                              "package:// or file:// URL")
+    return "file://" + str(path.resolve())
+
+
 def register_models(package_map: PackageMap, extra_packages: dict[str, str] | None = None) -> PackageMap:
     """Add ``nfvs_drake_models`` (and ``extra_packages``: name → folder) to ``package_map``."""
     if not package_map.Contains(PACKAGE_NAME):
@@ -79,6 +94,7 @@ def add_iiwa(plant: MultibodyPlant, *, model_url: str = DEFAULT_IIWA_URL, X_L7C:
     ``camera`` on ``iiwa_link_7`` at X_L7C (m). Call before ``plant.Finalize()``."""
     parser = Parser(plant)
     register_models(parser.package_map(), extra_packages)
+    model_url = model_url_from(model_url)
     if model_url.startswith("package://"):
         package = model_url[len("package://"):].split("/", 1)[0]
         if package == "drake_models" and "drake_models" not in (extra_packages or {}):
@@ -126,5 +142,5 @@ def joint_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> JointLimit
     return lim
 
 
-__all__ = ["CAMERA_MOUNT_RPY_DEG", "CAMERA_MOUNT_XYZ_M", "DEFAULT_IIWA_URL", "DEFAULT_X_L7C", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa",
+__all__ = ["CAMERA_MOUNT_RPY_DEG", "CAMERA_MOUNT_XYZ_M", "DEFAULT_IIWA_URL", "DEFAULT_X_L7C", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa", "model_url_from",
            "joint_limits", "register_models"]

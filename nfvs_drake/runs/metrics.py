@@ -120,6 +120,19 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     return metrics
 
 
+def fallback_metrics(s: Scenario, run_info: dict) -> dict:
+    """What is known of a run whose logs do not allow :func:`compute_metrics` (e.g. it
+    failed or was interrupted before the first sample): the run facts, None elsewhere."""
+    sim_t, wall = run_info["sim_time_s"], run_info["wall_time_s"]
+    return {
+        "scenario": s.name, "controller": s.controller, "sim_time_s": sim_t, "wall_time_s": wall,
+        "realtime_factor": sim_t / wall if wall > 0 else None, "integrator_steps": run_info["integrator_steps"],
+        "derivative_evaluations": run_info["derivative_evaluations"],
+        "min_border_margin_px": _finite_or_none(run_info["min_border_margin_px"]), "fov_event": run_info["fov_event"],
+        "final_feature_error_px": None, "time_to_converge_s": None,
+    }
+
+
 def arm_metrics(logs: dict, limits) -> dict:
     """Joint-space metrics of a robot run: speed, limit margin and torque use, and how well the
     realised camera twist tracked the commanded one."""

@@ -18,7 +18,8 @@ from pydrake.systems.framework import EventStatus
 
 from ..builders import ports
 from ..builders.loop import ServoLoop
-from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, PlannerStallEvent, RunEvents,
+from .interruption import StopRequest
+from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, InterruptedEvent, PlannerStallEvent, RunEvents,
                      SelfOcclusionEvent)
 
 
@@ -29,13 +30,15 @@ class RunMonitor:
     ``stop_at_fov_exit`` is False: then it only records the first exit), when a point gets
     farther than ``divergence_depth_factor`` × z1*, and when the rendered camera's features
     have been lost for ``camera.features_lost_hold_s``, when the desired or actual camera
-    reaches the target plane (γ < ``self_occlusion_gamma``) and when the planner stalls in a
-    spurious minimum (``planner_stall_*``). Prints a progress line every 10 % of
-    ``duration`` when ``progress``.
+    reaches the target plane (γ < ``self_occlusion_gamma``), when the planner stalls in a
+    spurious minimum (``planner_stall_*``) and when ``stop`` is requested (a signal).
+    Prints a progress line every 10 % of ``duration`` when ``progress``.
     """
 
-    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True):
+    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True,
+                 stop: StopRequest | None = None):
         self.loop, self.duration, self.progress = loop, duration, progress
+        self.stop = stop if stop is not None else StopRequest()
         self.stop_at_fov_exit = stop_at_fov_exit
         s = loop.scenario
         self.max_depth = s.divergence_depth_factor * s.z1_star_true_m()
@@ -61,6 +64,9 @@ class RunMonitor:
 
     def __call__(self, root_context):
         t = root_context.get_time()
+        if self.stop.requested:
+            self.events.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
+            return EventStatus.ReachedTermination(self.loop.diagram, self.events.interrupted.message())
         features = self._features.Eval(root_context)
         depths = self._depths.Eval(root_context)
         margin = self.bounds.border_margin(features) if np.all(np.isfinite(features)) else -math.inf

@@ -14,9 +14,10 @@ from ..builders.loop import ServoLoop, build_loop
 from ..scenarios import Scenario
 from ..systems import DetectorLog
 from .event_times import feature_interpolant, refined_fov_exit_time
-from .metrics import compute_metrics, realised_twist_key
+from .interruption import stop_signals
+from .metrics import compute_metrics, fallback_metrics, realised_twist_key
 from .monitor import RunMonitor
-from .status import ConvergenceCheck, RunEvents, RunStatus, classify_run
+from .status import ConvergenceCheck, InterruptedEvent, RunEvents, RunStatus, classify_run
 
 
 @dataclasses.dataclass
@@ -47,16 +48,18 @@ def collect_logs(loop: ServoLoop, context) -> dict[str, np.ndarray]:
 
 
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_loop,
-        meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True) -> RunResult:
+        meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True, catch_signals: bool = True) -> RunResult:
     """Build the scenario's loop, simulate it for ``duration`` s (default: the scenario's)
     and compute its metrics.
 
     Never raises for a failing run: the status (:class:`~nfvs_drake.runs.status.RunStatus`)
     says how it ended — ``converged``, ``features_left_fov``, ``features_lost`` (rendered
     camera), ``diverged``, ``self_occlusion``, ``planner_local_minimum``, ``timeout`` or
-    ``error`` (unexpected; with the message and the time).
+    ``interrupted`` or ``error`` (unexpected; with the message and the time).
     ``stop_at_fov_exit=False`` keeps simulating after a feature leaves the image (to measure
-    how far it goes; the status still reports it). Invalid scenarios raise
+    how far it goes; the status still reports it). With ``catch_signals`` (in the main
+    thread) Ctrl-C or SIGTERM ends the run at the current step as ``interrupted``, with its
+    partial logs and metrics (``interruption.py``). Invalid scenarios raise
     :class:`~nfvs_drake.scenarios.ScenarioError` before simulating.
     """
     kwargs = {}
@@ -70,14 +73,18 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     ApplySimulatorConfig(scenario.simulator, simulator)
     # Witness functions (the controller's branch validity) are isolated to this accuracy.
     simulator.get_mutable_context().SetAccuracy(scenario.simulator.accuracy)
-    monitor = RunMonitor(loop, duration, progress, stop_at_fov_exit)
-    simulator.set_monitor(monitor)
     t0 = time.perf_counter()
-    try:
-        simulator.Initialize()
-        simulator.AdvanceTo(duration)
-    except Exception as err:  # an unexpected failure inside a system: report, do not crash
-        monitor.events.error = f"{type(err).__name__}: {err} (at t = {simulator.get_context().get_time():.3f} s)"
+    with stop_signals(catch_signals) as stop:
+        monitor = RunMonitor(loop, duration, progress, stop_at_fov_exit, stop)
+        simulator.set_monitor(monitor)
+        try:
+            simulator.Initialize()
+            simulator.AdvanceTo(duration)
+        except KeyboardInterrupt:  # a second Ctrl-C, or one outside our handler
+            monitor.events.interrupted = InterruptedEvent(time_s=simulator.get_context().get_time(),
+                                                          signal=stop.signal_name or "SIGINT")
+        except Exception as err:  # an unexpected failure inside a system: report, do not crash
+            monitor.events.error = f"{type(err).__name__}: {err} (at t = {simulator.get_context().get_time():.3f} s)"
     wall = time.perf_counter() - t0
     context = simulator.get_context()
     logs = collect_logs(loop, context)
@@ -103,7 +110,13 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         "planner_stall_event": dataclasses.asdict(events.planner_stall) if events.planner_stall else None,
         "branch_switches": [dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [],
     }
-    metrics = compute_metrics(scenario, logs, run_info)
+    try:
+        metrics = compute_metrics(scenario, logs, run_info)
+    except Exception as err:  # e.g. no sample was logged before an error: keep what is known
+        metrics = fallback_metrics(scenario, run_info)
+        metrics["metrics_error"] = f"{type(err).__name__}: {err}"
+        if events.error is None and events.interrupted is None:
+            events.error = f"the metrics could not be computed: {metrics['metrics_error']}"
     status, message = classify_run(events, ConvergenceCheck(
         final_error_px=metrics["final_feature_error_px"], time_to_converge_s=metrics["time_to_converge_s"],
         threshold_px=scenario.convergence_threshold_px, min_border_margin_px=monitor.min_margin), duration)

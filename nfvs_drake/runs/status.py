@@ -16,6 +16,7 @@ from ..kinds import StrKind
 class RunStatus(StrKind):
     """Every way a run can end (precedence: the first that applies, in this order)."""
 
+    INTERRUPTED = "interrupted"  # stopped by SIGINT (Ctrl-C) or SIGTERM; the partial results are kept
     ERROR = "error"  # an unexpected exception inside a system; the message says which, and when
     DIVERGED = "diverged"  # a target point got farther than divergence_depth_factor × z1*
     SELF_OCCLUSION = "self_occlusion"  # the desired or actual camera reached the target plane (γ → 0, eq. 55)
@@ -24,6 +25,17 @@ class RunStatus(StrKind):
     FEATURES_LEFT_FOV = "features_left_fov"  # a target point left the image or got behind the camera
     CONVERGED = "converged"  # the feature error ended and stayed below the threshold
     TIMEOUT = "timeout"  # none of the above, but not converged within the duration
+
+
+@dataclasses.dataclass
+class InterruptedEvent:
+    """The run was stopped by a signal (Ctrl-C = SIGINT, or SIGTERM)."""
+
+    time_s: float  # simulated time at which it stopped
+    signal: str  # "SIGINT" or "SIGTERM"
+
+    def message(self) -> str:
+        return f"interrupted by {self.signal} at t = {self.time_s:.3f} s; the results up to then are kept"
 
 
 @dataclasses.dataclass
@@ -102,6 +114,7 @@ class FeaturesLostEvent:
 class RunEvents:
     """What the monitor (and the simulator) recorded; None where it did not happen."""
 
+    interrupted: InterruptedEvent | None = None
     error: str | None = None  # "ExceptionType: message at t = … s"
     diverged: DivergedEvent | None = None
     self_occlusion: SelfOcclusionEvent | None = None
@@ -114,18 +127,20 @@ class RunEvents:
 class ConvergenceCheck:
     """The numbers convergence is judged on (from the metrics of the true features)."""
 
-    final_error_px: float  # max over the 8 coordinates at the end, px
+    final_error_px: float | None  # max over the 8 coordinates at the end, px
     time_to_converge_s: float | None  # first time after which the error stays below the threshold
     threshold_px: float
     min_border_margin_px: float  # over the whole run, px
 
     def converged(self) -> bool:
         return (self.min_border_margin_px > 0 and self.time_to_converge_s is not None
-                and self.final_error_px < self.threshold_px)
+                and self.final_error_px is not None and self.final_error_px < self.threshold_px)
 
 
 def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: float) -> tuple[RunStatus, str]:
     """(status, message) of a finished run; the message is empty for ``converged``."""
+    if events.interrupted is not None:
+        return RunStatus.INTERRUPTED, events.interrupted.message()
     if events.error is not None:
         return RunStatus.ERROR, events.error
     if events.diverged is not None:
@@ -140,8 +155,10 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
         return RunStatus.FEATURES_LEFT_FOV, events.fov_exit.message()
     if convergence.converged():
         return RunStatus.CONVERGED, ""
-    return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s} s"
+    if convergence.final_error_px is None:
+        return RunStatus.TIMEOUT, f"no feature error could be measured after {duration_s:g} s"
+    return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s:g} s"
 
 
-__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "PlannerStallEvent", "RunEvents",
+__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "InterruptedEvent", "PlannerStallEvent", "RunEvents",
            "RunStatus", "SelfOcclusionEvent", "classify_run"]

@@ -16,16 +16,25 @@ import copy
 import difflib
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
+from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from .builtins import builtin_scenarios
 from .schema import Scenario, ScenarioError
 from .validation import validate
+from .yaml_fields import check_yaml_fields
 
 YAML_SUFFIXES = (".yaml", ".yml")
 
 
 def _load(text: str | None, filename: str | None, defaults: Scenario, what: str) -> Scenario:
+    try:
+        data = yaml_load(filename=filename) if filename is not None else yaml_load(data=text)
+    except Exception as err:  # a YAML syntax error, or a file that cannot be read
+        raise ScenarioError(f"invalid {what}: cannot read it as YAML: {err}") from None
+    try:
+        check_yaml_fields(data, Scenario)
+    except ScenarioError as err:
+        raise ScenarioError(f"invalid {what}: {err}") from None
     try:
         if filename is not None:
             return yaml_load_typed(schema=Scenario, filename=filename, defaults=copy.deepcopy(defaults))

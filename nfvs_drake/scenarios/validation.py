@@ -7,11 +7,17 @@ spellings of :mod:`nfvs_drake.kinds` (a deprecated spelling is replaced, with a 
 
 from __future__ import annotations
 
+import dataclasses
+import difflib
+import math
+
 import numpy as np
+from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..core.camera_model import project_points
 from ..core.homography import estimate_projective_homography
 from ..kinds import CameraKind, ControllerKind, IbvsDepth, IbvsInteraction, KindError, RobotKind, parse_kind
+from ..robot.iiwa_model import RobotModelError, model_url_from
 from .schema import Scenario, ScenarioError
 
 
@@ -20,12 +26,60 @@ def validate(s: Scenario) -> Scenario:
     def fail(msg):
         raise ScenarioError(f"scenario '{s.name}': {msg}")
 
-    for check in (_check_kinds, _check_target, _check_camera, _check_gains, _check_run, _check_baseline,
+    for check in (_check_numbers, _check_kinds, _check_target, _check_camera, _check_gains, _check_run, _check_baseline,
                   _check_robot, _check_views):
         message = check(s)
         if message:
             fail(message)
     return s
+
+
+def _numbers(node, path: str):
+    """(dotted field, value) of every number and number list in a schema dataclass."""
+    for f in dataclasses.fields(node):
+        value, name = getattr(node, f.name), f"{path}{f.name}"
+        if dataclasses.is_dataclass(value):
+            yield from _numbers(value, f"{name}.")
+        elif isinstance(value, (int, float, list)) and not isinstance(value, bool):
+            yield name, value
+
+
+def _check_numbers(s: Scenario) -> str | None:
+    """Every number finite (a NaN or inf gain, duration or coordinate is never meant),
+    the integral fields integral and positive, the poses deterministic and finite, the
+    integrator settings usable."""
+    for name, value in _numbers(s, ""):
+        arr = np.asarray(value, dtype=object).ravel()
+        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in arr):
+            return f"{name} must hold numbers, got {value!r}"
+        if not np.all(np.isfinite(np.asarray(arr, dtype=float))):
+            return f"{name} must be finite, got {value!r}"
+    for name in ("width", "height"):
+        value = getattr(s.camera, name)
+        if not (isinstance(value, int) and value > 0):
+            return f"camera.{name} must be a positive whole number of px, got {value!r}"
+    for name in ("goal_camera_pose", "initial_camera_in_goal", "target.pose", "robot.camera_mount"):
+        pose = s
+        for part in name.split("."):
+            pose = getattr(pose, part)
+        if not pose.IsDeterministic():
+            return f"{name} must be a deterministic pose (random poses belong to a Monte Carlo spec)"
+        X = pose.GetDeterministicValue().GetAsMatrix4()
+        if not np.all(np.isfinite(X)):
+            return f"{name} must have a finite translation and rotation"
+    sim = s.simulator
+    for name in ("accuracy", "max_step_size", "target_realtime_rate", "start_time"):
+        value = getattr(sim, name)
+        if not math.isfinite(value) or value < 0 or (name in ("accuracy", "max_step_size") and value == 0):
+            return (f"simulator.{name} must be a finite number "
+                    f"{'> 0' if name in ('accuracy', 'max_step_size') else '>= 0'}, got {value!r}")
+    if sim.start_time != 0:
+        return "simulator.start_time must be 0 (a run starts at t = 0)"
+    if sim.integration_scheme not in GetIntegrationSchemes():
+        close = difflib.get_close_matches(sim.integration_scheme, GetIntegrationSchemes(), n=1)
+        hint = f"did you mean '{close[0]}'?" if close else f"use one of {', '.join(GetIntegrationSchemes())}"
+        return f"simulator.integration_scheme '{sim.integration_scheme}' is not one of Drake's; {hint}"
+    return None
 
 
 def _check_kinds(s: Scenario) -> str | None:
@@ -124,6 +178,11 @@ def _check_robot(s: Scenario) -> str | None:
         return "robot.joint_velocity_fraction must be in (0, 1]"
     if not r.joint_limit_margin_rad >= 0:
         return "robot.joint_limit_margin_rad must be >= 0"
+    if r.kind == RobotKind.IIWA:
+        try:
+            model_url_from(r.model_url)
+        except RobotModelError as err:
+            return f"robot.model_url: {err}"
     if len(r.ik_seed_deg) != 7:
         return "robot.ik_seed_deg must have 7 joint angles (deg)"
     return None
@@ -134,6 +193,11 @@ def _check_views(s: Scenario) -> str | None:
     image, in general position; with the rendered camera no marker cut by the border."""
     bounds = s.image_bounds
     for label, X in (("goal", s.X_WG()), ("initial", s.X_WC_initial())):
+        X_TC = s.target.pose.GetDeterministicValue().inverse().multiply(X)
+        if X_TC.translation()[2] <= 0:
+            return (f"the {label} camera is behind the board (z = {X_TC.translation()[2]:.3f} m in the target "
+                    "frame T): the markers are printed on the board's +z_T face, so it sees only the back; move "
+                    "the camera to the +z_T side or turn the board (target.pose)")
         P = s.points_in_camera(X)
         if np.any(P[:, 2] <= 1e-6):
             return (f"the {label} camera has target point(s) {np.flatnonzero(P[:, 2] <= 1e-6).tolist()} at or behind "
