@@ -60,3 +60,39 @@ IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
 def iiwa_ideal_results():
     """The four iiwa tasks with the ideal camera, run once per test session."""
     return {name: run(get_scenario(name), progress=False) for name in IIWA_TASKS}
+
+
+# ---------------------------------------------------------------------------------------
+# The suite writes only under pytest's tmp_path: hypothesis keeps no example database in
+# the checkout, and a session check fails if any test left a file in the repository.
+# ---------------------------------------------------------------------------------------
+from pathlib import Path  # noqa: E402
+
+from hypothesis import settings  # noqa: E402
+
+settings.register_profile("nfvs", database=None, deadline=None)
+settings.load_profile("nfvs")
+
+REPO = Path(__file__).resolve().parents[1]
+_SKIP_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis"}
+
+
+def _repo_files() -> dict[str, float]:
+    files = {}
+    for path in REPO.rglob("*"):
+        rel = path.relative_to(REPO)
+        if any(part in _SKIP_DIRS or part.endswith(".egg-info") for part in rel.parts) or not path.is_file():
+            continue
+        files[str(rel)] = path.stat().st_mtime
+    return files
+
+
+@pytest.fixture(scope="session", autouse=True)
+def checkout_stays_clean():
+    before = _repo_files()
+    dirs_before = {str(p.relative_to(REPO)) for p in REPO.iterdir()}
+    yield
+    after = _repo_files()
+    changed = sorted(k for k, m in after.items() if k not in before or before[k] != m)
+    new_dirs = sorted({str(p.relative_to(REPO)) for p in REPO.iterdir()} - dirs_before - _SKIP_DIRS)
+    assert not changed and not new_dirs, f"tests wrote into the checkout (use tmp_path): {changed + new_dirs}"

@@ -1,4 +1,5 @@
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -30,7 +31,11 @@ def test_diagrams_command_writes_dot_and_svg_when_dot_exists(tmp_path):
     assert main(["diagrams", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "free_flying.dot").exists()
     if shutil.which("dot"):
-        assert (tmp_path / "free_flying.svg").read_text().lstrip().startswith("<?xml")
+        for name in ("free_flying", "iiwa", "iiwa_rendered"):
+            svg = (tmp_path / f"{name}.svg").read_text()
+            assert svg.lstrip().startswith("<?xml")
+            width_pt = float(re.search(r'<svg width="([0-9.]+)pt"', svg).group(1))
+            assert width_pt * 96 / 72 <= 1400, f"{name}.svg is {width_pt * 96 / 72:.0f} px wide"
 
 
 def test_run_command_writes_metrics_log_and_figures(tmp_path):

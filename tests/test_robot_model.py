@@ -18,10 +18,16 @@ from nfvs_drake.systems import CameraTwistToJointVelocity
 OFFICIAL_URL = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
 
 
+SHARED_MODELS_HINT = ("Drake's official iiwa14 model folder (with its package.xml) was not found: set "
+                      "NFVS_DRAKE_SHARED_MODELS=/path/to/drake_models, or place it at ../shared/drake_models beside "
+                      "the repository, to run this cross-check")
+
+
 def _official_models_dir():
+    """Drake's official model folder: $NFVS_DRAKE_SHARED_MODELS, else ../shared/drake_models
+    relative to the repository; None if neither holds a package.xml."""
     candidates = [os.environ.get("NFVS_DRAKE_SHARED_MODELS", ""),
-                  Path(__file__).resolve().parents[2] / "shared" / "drake_models",
-                  Path("/work/shared/drake_models")]
+                  Path(__file__).resolve().parents[2] / "shared" / "drake_models"]
     for c in candidates:
         if c and (Path(c) / "package.xml").exists():
             return str(c)
@@ -60,7 +66,7 @@ def test_bad_model_url_gives_a_clear_error():
         make_arm_plant(extra_packages={"x": "/nonexistent"})
 
 
-@pytest.mark.skipif(_official_models_dir() is None, reason="Drake's official iiwa14 model folder is not available")
+@pytest.mark.skipif(_official_models_dir() is None, reason=SHARED_MODELS_HINT)
 def test_forward_kinematics_agrees_with_drakes_official_iiwa14(arm):
     plant, h = arm
     ref, hr = make_arm_plant(model_url=OFFICIAL_URL, extra_packages={"drake_models": _official_models_dir()})

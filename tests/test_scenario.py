@@ -124,7 +124,7 @@ def _modified(**changes):
     ({"target__points": [[0, 0, 0], [0.05, 0, 0], [0.05, 0.05, 0]]}, "4 points"),
     ({"target__points": [[0, 0, 0], [0.05, 0, 0.01], [0.05, 0.05, 0], [0, 0.05, 0]]}, "plane"),
     ({"goal_camera_pose__translation": [0.0, 0.0, -0.4]}, "behind"),
-    ({"goal_camera_pose__translation": [0.3, 0.0, 0.4]}, "outside the image"),
+    ({"goal_camera_pose__translation": [0.3, 0.0, 0.4]}, "outside image_bounds"),
     ({"gains__K": [1.0] * 7}, "8 positive"),
     ({"gains__k1": -1.0}, "k1"),
     ({"z1_hat_initial_m": 0.0}, "z1_hat"),

@@ -48,6 +48,14 @@ def controller_choice(text: str) -> str:
     return kind.value
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with a two-line error (what is wrong, where the help is) instead of the
+    whole usage block; still exit code 2."""
+
+    def error(self, message):
+        self.exit(exit_codes.BAD_INPUT, f"{self.prog}: error: {message}\n(see `{self.prog} --help`)\n")
+
+
 def _formatter(prog):
     return argparse.RawDescriptionHelpFormatter(prog, max_help_position=30, width=100)
 
@@ -93,7 +101,7 @@ def _add_run(sub) -> None:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nfvs-drake`` (``args.command_name`` says which command)."""
-    parser = argparse.ArgumentParser(prog="nfvs-drake", description=DESCRIPTION, epilog=exit_codes.HELP,
+    parser = _Parser(prog="nfvs-drake", description=DESCRIPTION, epilog=exit_codes.HELP,
                                      formatter_class=_formatter)
     parser.add_argument("--debug", action="store_true", help="show Python tracebacks of errors (for bug reports)")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", title="commands")

@@ -14,6 +14,7 @@ from ..builders import build_loop
 from ..kinds import CameraKind
 from ..scenarios import builtin_scenarios
 
+MAX_WIDTH_IN = 14  # the SVG's width limit, inches (96 px each in a browser)
 _ID_PATTERN = re.compile(r"(\bs|clusters|cluster|digraph _)(\d+)")
 
 
@@ -27,6 +28,9 @@ def normalized_graphviz(diagram, max_depth: int = 2) -> str:
         ids.setdefault(match.group(2), str(len(ids)))
         return match.group(1) + ids[match.group(2)]
 
+    # Top to bottom, at most 14 in (1344 px) wide: Drake's left-to-right layout of these
+    # loops is 2–4× wider than a browser window.
+    text = text.replace("rankdir=LR", f"rankdir=TB\nsize=\"{MAX_WIDTH_IN},100\"", 1)
     lines = _ID_PATTERN.sub(renumber, text).splitlines()
     # Drake orders edges by system address; sort each run of edge lines for a stable file.
     out, edges = [], []

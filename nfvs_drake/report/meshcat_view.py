@@ -9,9 +9,9 @@ import numpy as np
 from ..scenarios import Scenario
 
 # Where the viewer stands relative to the board centre: beyond the board as seen from the
-# robot base, turned 35° sideways, 1.1 m up, m.
-VIEW_DISTANCE_M = 1.3
-VIEW_HEIGHT_M = 1.1
+# robot base, turned 35° sideways, 0.8 m up, m.
+VIEW_DISTANCE_M = 0.9
+VIEW_HEIGHT_M = 0.8
 VIEW_SIDE_DEG = 35.0
 
 

@@ -112,8 +112,10 @@ def _check_target(s: Scenario) -> str | None:
     if not s.target.marker_radius_m > 0:
         return "target.marker_radius_m must be positive (m)"
     n = np.asarray(s.n_star_prior, dtype=float)
-    if n.shape != (3,) or not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:
-        return "n_star_prior must be a non-zero 3-vector"
+    with np.errstate(over="ignore"):
+        size = np.linalg.norm(n) if n.shape == (3,) else 0.0
+    if n.shape != (3,) or not np.all(np.isfinite(n)) or not 0 < size < np.inf:
+        return "n_star_prior must be a non-zero 3-vector of finite length (its direction is the prior normal)"
     return None
 
 
@@ -192,31 +194,32 @@ def _check_views(s: Scenario) -> str | None:
     """The goal and initial images: every point in front of the camera and inside the
     image, in general position; with the rendered camera no marker cut by the border."""
     bounds = s.image_bounds
-    for label, X in (("goal", s.X_WG()), ("initial", s.X_WC_initial())):
+    for label, field, X in (("goal", "goal_camera_pose", s.X_WG()),
+                            ("initial", "initial_camera_in_goal", s.X_WC_initial())):
         X_TC = s.target.pose.GetDeterministicValue().inverse().multiply(X)
         if X_TC.translation()[2] <= 0:
-            return (f"the {label} camera is behind the board (z = {X_TC.translation()[2]:.3f} m in the target "
-                    "frame T): the markers are printed on the board's +z_T face, so it sees only the back; move "
-                    "the camera to the +z_T side or turn the board (target.pose)")
+            return (f"{field}: the {label} camera is behind the board (z = {X_TC.translation()[2]:.3f} m in the "
+                    "target frame T): the markers are printed on the board's +z_T face, so it sees only the back; "
+                    "move the camera to the +z_T side or turn the board (target.pose)")
         P = s.points_in_camera(X)
         if np.any(P[:, 2] <= 1e-6):
-            return (f"the {label} camera has target point(s) {np.flatnonzero(P[:, 2] <= 1e-6).tolist()} at or behind "
-                    "it; the camera must look at the target plane from its front side")
+            return (f"{field}: the {label} camera has target point(s) {np.flatnonzero(P[:, 2] <= 1e-6).tolist()} "
+                    "at or behind it; the camera must look at the target plane from its front side")
         p = project_points(s.A(), P)
         margin = bounds.border_margin(p)
         if margin <= 0:
-            return (f"in the {label} image a target point is outside the image bounds (margin {margin:.1f} px); "
+            return (f"{field}: in the {label} image a target point is outside image_bounds (margin {margin:.1f} px); "
                     "move the camera so all four points are visible")
         try:
             estimate_projective_homography(p, p)
         except ValueError as err:
-            return f"{label} image: {err}"
+            return f"{field}: the {label} image: {err}"
         if s.camera.kind == CameraKind.RENDERED:
             r_px = s.A()[0, 0] * s.target.marker_radius_m / P[:, 2]
             m_px = np.array([bounds.border_margin(q) for q in p])
             bad = np.flatnonzero(r_px + 1.0 >= m_px)
             if len(bad):
-                return (f"rendered camera: in the {label} image marker(s) {bad.tolist()} (radius about "
+                return (f"{field}: rendered camera: in the {label} image marker(s) {bad.tolist()} (radius about "
                         f"{r_px.max():.0f} px) would be cut by the image border; use a smaller "
                         "target.marker_radius_m or move the markers inside the image")
     return None
