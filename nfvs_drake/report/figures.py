@@ -83,7 +83,7 @@ def _time_plot(path, t, series, labels, title, overlays=None):
 
 
 def _figure_name_suffix(s: Scenario) -> str:
-    return " — rendered camera (features measured in the images)" if s.camera.kind == CameraKind.RENDERED else ""
+    return " — rendered camera (the loop used features measured in the images)" if s.camera.kind == CameraKind.RENDERED else ""
 
 
 def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Path]:
