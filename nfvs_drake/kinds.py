@@ -86,9 +86,9 @@ def parse_kind(kind_type: type[enum.Enum], value, field: str):
         pass
     new = _DEPRECATED.get((kind_type, text))
     if new is not None:
-        warnings.warn(f"{field}: '{text}' is deprecated, write '{new.value}'", FutureWarning, stacklevel=2)
+        warnings.warn(f"{field}: {text!r} is deprecated, write '{new.value}'", FutureWarning, stacklevel=2)
         return new
-    raise KindError(f"{field} must be one of {', '.join(spellings(kind_type))}; got '{text}'")
+    raise KindError(f"{field} must be one of {', '.join(spellings(kind_type))}; got {text!r}")
 
 
 def spellings(kind_type: type[enum.Enum]) -> list[str]:

@@ -66,11 +66,14 @@ def iiwa_ideal_results():
 # The suite writes only under pytest's tmp_path: hypothesis keeps no example database in
 # the checkout, and a session check fails if any test left a file in the repository.
 # ---------------------------------------------------------------------------------------
+import os  # noqa: E402
 from pathlib import Path  # noqa: E402
 
 from hypothesis import settings  # noqa: E402
 
-settings.register_profile("nfvs", database=None, deadline=None)
+# 500 examples per property test by default; NFVS_HYPOTHESIS_EXAMPLES=5000 for a longer hunt.
+settings.register_profile("nfvs", database=None, deadline=None,
+                          max_examples=int(os.environ.get("NFVS_HYPOTHESIS_EXAMPLES", "500")))
 settings.load_profile("nfvs")
 
 REPO = Path(__file__).resolve().parents[1]

@@ -100,7 +100,7 @@ def _names_a_field(message: str) -> bool:
     return head in TOP_FIELDS
 
 
-@settings(max_examples=500, suppress_health_check=[HealthCheck.too_slow])
+@settings(suppress_health_check=[HealthCheck.too_slow])  # 500 examples: the profile in conftest.py
 @given(st.sampled_from(sorted(BASES)), st.lists(mutation, min_size=1, max_size=3))
 def test_mutated_scenario_yaml_loads_or_names_the_field(base, mutations):
     tree = copy.deepcopy(BASES[base])
@@ -130,7 +130,7 @@ flags = st.lists(st.tuples(st.sampled_from(["--duration", "--robot", "--camera",
                            flag_values), max_size=4)
 
 
-@settings(max_examples=500, suppress_health_check=[HealthCheck.too_slow])
+@settings(suppress_health_check=[HealthCheck.too_slow])  # 500 examples: the profile in conftest.py
 @given(st.sampled_from(["task1", "task4", "iiwa_task1", "nonexistent", "missing.yaml"]), flags)
 def test_random_run_flags_exit_0_or_2_without_traceback(scenario, flag_list):
     argv = ["run", scenario, "--dry-run"] + [x for pair in flag_list for x in pair]

@@ -157,3 +157,13 @@ def test_exit_codes_are_documented_in_help_and_readme(capsys):
     for value in (exit_codes.CONVERGED, exit_codes.NOT_CONVERGED, exit_codes.BAD_INPUT, exit_codes.INTERRUPTED):
         assert f"\n  {value}" in out
         assert f"| {value} |" in readme
+
+
+def test_python_api_rejects_a_non_finite_gain_before_simulating():
+    from nfvs_drake.runs import run
+    from nfvs_drake.scenarios import ScenarioError
+
+    s = get_scenario("task1")
+    s.gains.k1 = float("inf")
+    with pytest.raises(ScenarioError, match=r"gains\.k1 must be finite"):
+        run(s, progress=False)

@@ -27,9 +27,9 @@ def positive_finite(flag: str):
         try:
             value = float(text)
         except ValueError:
-            raise argparse.ArgumentTypeError(f"expected a number, got '{text}'") from None
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
         if not (math.isfinite(value) and value > 0):
-            raise argparse.ArgumentTypeError(f"{flag} must be a finite number > 0, got '{text}'")
+            raise argparse.ArgumentTypeError(f"{flag} must be a finite number > 0, got {text!r}")
         return value
     return parse
 

@@ -41,7 +41,7 @@ def _flag_overlays(args) -> list[tuple[str, str]]:
     for spec in args.robot_package or []:
         name, sep, folder = spec.partition("=")
         if not sep or not name:
-            raise ScenarioError(f"--robot-package expects NAME=DIR, got '{spec}'")
+            raise ScenarioError(f"--robot-package expects NAME=DIR, got {spec!r}")
         out.append(("--robot-package", f"{{robot: {{packages: {{{json.dumps(name)}: {json.dumps(folder)}}}}}}}"))
     if args.camera is not None:
         out.append(("--camera", f"{{camera: {{kind: {args.camera}}}}}"))
@@ -63,14 +63,20 @@ def scenario_for_run(args):
     for path in args.set_file or []:
         scenario = apply_overlay_file(scenario, path)
     for assignment in args.set or []:
-        scenario = apply_overlay(scenario, overlay_from_assignment(assignment), f"--set '{assignment}'")
+        scenario = apply_overlay(scenario, overlay_from_assignment(assignment), f"--set {assignment!r}")
     return scenario
 
 
-def prepare_output_folder(path: Path, flag: str) -> bool:
-    """Create ``path`` (and parents) and check it is writable; True if it was created here.
-    UserError naming ``flag`` otherwise."""
-    existed = path.is_dir()
+def prepare_output_folder(path: Path, flag: str) -> Path | None:
+    """Create ``path`` (and parents) and check it is writable. Returns the outermost folder
+    created here (for :func:`remove_if_empty`), None if ``path`` existed. UserError naming
+    ``flag`` when it cannot be written."""
+    path = Path(path)
+    first_new = None
+    for folder in [path, *path.parents]:
+        if folder.is_dir():
+            break
+        first_new = folder
     try:
         path.mkdir(parents=True, exist_ok=True)
         with tempfile.TemporaryFile(dir=path):
@@ -78,14 +84,21 @@ def prepare_output_folder(path: Path, flag: str) -> bool:
     except OSError as err:
         raise UserError(f"cannot write to the output folder '{path}' ({flag}): {err.strerror or err}; "
                         "choose a writable folder") from None
-    return not existed
+    return first_new
 
 
-def remove_if_empty(path: Path) -> None:
-    try:
-        path.rmdir()  # only succeeds when empty
-    except OSError:
-        pass
+def remove_if_empty(path: Path, created: Path | None) -> None:
+    """Remove ``path`` and its parents up to ``created`` (what :func:`prepare_output_folder`
+    made) while they are empty: a run that never started leaves no folder."""
+    if created is None:
+        return
+    for folder in [path, *path.parents]:
+        try:
+            folder.rmdir()  # only succeeds when empty
+        except OSError:
+            return
+        if folder == created:
+            return
 
 
 def _write_atomic(path: Path, write) -> None:
@@ -129,8 +142,7 @@ def run_command(args) -> int:
         record_every = max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps))) if args.video else 0
         result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every)
     except BaseException:  # nothing was simulated: leave no empty folder behind
-        if created:
-            remove_if_empty(out)
+        remove_if_empty(out, created)
         raise
     code = _write_results(scenario, result, out)
     code = max(code, _write_optional(args, scenario, result, meshcat))

@@ -45,11 +45,11 @@ def model_url_from(text: str) -> str:
     it becomes an absolute ``file://`` URL). RobotModelError if a file does not exist."""
     if "://" in text:
         if text.startswith("file://") and not Path(text[len("file://"):]).is_file():
-            raise RobotModelError(f"robot model file '{text[len('file://'):]}' does not exist (from '{text}')")
+            raise RobotModelError(f"robot model file {text[len('file://'):]!r} does not exist (from {text!r})")
         return text
     path = Path(text).expanduser()
     if not path.is_file():
-        raise RobotModelError(f"robot model file '{text}' does not exist; give an SDF/URDF file path, or a "
+        raise RobotModelError(f"robot model file {text!r} does not exist; give an SDF/URDF file path, or a "
                               "package:// or file:// URL")
     return "file://" + str(path.resolve())
 

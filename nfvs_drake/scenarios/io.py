@@ -30,7 +30,7 @@ def _load(text: str | None, filename: str | None, defaults: Scenario, what: str)
     try:
         data = yaml_load(filename=filename) if filename is not None else yaml_load(data=text)
     except Exception as err:  # a YAML syntax error, or a file that cannot be read
-        raise ScenarioError(f"invalid {what}: cannot read it as YAML: {err}") from None
+        raise ScenarioError(f"invalid {what}: cannot read it as YAML: {_one_line(err)}") from None
     try:
         check_yaml_fields(data, Scenario)
     except ScenarioError as err:
@@ -43,13 +43,22 @@ def _load(text: str | None, filename: str | None, defaults: Scenario, what: str)
         raise ScenarioError(f"invalid {what}: {err}") from None
 
 
+def _one_line(err: Exception) -> str:
+    """A YAML parser error as one line: the problem and where (PyYAML's marks), else the
+    first line of the message."""
+    mark, problem = getattr(err, "problem_mark", None), getattr(err, "problem", None)
+    if problem and mark is not None:
+        return f"{problem} (line {mark.line + 1}, column {mark.column + 1})"
+    return (str(err).strip().splitlines() or [type(err).__name__])[0]
+
+
 def load_scenario(path_or_text: str | Path) -> Scenario:
     """Load and validate a scenario YAML file (or YAML text). Fields the YAML leaves out
     keep the schema's defaults."""
     p = Path(path_or_text)
     if p.suffix in YAML_SUFFIXES:
         if not p.exists():
-            raise ScenarioError(f"scenario file '{p}' does not exist")
+            raise ScenarioError(f"scenario file {str(p)!r} does not exist")
         s = _load(None, str(p), Scenario(), f"scenario file {p}")
     else:
         s = _load(str(path_or_text), None, Scenario(), "scenario text")
@@ -63,7 +72,7 @@ def get_scenario(name_or_path: str) -> Scenario:
         return validate(builtins[name_or_path])
     if Path(name_or_path).suffix in YAML_SUFFIXES:
         return load_scenario(name_or_path)
-    raise ScenarioError(f"unknown scenario '{name_or_path}': use one of {sorted(builtins)} or a path to a .yaml file")
+    raise ScenarioError(f"unknown scenario {name_or_path!r}: use one of {sorted(builtins)} or a path to a .yaml file")
 
 
 def apply_overlay(s: Scenario, yaml_text: str, source: str = "overlay") -> Scenario:
@@ -75,7 +84,7 @@ def apply_overlay_file(s: Scenario, path: str | Path) -> Scenario:
     """:func:`apply_overlay` with the contents of a YAML file."""
     p = Path(path)
     if not p.is_file():
-        raise ScenarioError(f"overlay file '{p}' does not exist")
+        raise ScenarioError(f"overlay file {str(p)!r} does not exist")
     return validate(_load(None, str(p), s, f"overlay file {p}"))
 
 
@@ -86,7 +95,7 @@ def overlay_from_assignment(assignment: str) -> str:
     key, sep, value = assignment.partition(":")
     key = key.strip()
     if not sep or not key or not value.strip():
-        raise ScenarioError(f"--set expects 'FIELD: VALUE' (e.g. 'gains.k1: 2e5'), got '{assignment}'")
+        raise ScenarioError(f"--set expects 'FIELD: VALUE' (e.g. 'gains.k1: 2e5'), got {assignment!r}")
     _check_field_path(key)
     text = value.strip()
     for part in reversed(key.split(".")):

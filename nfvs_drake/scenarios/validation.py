@@ -26,11 +26,12 @@ def validate(s: Scenario) -> Scenario:
     def fail(msg):
         raise ScenarioError(f"scenario '{s.name}': {msg}")
 
-    for check in (_check_numbers, _check_kinds, _check_target, _check_camera, _check_gains, _check_run, _check_baseline,
-                  _check_robot, _check_views):
-        message = check(s)
-        if message:
-            fail(message)
+    with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
+        for check in (_check_numbers, _check_kinds, _check_target, _check_camera, _check_gains, _check_run,
+                      _check_baseline, _check_robot, _check_views):
+            message = check(s)
+            if message:
+                fail(message)
     return s
 
 
@@ -64,7 +65,10 @@ def _check_numbers(s: Scenario) -> str | None:
             pose = getattr(pose, part)
         if not pose.IsDeterministic():
             return f"{name} must be a deterministic pose (random poses belong to a Monte Carlo spec)"
-        X = pose.GetDeterministicValue().GetAsMatrix4()
+        try:
+            X = pose.GetDeterministicValue().GetAsMatrix4()
+        except (RuntimeError, ValueError) as err:  # e.g. a NaN or inf angle
+            return f"{name} must have a finite translation and rotation ({str(err).splitlines()[0]})"
         if not np.all(np.isfinite(X)):
             return f"{name} must have a finite translation and rotation"
     sim = s.simulator
