@@ -50,13 +50,16 @@ def _fmt(value, fmt):
 
 def compare(scenarios=DEFAULT_SCENARIOS, controllers=CONTROLLERS, out_dir="out/compare", progress=True):
     """Run every controller on every scenario; write ``compare.md``, ``compare.csv`` and
-    ``traj_<scenario>.png`` to ``out_dir``. Returns the list of metric rows."""
+    ``traj_<scenario>.png`` to ``out_dir``. Returns the list of metric rows.
+
+    The tables are rewritten after every scenario, so an interrupted comparison (Ctrl-C,
+    SIGTERM: that run ends as ``interrupted``) keeps every finished run; it then stops."""
     controllers = [parse_kind(ControllerKind, c, "controller") for c in controllers]
+    bases = {name: get_scenario(name) for name in scenarios}  # all valid before the first run
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for name in scenarios:
-        base = get_scenario(name)
+    for name, base in bases.items():
         runs = {}
         for ctrl in controllers:
             s = copy.deepcopy(base)
@@ -70,8 +73,12 @@ def compare(scenarios=DEFAULT_SCENARIOS, controllers=CONTROLLERS, out_dir="out/c
             if progress:
                 print(f"[compare] {name:14s} {ctrl:5s} {r.status:18s} ({time.perf_counter() - t0:5.1f} s) {r.message}",
                       file=sys.stderr, flush=True)
+            if r.status == RunStatus.INTERRUPTED:
+                break
         _trajectory_figure(base, runs, out / f"traj_{name}.png")
-    _write_tables(rows, out)
+        _write_tables(rows, out)
+        if rows[-1]["status"] == RunStatus.INTERRUPTED:
+            break
     return rows
 
 
