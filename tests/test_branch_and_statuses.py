@@ -6,7 +6,7 @@ import pytest
 
 import nfvs_drake.builders.servo_controller as servo_module
 from nfvs_drake.builders import build_loop
-from nfvs_drake.core.homography import HomographyEstimator
+from nfvs_drake.core.homography_estimator import HomographyEstimator
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.rotations import angle_deg
 from nfvs_drake.core.tracking_law import lyapunov_v2, measured_pose

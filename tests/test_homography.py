@@ -3,8 +3,8 @@ import pytest
 from conftest import PlanarTarget, random_rotation, random_views
 
 from nfvs_drake.core.camera_model import normalized_coordinates
-from nfvs_drake.core.homography import (decompose_euclidean_homography, estimate_projective_homography,
-                                   homography_from_pixels)
+from nfvs_drake.core.homography import decompose_euclidean_homography, estimate_projective_homography
+from nfvs_drake.core.homography_estimator import homography_from_pixels
 from nfvs_drake.core.rotations import axis_angle_from_rotation
 
 

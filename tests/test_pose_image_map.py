@@ -1,7 +1,7 @@
 import numpy as np
 from conftest import PlanarTarget, random_views
 
-from nfvs_drake.core.homography import HomographyEstimator, homography_from_pixels
+from nfvs_drake.core.homography_estimator import HomographyEstimator, homography_from_pixels
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.rotations import rotation_from_axis_angle
 from nfvs_drake.core.tracking_law import measured_pose

@@ -4,7 +4,7 @@ import numpy as np
 from conftest import PlanarTarget, random_rotation
 
 from nfvs_drake.core.camera_model import a_e
-from nfvs_drake.core.homography import HomographyEstimator
+from nfvs_drake.core.homography_estimator import HomographyEstimator
 from nfvs_drake.core.rotations import axis_angle_from_rotation, rotation_from_axis_angle, skew
 from nfvs_drake.core.tracking_law import TrackingGains, lyapunov_v2, measured_pose, tracking_law
 

@@ -71,6 +71,10 @@ class NavigationFunction:
         if np.any(np.abs(self.zeta_star) >= 1.0):
             raise ValueError("navigation function: the goal image p̄* must lie strictly inside the image bounds")
 
+    def kernel_parameters(self) -> tuple:
+        """(K, κ, ∂ζ/∂p̄, offset, ζ*) as the compiled planner kernel takes them."""
+        return self.K, self.kappa, self._scale, self._offset, self.zeta_star
+
     def zeta(self, features) -> np.ndarray:
         """Model-space coordinates ζ(p̄) ∈ (−1, 1)^8 (C.1)."""
         return self._scale * np.asarray(features, dtype=float).reshape(8) - self._offset

@@ -14,7 +14,8 @@ import dataclasses
 import numpy as np
 
 from .camera_model import a_e, a_e_inverse
-from .homography import HomographyEstimate, HomographyEstimator
+from .homography_estimator import HomographyEstimate, HomographyEstimator
+from .kernels import kernels_enabled, rotation_kernels, tracking_kernel
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -74,6 +75,16 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
+    if kernels_enabled():
+        est = estimator.estimate(features, n_reference)
+        if rotation_kernels.is_rotation(est.R) and est.alphas[0] > 0:
+            p = np.asarray(features, dtype=float).reshape(8)
+            upsilon, e_v, e_w, v_c, omega_c, z_dot = tracking_kernel.evaluate(
+                A, estimator.A_inv, p, float(est.alphas[0]), est.R, y_d, yd_dot, float(z1_hat),
+                np.asarray(gains.K_omega, dtype=float), np.asarray(gains.K_v, dtype=float), float(gains.k2))
+            return TrackingResult(v_c=v_c, omega_c=omega_c, z1_hat_dot=float(z_dot), e_v=e_v, e_omega=e_w,
+                                  upsilon=upsilon, alpha1=float(est.alphas[0]), gamma=est.gamma, homography=est)
+    # The reference (also the one that raises, with the words, for degenerate input).
     upsilon, est = measured_pose(features, estimator, n_reference)
     p = np.asarray(features, dtype=float).reshape(-1)
     e_v = upsilon[:3] - y_d[:3]  # (37)

@@ -19,7 +19,7 @@ from pydrake.systems.framework import LeafSystem
 
 from ..core.baseline_laws import hybrid_twist, ibvs_twist, pbvs_twist
 from ..core.camera_model import check_intrinsics, normalized_coordinates
-from ..core.homography import HomographyEstimator
+from ..core.homography_estimator import HomographyEstimator
 from ..core.pose_image_map import PoseImageMap
 from ..core.rotations import axis_angle_from_rotation
 from ..core.time_scaling import saturate_twist

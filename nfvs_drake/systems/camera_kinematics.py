@@ -21,6 +21,17 @@ def _quat_multiply(a, b):
     ])
 
 
+def _quat_to_matrix(q) -> np.ndarray:
+    """R_WC of a unit quaternion (w, x, y, z) — what RotationMatrix(Quaternion(q)) gives,
+    without building pydrake objects per evaluation."""
+    w, x, y, z = q
+    return np.array([
+        [1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)],
+        [2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)],
+        [2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)],
+    ])
+
+
 class CameraKinematics(LeafSystem):
     """Pose X_WC of a free-flying camera and the pinhole image of the target points.
 
@@ -44,10 +55,11 @@ class CameraKinematics(LeafSystem):
         self.X_WC_initial = X_WC_initial
         self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
         st = {self.xc_ticket()}
-        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self.features(self.pose(c))),
+        self.DeclareVectorOutputPort("features", 8,
+                                     lambda c, o: o.SetFromVector(project_points_or_nan(self.A, self._points_C(c))),
                                      prerequisites_of_calc=st)
         self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._state(c)), prerequisites_of_calc=st)
-        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self.points_in_camera(self.pose(c))[:, 2]),
+        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._points_C(c)[:, 2]),
                                      prerequisites_of_calc=st)
 
     @staticmethod
@@ -66,6 +78,11 @@ class CameraKinematics(LeafSystem):
         x[:4] /= np.linalg.norm(x[:4])
         return x
 
+    def _points_C(self, context) -> np.ndarray:
+        """m̄_i (4, 3), m: R_WCᵀ (p_Wi − p_WC), in numpy."""
+        x = self._state(context)
+        return (self.points_W - x[4:7]) @ _quat_to_matrix(x[:4])
+
     def pose(self, context) -> RigidTransform:
         return self.vector_to_pose(context.get_continuous_state_vector().CopyToVector())
 
@@ -83,7 +100,7 @@ class CameraKinematics(LeafSystem):
         q = x[:4]
         twist = self._twist.Eval(context)
         v, w = twist[:3], twist[3:]
-        R_WC = RotationMatrix(Quaternion(q / np.linalg.norm(q))).matrix()
+        R_WC = _quat_to_matrix(q / np.sqrt(q @ q))
         q_dot = 0.5 * _quat_multiply(q, np.concatenate([[0.0], w])) + 2.0 * (1.0 - q @ q) * q
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([q_dot, R_WC @ v]))
 

@@ -8,7 +8,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
 from ..core.camera_model import check_intrinsics
-from ..core.homography import HomographyEstimator, visibility_margin
+from ..core.homography import visibility_margin
+from ..core.homography_estimator import HomographyEstimator
 from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law

@@ -8,7 +8,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from ..core.camera_model import check_intrinsics
-from ..core.homography import HomographyEstimator
+from ..core.homography_estimator import HomographyEstimator
+from ..core.kernels import kernels_enabled, planner_kernel
 from ..core.navigation_function import NavigationFunction
 from ..core.pose_image_map import PoseImageMap
 from ..core.time_scaling import SpeedLimits, desired_camera_twist, time_scaling_factor
@@ -88,6 +89,9 @@ class NavigationFunctionPlanner(LeafSystem):
         self.k1 = float(k1)
         self.speed_limits = speed_limits
         self.phi_hold = float(phi_hold)
+        # The kernel restates NavigationFunction's φ; any other φ object runs the reference path.
+        self._compiled = kernels_enabled() and isinstance(navigation_function, NavigationFunction)
+        self._nav_parameters = navigation_function.kernel_parameters() if self._compiled else None
         self._maps: dict[tuple, PoseImageMap] = {}
         # Measures Υ of the first image (prior n*) and of the image a re-plan starts from.
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A,
@@ -166,8 +170,20 @@ class NavigationFunctionPlanner(LeafSystem):
         return EventStatus.Succeeded()
 
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
-        """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*."""
+        """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*: one call of
+        the compiled kernel (``core/kernels/planner_kernel.py``), or this reference."""
         pim = self.pose_image_map(n_star)
+        if self._compiled:
+            y = np.asarray(upsilon_d, dtype=float).reshape(6)
+            lim = self.speed_limits
+            status, feats, phi, y_dot, v_cd, w_cd, s, gamma_d, stall = planner_kernel.evaluate(
+                pim.A, pim.A_inv, pim.m_star, pim.n_star, *self._nav_parameters, self.k1, self.phi_hold,
+                lim.z1_star_max_m if lim else 1.0, lim.v_max_mps if lim else np.inf,
+                lim.omega_max_radps if lim else np.inf, y)
+            if status == planner_kernel.OK:
+                return PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=y_dot, features=feats, phi=phi, scale=s,
+                                         v_cd=v_cd, omega_cd=w_cd, gamma_d=gamma_d, stall=stall)
+            # Otherwise the reference below raises with the words for it (or solves what the kernel left).
         img = pim.image(upsilon_d)
         L = pim.jacobian(upsilon_d, img)
         phi, grad = self.nav.value_and_gradient(img.features)

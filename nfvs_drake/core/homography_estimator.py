@@ -1,0 +1,109 @@
+"""Homography estimation against a fixed goal image (section 2): the estimate of one image
+pair and the choice between the two physically valid decompositions (footnote 2).
+
+The steps are those of :mod:`nfvs_drake.core.homography` (the reference); by default one
+compiled call (:mod:`nfvs_drake.core.kernels.homography_kernel`) does them all, and the
+reference runs only to word the error of degenerate input (``NFVS_DRAKE_KERNELS=numpy``
+uses the reference throughout).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+from .camera_model import check_intrinsics, normalized_coordinates
+from .homography import (HomographySolution, _dlt, _prepare, decompose_euclidean_homography, euclidean_homography)
+from .kernels import homography_kernel, kernels_enabled, warm_up
+
+
+@dataclasses.dataclass(frozen=True)
+class HomographyEstimate:
+    """Everything the paper extracts from one image pair (section 2)."""
+
+    G: np.ndarray  # projective homography (eq. 10), ‖G‖_F = 1
+    H: np.ndarray  # Euclidean homography (eq. 5)
+    alphas: np.ndarray  # depth ratios α_i = z_i*/z_i (eq. 5)
+    R: np.ndarray  # rotation goal → current
+    t: np.ndarray  # x_f / d*
+    n_star: np.ndarray  # plane normal in the goal frame (prior when t = 0)
+    gamma: float  # distance ratio d/d* (eq. 55) = det H
+    solutions: tuple[HomographySolution, ...]  # all physically valid candidates
+
+
+def select_solution(solutions, n_prior) -> HomographySolution:
+    """Pick the solution whose n* is closest to ``n_prior`` (paper, footnote 2)."""
+    n_prior = np.asarray(n_prior, dtype=float)
+    if not solutions:
+        raise ValueError(
+            "homography decomposition: no physically valid solution (points not in front of both "
+            "cameras); check the correspondences and the camera intrinsics"
+        )
+    if len(solutions) == 1 and np.any(np.isnan(solutions[0].n_star)):
+        s = solutions[0]
+        return HomographySolution(R=s.R, t=s.t, n_star=n_prior / np.linalg.norm(n_prior))
+    return max(solutions, key=lambda s: float(s.n_star @ n_prior))
+
+
+class HomographyEstimator:
+    """Homography estimation against a fixed goal image (the goal-side work done once).
+
+    ``estimate(pixels)`` returns the :class:`HomographyEstimate` of
+    :func:`homography_from_pixels` for the current pixels.
+    """
+
+    def __init__(self, goal_pixels, A, n_prior):
+        self.A = check_intrinsics(A)
+        n_prior = np.asarray(n_prior, dtype=float).reshape(3)
+        if not np.all(np.isfinite(n_prior)) or np.linalg.norm(n_prior) == 0.0:
+            raise ValueError("homography: the prior normal n* must be a finite non-zero 3-vector")
+        self.n_prior = n_prior
+        self._goal = _prepare("goal_pixels", goal_pixels)
+        self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
+        self.A_inv = np.linalg.inv(self.A)
+        self._recent: dict[bytes, tuple] = {}
+        self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)
+        warm_up()  # compile (first run on a machine, with a note) or load the kernels, once per process
+
+    def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
+        """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
+        (default: the estimator's prior). The decompositions of the last few images are
+        reused (held camera frames, integrator stages, events). Treat the result as read-only."""
+        key = np.asarray(pixels, dtype=float).tobytes()
+        if key not in self._recent:
+            if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
+                self._recent.pop(next(iter(self._recent)))
+            self._recent[key] = self._decompose(pixels)
+        G, H, alphas, sols = self._recent[key]
+        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
+        return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
+                                  gamma=float(np.linalg.det(H)), solutions=tuple(sols))
+
+    def _decompose(self, pixels):
+        if self._compiled:
+            p = np.asarray(pixels, dtype=float).reshape(-1, 2)
+            Ts, xs = self._goal[1], self._goal[2]
+            status, G, H, alphas, count, Rs, ts, ns = homography_kernel.decompose(
+                Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
+            if status == homography_kernel.OK:
+                return G, H, alphas, [HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k]) for k in range(count)]
+            # Degenerate input (the reference raises with the words for it) or a case left to it.
+        current = _prepare("pixels", pixels)
+        G = _dlt(self._goal, current)
+        m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self.A_inv.T
+        H, alphas = euclidean_homography(G, self.A, self.goal_normalized)
+        return G, H, alphas, decompose_euclidean_homography(H, self.goal_normalized, m)
+
+
+def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimate:
+    """Estimate G, H, α_i, R, x_f/d*, n* and γ from the two images of the 4 points.
+
+    ``pixels``/``goal_pixels``: (4, 2) or (8,) in px; ``A``: intrinsics (eq. 9);
+    ``n_prior``: best guess of n* (goal frame) used to pick between the two physically
+    valid decompositions. Raises ``ValueError`` on degenerate input.
+    """
+    return HomographyEstimator(goal_pixels, A, n_prior).estimate(pixels)
+
+
+__all__ = ["HomographyEstimate", "HomographyEstimator", "homography_from_pixels", "select_solution"]

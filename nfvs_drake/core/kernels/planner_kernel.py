@@ -1,0 +1,135 @@
+"""Planner kernel: one evaluation of the navigation-function planner — Π(Υ_d) (eqs. 6,
+19), L_Υd (eqs. 24–27), φ and ∇φ (C.5–C.9), Υ̇_d = −k1 (LᵀL)⁻¹Lᵀ∇φ (eq. 28) with the
+arrival hold, the desired twist (B.3), the time scaling s, γ_d (eq. 55) and the stall
+measure — the same arithmetic as :class:`~nfvs_drake.systems.NavigationFunctionPlanner.evaluate`
+(the reference) in one compiled call. Status 0 = fine; otherwise the reference raises
+with the words for it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import njit
+from .rotation_kernels import l_omega_inverse, rotation_from_axis_angle, skew3
+from .small_linalg import cholesky_solve
+
+OK, NOT_FINITE, BEHIND_DESIRED, DESIRED_BEHIND_PLANE, OUTSIDE_IMAGE, NEEDS_REFERENCE = 0, 1, 2, 3, 4, 5
+
+
+@njit
+def _a_e(A, u, v):
+    Ae = A.copy()
+    Ae[0, 2] -= u
+    Ae[1, 2] -= v
+    return Ae
+
+
+@njit
+def _a_e_inverse(A, u, v):
+    a1, a2, a3 = A[0, 0], A[0, 1], A[1, 1]
+    c1, c2 = A[0, 2] - u, A[1, 2] - v
+    M = np.eye(3)
+    M[0, 0], M[0, 1], M[0, 2] = 1.0 / a1, -a2 / (a1 * a3), (a2 * c2 - a3 * c1) / (a1 * a3)
+    M[1, 1], M[1, 2] = 1.0 / a3, -c2 / a3
+    return M
+
+
+@njit
+def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star, v_max, w_max, y):
+    """(status, features, φ, Υ̇_d, v_cd, ω_cd, s, γ_d, stall) at Υ_d = ``y``.
+
+    ``z1_star``: the z1* of (B.3) (1 → v_cd per metre of z1*); ``v_max``, ``w_max``: the
+    time-scaling bounds (inf = none)."""
+    feats = np.zeros(8)
+    zero6 = np.zeros(6)
+    zero3 = np.zeros(3)
+    if not np.all(np.isfinite(y)):
+        return NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    # Π(Υ_d), eq. (6): x_fd/d* and H_d, then m_di = α_di H_d m_i*.
+    R_d = rotation_from_axis_angle(y[3:])
+    alpha1 = np.exp(-y[2])
+    m_d1 = A_inv @ np.array([y[0], y[1], 1.0])
+    t_d = (m_d1 / alpha1 - R_d @ m_star[0]) / (n_star @ m_star[0])
+    H_d = R_d + np.outer(t_d, n_star)
+    q = m_star @ H_d.T
+    for i in range(4):
+        if q[i, 2] <= 0.0:
+            return BEHIND_DESIRED, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    alphas = 1.0 / q[:, 2]
+    m = q * alphas.reshape(4, 1)
+    ph = m @ A.T
+    denom = m @ (R_d @ n_star)
+    for i in range(4):
+        if denom[i] <= 0.0:
+            return DESIRED_BEHIND_PLANE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    beta = 1.0 / denom
+    for i in range(4):
+        feats[2 * i] = ph[i, 0]
+        feats[2 * i + 1] = ph[i, 1]
+    # L_Υd, eqs. (24)–(27).
+    Lw_inv = l_omega_inverse(y[3:])
+    Ae1_inv = _a_e_inverse(A, ph[0, 0], ph[0, 1])
+    L = np.zeros((8, 6))
+    L[0, 0] = 1.0
+    L[1, 1] = 1.0
+    for i in range(1, 4):
+        r = beta[0] / beta[i]
+        Aei = _a_e(A, ph[i, 0], ph[i, 1])
+        top = r * Aei @ Ae1_inv
+        rot = Aei @ skew3(r * m[0] - m[i]) @ Lw_inv
+        for a in range(2):
+            for b in range(3):
+                L[2 * i + a, b] = top[a, b]
+                L[2 * i + a, 3 + b] = rot[a, b]
+    # φ and ∇φ (C.5–C.9).
+    z = scale * feats - offset
+    az = np.abs(z)
+    if not np.all(np.isfinite(z)):
+        return NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    for k in range(8):
+        if az[k] >= 1.0:
+            return OUTSIDE_IMAGE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    k2 = 2.0 * kappa
+    den = 1.0 - az ** k2
+    f = (z - zeta_star) / den ** (1.0 / k2)
+    fK = f @ K
+    phibar = 0.5 * (fK @ f)
+    dfdz = (1.0 - zeta_star * np.sign(z) * az ** (k2 - 1.0)) / den ** ((k2 + 1.0) / k2)
+    grad = fK * dfdz / (1.0 + phibar) ** 2 * scale
+    phi = phibar / (1.0 + phibar)
+    # Eq. (28) and the arrival hold.
+    reduced = L.T @ grad
+    sol, ok = cholesky_solve(L.T @ L, reduced)
+    if not ok:
+        return NEEDS_REFERENCE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
+    y_dot = -k1 * sol
+    if phi < phi_hold:
+        y_dot = np.zeros(6)
+    # Desired camera twist (B.3) and the time scaling.
+    z_d1 = z1_star / alphas[0]
+    w_cd = -Lw_inv @ y_dot[3:]
+    v_cd = -z_d1 * (_a_e_inverse(A, ph[0, 0], ph[0, 1]) @ y_dot[:3]) + z_d1 * skew3(m[0]) @ w_cd
+    s = 1.0
+    nv = np.sqrt(v_cd @ v_cd)
+    nw = np.sqrt(w_cd @ w_cd)
+    if nv > v_max:
+        s = min(s, v_max / nv)
+    if nw > w_max:
+        s = min(s, w_max / nw)
+    gamma_d = 1.0 + n_star @ (R_d.T @ t_d)
+    dn = np.sqrt(np.sum(L * L)) * np.sqrt(grad @ grad)
+    stall = np.sqrt(reduced @ reduced) / dn if dn > 0 else 0.0
+    return OK, feats, phi, s * y_dot, s * v_cd, s * w_cd, s, gamma_d, stall
+
+
+def warm(A, goal, m_star):
+    """Compile / load :func:`evaluate` on a sample."""
+    K = np.diag(np.full(8, 10.0))
+    scale, offset = np.full(8, 2.0 / 512.0), np.ones(8)
+    zeta = scale * goal.reshape(8) - offset
+    y = np.array([goal[0, 0] + 2.0, goal[0, 1], 0.01, 0.01, 0.02, 0.03])
+    evaluate(A, np.linalg.inv(A), m_star, np.array([0.0, 0.0, 1.0]), K, 8.0, scale, offset, zeta, 1e5, 0.0, 1.0,
+             np.inf, np.inf, y)
+
+
+__all__ = ["evaluate", "warm"]

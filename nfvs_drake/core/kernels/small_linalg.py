@@ -1,0 +1,120 @@
+"""Small dense linear algebra for the kernels, without LAPACK (numba's np.linalg needs
+SciPy; these sizes — 3×3, 6×6, 8×8 — are faster by hand anyway): 3×3 determinant, the
+symmetric 3×3 eigenproblem (cyclic Jacobi), Cholesky solve, Gaussian elimination with
+partial pivoting. Each returns an ``ok`` flag where it can fail; callers then fall back to
+the numpy reference."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .jit import njit
+
+
+@njit
+def det3(M):
+    return (M[0, 0] * (M[1, 1] * M[2, 2] - M[1, 2] * M[2, 1]) - M[0, 1] * (M[1, 0] * M[2, 2] - M[1, 2] * M[2, 0])
+            + M[0, 2] * (M[1, 0] * M[2, 1] - M[1, 1] * M[2, 0]))
+
+
+@njit
+def sym_eig3(S):
+    """Eigenvalues (descending) and unit eigenvectors (columns) of a symmetric 3×3 matrix by
+    cyclic Jacobi rotations (to round-off)."""
+    A = S.copy()
+    V = np.eye(3)
+    for _ in range(50):
+        off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
+        if off <= 1e-36 * (A[0, 0] ** 2 + A[1, 1] ** 2 + A[2, 2] ** 2) or off == 0.0:
+            break
+        for p, q in ((0, 1), (0, 2), (1, 2)):
+            if A[p, q] == 0.0:
+                continue
+            tau = (A[q, q] - A[p, p]) / (2.0 * A[p, q])
+            t = (1.0 if tau >= 0 else -1.0) / (abs(tau) + np.sqrt(1.0 + tau * tau))
+            c = 1.0 / np.sqrt(1.0 + t * t)
+            s = t * c
+            for k in range(3):  # A ← Jᵀ A J
+                akp, akq = A[k, p], A[k, q]
+                A[k, p], A[k, q] = c * akp - s * akq, s * akp + c * akq
+            for k in range(3):
+                apk, aqk = A[p, k], A[q, k]
+                A[p, k], A[q, k] = c * apk - s * aqk, s * apk + c * aqk
+            for k in range(3):
+                vkp, vkq = V[k, p], V[k, q]
+                V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+    w = np.array([A[0, 0], A[1, 1], A[2, 2]])
+    order = np.argsort(w)[::-1]
+    out = np.empty((3, 3))
+    for j in range(3):
+        out[:, j] = V[:, order[j]]
+    return w[order], out
+
+
+@njit
+def cholesky_solve(M, b):
+    """x with M x = b for symmetric positive definite M; ok False if M is not."""
+    n = M.shape[0]
+    L = np.zeros((n, n))
+    for i in range(n):
+        for j in range(i + 1):
+            s = M[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            if i == j:
+                if s <= 0.0:
+                    return np.zeros(n), False
+                L[i, i] = np.sqrt(s)
+            else:
+                L[i, j] = s / L[j, j]
+    y = np.empty(n)
+    for i in range(n):
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * y[k]
+        y[i] = s / L[i, i]
+    x = np.empty(n)
+    for i in range(n - 1, -1, -1):
+        s = y[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+    return x, True
+
+
+@njit
+def gauss_solve(M, b, min_pivot_ratio):
+    """x with M x = b by Gaussian elimination with partial pivoting; ok False when a pivot is
+    below ``min_pivot_ratio`` × the largest entry (near-singular)."""
+    n = M.shape[0]
+    A = M.copy()
+    x = b.copy()
+    scale = np.max(np.abs(A))
+    if not scale > 0:
+        return x, False
+    for col in range(n):
+        piv = col
+        for r in range(col + 1, n):
+            if abs(A[r, col]) > abs(A[piv, col]):
+                piv = r
+        if abs(A[piv, col]) < min_pivot_ratio * scale:
+            return x, False
+        if piv != col:
+            for k in range(n):
+                A[col, k], A[piv, k] = A[piv, k], A[col, k]
+            x[col], x[piv] = x[piv], x[col]
+        for r in range(col + 1, n):
+            f = A[r, col] / A[col, col]
+            if f != 0.0:
+                for k in range(col, n):
+                    A[r, k] -= f * A[col, k]
+                x[r] -= f * x[col]
+    for i in range(n - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= A[i, k] * x[k]
+        x[i] = s / A[i, i]
+    return x, True
+
+
+__all__ = ["cholesky_solve", "det3", "gauss_solve", "sym_eig3"]

@@ -1,0 +1,46 @@
+"""One call of every kernel on a sample input: compiles them on the first run on a machine
+(and says so, once), loads them from the disk cache afterwards."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import homography_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
+from .jit import kernels_enabled
+
+_WARM = False
+
+
+def _cached_on_disk() -> bool:
+    folder = Path(__file__).resolve().parent / "__pycache__"
+    return folder.is_dir() and any(folder.glob("*.nbi"))
+
+
+def warm_up(verbose: bool = True) -> float:
+    """Compile (first run on this machine) or load every kernel once per process; returns the
+    seconds it took. Prints one line to stderr when it has to compile."""
+    global _WARM
+    if _WARM or not kernels_enabled():
+        return 0.0
+    if verbose and not _cached_on_disk():
+        print("nfvs-drake: compiling kernels, first run only ...", file=sys.stderr, flush=True)
+    t0 = time.perf_counter()
+    A = np.array([[1267.5, 0.0, 257.0], [0.0, 1267.5, 253.0], [0.0, 0.0, 1.0]])
+    goal = np.array([[130.0, 380.0], [390.0, 367.0], [400.0, 127.0], [143.0, 114.0]])
+    T, x, _ = homography_kernel.normalise(goal)
+    m = np.column_stack([goal, np.ones(4)]) @ np.linalg.inv(A).T  # numpy here, outside the kernels
+    homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
+    rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
+    rotation_kernels.is_rotation(np.eye(3))
+    small_linalg.det3(np.eye(3))
+    planner_kernel.warm(A, goal, m)
+    tracking_kernel.warm(A)
+    _WARM = True
+    return time.perf_counter() - t0
+
+
+__all__ = ["warm_up"]

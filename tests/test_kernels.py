@@ -1,0 +1,158 @@
+"""The compiled kernels (numba) against the readable numpy reference they restate:
+≤ 1e-12 relative on random states, at θ ≈ 0 and θ ≈ π, and on near-degenerate
+homographies; the systems fall back to the reference where the kernel leaves a case to it."""
+
+import numpy as np
+import pytest
+from conftest import random_rotation, random_views
+
+from nfvs_drake.builders.servo_controller import make_planner
+from nfvs_drake.core import rotations
+from nfvs_drake.core.camera_model import intrinsic_matrix, project_points
+from nfvs_drake.core.homography_estimator import HomographyEstimator
+from nfvs_drake.core.kernels import rotation_kernels, warm_up
+from nfvs_drake.core.pose_image_map import PoseImageMap
+from nfvs_drake.core.time_scaling import SpeedLimits
+from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
+from nfvs_drake.scenarios import get_scenario
+
+A = intrinsic_matrix()
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return float(np.max(np.abs(a - b)) / max(1.0, np.max(np.abs(b))))
+
+
+def _thetas(rng):
+    out = [rng.normal(size=3) * s for s in (1e-7, 1e-5, 1e-3, 0.3, 1.0, 2.0) for _ in range(20)]
+    for gap in (0.0, 1e-9, 1e-6, 1e-4, 2e-3):  # θ ≈ π from below
+        for _ in range(10):
+            mu = rng.normal(size=3)
+            out.append((np.pi - gap) * mu / np.linalg.norm(mu))
+    return out
+
+
+def test_rotation_kernels_match_the_reference_near_0_and_pi():
+    rng = np.random.default_rng(3)
+    for th in _thetas(rng):
+        R_ref = rotations.rotation_from_axis_angle(th)
+        assert _rel(rotation_kernels.rotation_from_axis_angle(th), R_ref) <= 1e-12
+        assert _rel(rotation_kernels.l_omega_inverse(th), rotations.l_omega_inverse(th)) <= 1e-12
+        assert _rel(rotation_kernels.axis_angle_from_rotation(R_ref), rotations.axis_angle_from_rotation(R_ref)) <= 1e-12
+        assert rotation_kernels.is_rotation(R_ref)
+    assert not rotation_kernels.is_rotation(np.diag([1.0, 1.0, -1.0]))
+
+
+def _solution_sets_agree(a, b, tol):
+    assert len(a.solutions) == len(b.solutions)
+    for sa in a.solutions:  # the same set, whatever the order
+        sb = min(b.solutions, key=lambda s: np.linalg.norm(s.n_star - sa.n_star))
+        assert _rel(sa.n_star, sb.n_star) <= tol and _rel(sa.R, sb.R) <= tol and _rel(sa.t, sb.t) <= tol
+
+
+def _pair(goal_pixels, n_prior):
+    compiled = HomographyEstimator(goal_pixels, A, n_prior)
+    reference = HomographyEstimator(goal_pixels, A, n_prior)
+    reference._compiled = False
+    assert compiled._compiled
+    return compiled, reference
+
+
+def test_homography_kernel_matches_the_reference_on_random_views():
+    for tgt, _, _, _, p in random_views(A, 300, seed=11, rotation_scale=0.6):
+        comp, ref = _pair(tgt.goal_pixels, tgt.n_star)
+        a, b = comp.estimate(p), ref.estimate(p)
+        assert min(_rel(a.G, b.G), _rel(a.G, -b.G)) <= 1e-12  # G's sign is arbitrary
+        assert _rel(a.H, b.H) <= 1e-12 and _rel(a.alphas, b.alphas) <= 1e-12
+        assert _rel(a.R, b.R) <= 1e-12 and _rel(a.n_star, b.n_star) <= 1e-12
+        _solution_sets_agree(a, b, 1e-12)
+
+
+@pytest.mark.parametrize("translation", [1e-2, 1e-3, 1e-4])
+def test_homography_kernel_near_a_pure_rotation(translation):
+    """Small translations: σ1² − σ3² shrinks with ‖t‖ and the decomposition's own condition
+    grows like 1/(σ1² − σ3²); the two implementations agree to round-off times that."""
+    rng = np.random.default_rng(5)
+    for tgt, *_ in random_views(A, 40, seed=7):
+        R = random_rotation(rng, 0.4)
+        x_f = rng.normal(size=3)
+        P, p = tgt.view(R, translation * x_f / np.linalg.norm(x_f))
+        if p is None:
+            continue
+        comp, ref = _pair(tgt.goal_pixels, tgt.n_star)
+        a, b = comp.estimate(p), ref.estimate(p)
+        assert _rel(a.H, b.H) <= 1e-12 and _rel(a.R, b.R) <= 1e-12 / translation
+
+
+def test_homography_kernel_leaves_a_pure_rotation_and_bad_input_to_the_reference():
+    tgt, *_ = random_views(A, 1, seed=2)[0]
+    comp, ref = _pair(tgt.goal_pixels, tgt.n_star)
+    _, p = tgt.view(rotations.rotation_from_axis_angle([0.1, -0.2, 0.3]), np.zeros(3))
+    a, b = comp.estimate(p), ref.estimate(p)
+    assert _rel(a.R, b.R) <= 1e-12 and np.allclose(a.t, 0) and len(a.solutions) == 1
+    bad = tgt.goal_pixels.copy()
+    bad[2] = 0.5 * (bad[0] + bad[1])  # three collinear points
+    with pytest.raises(ValueError, match="collinear"):
+        comp.estimate(bad)
+    with pytest.raises(ValueError, match="NaN"):
+        comp.estimate(np.full(8, np.nan))
+
+
+@pytest.mark.parametrize("limits", [None, SpeedLimits(0.05, 0.2, 1.0)])
+def test_planner_kernel_matches_the_reference(limits):
+    s = get_scenario("task4")
+    comp = make_planner(s, limits)
+    ref = make_planner(s, limits)
+    ref._compiled = False
+    assert comp._compiled
+    rng = np.random.default_rng(1)
+    pim = PoseImageMap(s.A(), s.goal_features(), s.n_star_prior)
+    goal_upsilon = np.r_[s.goal_features()[:2], 0.0, 0.0, 0.0, 0.0]
+    checked = 0
+    for scale in (1e-6, 1e-3, 0.05, 0.3):
+        for _ in range(40):
+            y = goal_upsilon + rng.normal(size=6) * scale * np.array([100, 100, 1, 1, 1, 1])
+            try:
+                pim.features(y)
+            except ValueError:
+                continue
+            try:
+                b = ref.evaluate(y, s.n_star_prior)
+            except ValueError:  # outside the image: the kernel must raise too
+                with pytest.raises(ValueError):
+                    comp.evaluate(y, s.n_star_prior)
+                continue
+            a = comp.evaluate(y, s.n_star_prior)
+            for field in ("features", "upsilon_d_dot", "v_cd", "omega_cd"):
+                assert _rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
+            for field in ("phi", "scale", "gamma_d"):
+                assert abs(getattr(a, field) - getattr(b, field)) <= 1e-12 * max(1.0, abs(getattr(b, field))), field
+            # The stall measure is a ratio of ∇φ terms that vanish at the goal: within 1e-6
+            # of it, round-off in p̄_d − p̄* (1e-13 px) is amplified; both are ≈ equal there.
+            tol = 1e-12 if scale >= 1e-3 else 1e-9
+            assert abs(a.stall - b.stall) <= tol, (scale, a.stall, b.stall)
+            checked += 1
+    assert checked > 100
+
+
+def test_tracking_kernel_matches_the_reference(monkeypatch):
+    gains = TrackingGains(K_v=(1.0, 1.2, 0.8), K_omega=(0.3, 0.4, 0.5), k2=0.04)
+    rng = np.random.default_rng(9)
+    for tgt, _, _, _, p in random_views(A, 100, seed=13, rotation_scale=0.8):
+        comp, ref = _pair(tgt.goal_pixels, tgt.n_star)
+        y_d = np.r_[p[0, 0] + rng.normal() * 5, p[0, 1], rng.normal(size=4) * 0.2]
+        yd_dot = rng.normal(size=6)
+        a = tracking_law(comp, p.reshape(8), y_d, yd_dot, 0.37, gains)
+        monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
+        b = tracking_law(ref, p.reshape(8), y_d, yd_dot, 0.37, gains)
+        monkeypatch.delenv("NFVS_DRAKE_KERNELS")
+        for field in ("v_c", "omega_c", "e_v", "e_omega", "upsilon"):
+            assert _rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
+        assert abs(a.z1_hat_dot - b.z1_hat_dot) <= 1e-12 * max(1.0, abs(b.z1_hat_dot))
+
+
+def test_warm_up_loads_the_cached_kernels_quickly():
+    warm_up()  # compiled or loaded once per process; a second call costs nothing
+    assert warm_up() == 0.0
+    assert project_points(A, np.array([[0.0, 0.0, 1.0]])).shape == (1, 2)
