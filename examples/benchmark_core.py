@@ -1,47 +1,92 @@
-"""Benchmark of the closed loops: wall time, real-time factor, integrator steps and
-derivative evaluations for built-in tasks (not a test; prints figures only).
+"""Benchmark of the closed loops (a script that prints figures, never a test).
 
-    python examples/benchmark_core.py [--repeat 1] [--tasks task1 iiwa_task1 ...]
-    python examples/benchmark_core.py --tasks iiwa_task1 iiwa_task2 iiwa_task3 iiwa_task4 \
-        --control-period 0.02 --accuracy 1e-3     # the arm at 50 Hz, looser error control
+Per task: simulated and wall time, real-time factor, integrator steps, derivative
+evaluations, µs per evaluation (min of ``--repeat`` runs; the kernels are warmed first),
+and where the time goes — cProfile's own time grouped into planner, controller, camera,
+arm, logging/monitor, other Python, and Drake (C++: the integrator, the framework, the
+plant; what ``AdvanceTo`` spends outside Python).
+
+    python examples/benchmark_core.py                       # the free-flying built-ins
+    python examples/benchmark_core.py --tasks iiwa_task1 iiwa_task2 iiwa_task3 iiwa_task4
+    python examples/benchmark_core.py --tasks task3 --profile task3.pstats
 """
 
 import argparse
+import cProfile
+import pstats
 import time
 
+from nfvs_drake.core.kernels import warm_up
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import builtin_scenarios
+
+FREE_FLYING = ["task1", "task2", "task3", "task4", "rot160", "general_large"]
+# (group, substrings of a profiled function's file) — first match wins.
+GROUPS = [
+    ("planner", ("systems/planner.py", "planner_kernel", "navigation_function", "pose_image_map", "time_scaling")),
+    ("controller", ("systems/controller.py", "tracking_law", "tracking_kernel", "homography", "rotation",
+                    "small_linalg", "twist_hold", "baseline")),
+    ("camera", ("camera_kinematics", "camera_model", "marker_detect", "frame_sample_hold", "rendering")),
+    ("arm", ("twist_to_joint_velocity", "joint_velocity", "arm_camera", "iiwa")),
+    ("logging/monitor", ("runs/monitor", "context_log", "cached_value")),
+]
+
+
+def _group(filename: str) -> str:
+    for name, keys in GROUPS:
+        if any(k in filename for k in keys):
+            return name
+    return "other Python" if filename.endswith(".py") or filename.startswith("<") else "Drake (C++)"
+
+
+def profile_shares(stats: pstats.Stats) -> dict[str, float]:
+    """Fraction of the total own time per group."""
+    totals: dict[str, float] = {}
+    for (filename, _, func), (_, _, tottime, _, _) in stats.stats.items():
+        key = "Drake (C++)" if filename == "~" and "pydrake" in func or "AdvanceTo" in func else _group(filename)
+        totals[key] = totals.get(key, 0.0) + tottime
+    whole = sum(totals.values()) or 1.0
+    return {k: v / whole for k, v in sorted(totals.items(), key=lambda kv: -kv[1])}
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--repeat", type=int, default=1)
-    parser.add_argument("--tasks", nargs="*", default=["task1", "task2", "task3", "task4"])
+    parser.add_argument("--repeat", type=int, default=3, help="runs per task; the fastest is reported")
+    parser.add_argument("--tasks", nargs="*", default=FREE_FLYING)
     parser.add_argument("--control-period", type=float, help="override robot.control_period_s (s)")
     parser.add_argument("--accuracy", type=float, help="override the integrator accuracy")
+    parser.add_argument("--profile", metavar="FILE.pstats", help="write the profile of the last task's run")
     args = parser.parse_args()
-    print(f"{'task':10s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>6s} {'steps':>7s} {'f evals':>8s} "
-          f"{'us/eval':>8s} status")
+    print(f"kernels ready in {warm_up():.2f} s")
+    print(f"{'task':14s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>6s} {'steps':>7s} {'f evals':>8s} "
+          f"{'us/eval':>8s}  status      profile shares (own time)")
     for name in args.tasks:
         best = None
         for _ in range(args.repeat):
-            t0 = time.perf_counter()
             s = builtin_scenarios()[name]
             if args.control_period:
                 s.robot.control_period_s = args.control_period
             if args.accuracy:
                 s.simulator.accuracy = args.accuracy
+            t0 = time.perf_counter()
             r = run(s, progress=False)
             wall = time.perf_counter() - t0
             if best is None or wall < best[0]:
                 best = (wall, r)
         wall, r = best
         m = r.metrics
-        extra = (f"  err {m['final_feature_error_px']:.3g} px  peak joint speed {m['peak_joint_speed_fraction']:.2f}"
-                 if "peak_joint_speed_fraction" in m else "")
-        print(f"{name:10s} {m['sim_time_s']:8.2f} {m['wall_time_s']:9.2f} {m['realtime_factor']:6.2f} "
+        prof = cProfile.Profile()
+        prof.enable()
+        run(builtin_scenarios()[name], progress=False)
+        prof.disable()
+        stats = pstats.Stats(prof)
+        shares = "  ".join(f"{k} {100 * v:.0f}%" for k, v in profile_shares(stats).items() if v >= 0.01)
+        print(f"{name:14s} {m['sim_time_s']:8.2f} {wall:9.2f} {m['sim_time_s'] / wall:6.2f} "
               f"{m['integrator_steps']:7d} {m['derivative_evaluations']:8d} "
-              f"{1e6 * m['wall_time_s'] / m['derivative_evaluations']:8.0f} {m['status']}{extra}")
+              f"{1e6 * wall / m['derivative_evaluations']:8.0f}  {m['status']:10s}  {shares}", flush=True)
+        if args.profile and name == args.tasks[-1]:
+            stats.dump_stats(args.profile)
+            print(f"wrote {args.profile} (python -m pstats {args.profile})")
 
 
 if __name__ == "__main__":

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
-from nfvs_drake.scenarios import (ScenarioError, apply_overlay, builtin_scenarios, dump_scenario,
+from nfvs_drake.scenarios import (Scenario, ScenarioError, apply_overlay, builtin_scenarios, dump_scenario,
                                   get_scenario, load_scenario, overlay_from_assignment, transform_from_xyz_rpy,
                                   validate)
 from nfvs_drake.scenarios.builtins import max_y_rotation_deg
@@ -28,6 +28,9 @@ def test_yaml_files_equal_the_builtins(name):
 def test_a_scenario_file_written_by_version_0_1_still_loads():
     """0.1 wrote every field (and called 2.5D 'hbvs'): such files load to the same scenario."""
     old = load_scenario(DATA_DIR / "task4_written_by_v0.1.yaml")
+    # It spells out the arrival hold of its time, which it keeps (the default is now 1e-10).
+    assert old.planner_phi_hold == 1e-14
+    old.planner_phi_hold = Scenario().planner_phi_hold
     assert dump_scenario(old) == dump_scenario(builtin_scenarios()["task4"])
     text = (DATA_DIR / "task4_written_by_v0.1.yaml").read_text().replace("controller: nf", "controller: hbvs")
     with pytest.warns(FutureWarning, match="'hbvs' is deprecated, write '2.5d'"):

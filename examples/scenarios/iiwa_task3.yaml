@@ -30,6 +30,7 @@ gains:
 duration_s: 15.0
 simulator:
   accuracy: 0.001
+planner_phi_hold: 1.0e-14
 speed_limits:
   planner_v_max_mps: 0.15
   planner_omega_max_radps: 0.4

@@ -77,8 +77,7 @@ def project_points_or_nan(A, points_in_camera) -> np.ndarray:
     camera (the run monitor stops the simulation before such a value is used)."""
     P = np.asarray(points_in_camera, dtype=float)
     z = P[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m = P / np.where(z > 0, z, np.nan)[:, None]
+    m = P / np.where(z > 0, z, np.nan)[:, None]  # no division by zero: NaN where z ≤ 0
     return (m @ np.asarray(A).T)[:, :2].reshape(-1)
 
 

@@ -74,11 +74,12 @@ class HomographyEstimator:
         if key not in self._recent:
             if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
                 self._recent.pop(next(iter(self._recent)))
-            self._recent[key] = self._decompose(pixels)
-        G, H, alphas, sols = self._recent[key]
+            G, H, alphas, sols = self._decompose(pixels)
+            self._recent[key] = (G, H, alphas, tuple(sols), float(np.linalg.det(H)))
+        G, H, alphas, sols, gamma = self._recent[key]
         best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
         return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
-                                  gamma=float(np.linalg.det(H)), solutions=tuple(sols))
+                                  gamma=gamma, solutions=sols)
 
     def _decompose(self, pixels):
         if self._compiled:

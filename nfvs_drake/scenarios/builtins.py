@@ -110,6 +110,7 @@ IIWA_TWIST_LIMITS = dict(twist_v_max_mps=0.3, twist_omega_max_radps=0.8)
 # Adaptation gain divisor on the arm: with the paper's k2 the e_v-z~ adaptation loop rings at
 # about 100 rad/s, faster than the arm's joint loop and the control period can follow.
 IIWA_K2_DIVISOR = 100.0
+IIWA_PHI_HOLD = 1e-14
 
 
 def iiwa_variant(t: Scenario) -> Scenario:
@@ -131,6 +132,9 @@ def iiwa_variant(t: Scenario) -> Scenario:
     # trajectories by < 0.01 px against 1e-4 (measured) and halves the cost.
     s.robot = RobotConfig(kind=RobotKind.IIWA.value, control_period_s=0.02, joint_velocity_fraction=0.95)
     s.simulator.accuracy = 1e-3
+    # The arm's built-ins keep 0.2's arrival hold (their results stay those of 0.2): there the
+    # cost is set by the 50 Hz command period, not by the planner's tail.
+    s.planner_phi_hold = IIWA_PHI_HOLD
     if t.name == "task3":
         # Its points start 10 px from the border: 8 mm discs (25 px) would be cut there.
         s.target.marker_radius_m = 0.0025

@@ -195,9 +195,12 @@ class Scenario:
     log_period_s: float = 0.0
     # Feature error (px, max over the 8 coordinates) under which the run counts as converged.
     convergence_threshold_px: float = 1.0
-    # The planner holds Υ_d once φ falls below this (≈ 4e-6 px image error at 1e-14); it
-    # spares the integrator the stiff tail of eq. (28) after arrival. 0 = never hold.
-    planner_phi_hold: float = 1e-14
+    # The planner holds Υ_d once φ falls below this; it spares the integrator the stiff tail
+    # of eq. (28) after arrival. φ = 1e-10 means p̄_d within 1.1e-3 px of p̄* (max over the
+    # 8 coordinates, paper gains; φ scales with the squared error: 1e-14 ↔ 1e-5 px). At
+    # 1e-14 (0.2's value) task 3's desired image never got there: RK3 at its stability limit
+    # of the stiff tail (≈ 460 s⁻¹) kept φ at ≈ 3e-12 for 10 s. 0 = never hold.
+    planner_phi_hold: float = 1e-10
     # Speed limits (time scaling of the planner, saturation of the commanded twist).
     speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
     # What carries the camera (free-flying or the iiwa arm).

@@ -8,6 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from .cached_value import declare_object_cache
 
 
 def _quat_multiply(a, b):
@@ -55,11 +56,12 @@ class CameraKinematics(LeafSystem):
         self.X_WC_initial = X_WC_initial
         self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
         st = {self.xc_ticket()}
-        self.DeclareVectorOutputPort("features", 8,
-                                     lambda c, o: o.SetFromVector(project_points_or_nan(self.A, self._points_C(c))),
+        # (camera-frame points, features) once per state: both outputs and the metrics read them.
+        self._view = declare_object_cache(self, "camera view", self._compute_view, st)
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._view.Eval(c)[1]),
                                      prerequisites_of_calc=st)
         self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._state(c)), prerequisites_of_calc=st)
-        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._points_C(c)[:, 2]),
+        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[0][:, 2]),
                                      prerequisites_of_calc=st)
 
     @staticmethod
@@ -77,6 +79,10 @@ class CameraKinematics(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         x[:4] /= np.linalg.norm(x[:4])
         return x
+
+    def _compute_view(self, context):
+        P = self._points_C(context)
+        return P, project_points_or_nan(self.A, P)
 
     def _points_C(self, context) -> np.ndarray:
         """m̄_i (4, 3), m: R_WCᵀ (p_Wi − p_WC), in numpy."""

@@ -203,7 +203,9 @@ class AdaptiveHomographyController(LeafSystem):
         n_s = context.get_discrete_state(self._branch).value()
         if not np.all(np.isfinite(n_s)):
             return 1.0
-        est = self._law.Eval(context)["law"].homography  # the step's evaluation, usually cached
+        # Only the image is needed (not the planner's inputs): the estimator's decomposition of
+        # these pixels is usually cached from the step's evaluations.
+        est = self._estimator.estimate(self._features.Eval(context), n_s)
         valid = [s for s in est.solutions if np.all(np.isfinite(s.n_star))]
         if not valid:
             return 1.0  # pure rotation: n* undetermined, nothing to lose
