@@ -10,11 +10,12 @@ from nfvs_drake.builders.servo_controller import make_planner
 from nfvs_drake.core import rotations
 from nfvs_drake.core.camera_model import intrinsic_matrix, project_points
 from nfvs_drake.core.homography_estimator import HomographyEstimator
-from nfvs_drake.core.kernels import rotation_kernels, warm_up
+from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, warm_up
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.time_scaling import SpeedLimits
 from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
 from nfvs_drake.scenarios import get_scenario
+from nfvs_drake.systems.camera_kinematics import _quat_to_matrix
 
 A = intrinsic_matrix()
 
@@ -156,3 +157,26 @@ def test_warm_up_loads_the_cached_kernels_quickly():
     warm_up()  # compiled or loaded once per process; a second call costs nothing
     assert warm_up() == 0.0
     assert project_points(A, np.array([[0.0, 0.0, 1.0]])).shape == (1, 2)
+
+
+def test_camera_kernel_matches_the_reference():
+    rng = np.random.default_rng(4)
+    points = rng.normal(size=(4, 3)) * 0.05
+    for _ in range(200):
+        q = rng.normal(size=4) * rng.uniform(0.8, 1.2)  # not quite unit: the state drifts
+        x = np.r_[q, rng.normal(size=3) * 0.3]
+        R = _quat_to_matrix(q / np.linalg.norm(q))
+        P_ref = (points - x[4:]) @ R
+        P, feats = camera_kernel.view(x, points, A)
+        assert _rel(P, P_ref) <= 1e-12
+        ok = P_ref[:, 2] > 0
+        ref = project_points(A, P_ref[ok]).reshape(-1) if ok.any() else np.zeros(0)
+        assert _rel(feats.reshape(4, 2)[ok].reshape(-1), ref) <= 1e-12 if ok.any() else True
+        assert np.all(np.isnan(feats.reshape(4, 2)[~ok]))
+        tw = rng.normal(size=6)
+        w = np.r_[0.0, tw[3:]]
+        qw, qx, qy, qz = q
+        quat_w = 0.5 * np.array([qw * w[0] - qx * w[1] - qy * w[2] - qz * w[3], qw * w[1] + qx * w[0] + qy * w[3] - qz * w[2],
+                                 qw * w[2] - qx * w[3] + qy * w[0] + qz * w[1], qw * w[3] + qx * w[2] - qy * w[1] + qz * w[0]])
+        ref_dot = np.r_[quat_w + 2.0 * (1.0 - q @ q) * q, R @ tw[:3]]
+        assert _rel(camera_kernel.derivative(x, tw), ref_dot) <= 1e-12

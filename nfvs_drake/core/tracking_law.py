@@ -73,7 +73,7 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     A = estimator.A
     y_d = np.asarray(upsilon_d, dtype=float).reshape(6)
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
-    if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
+    if not (np.isfinite(y_d).all() and np.isfinite(yd_dot).all() and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
     if kernels_enabled():
         est = estimator.estimate(features, n_reference)

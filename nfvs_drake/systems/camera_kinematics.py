@@ -8,6 +8,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from ..core.kernels import camera_kernel, kernels_enabled
 from .cached_value import declare_object_cache
 
 
@@ -53,6 +54,7 @@ class CameraKinematics(LeafSystem):
         self.A = check_intrinsics(A)
         self.points_W = np.asarray(target_points_W, dtype=float).reshape(-1, 3)
         self._twist = self.DeclareVectorInputPort("camera_twist", 6)
+        self._compiled = kernels_enabled()  # core/kernels/camera_kernel.py; else the numpy below
         self.X_WC_initial = X_WC_initial
         self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
         st = {self.xc_ticket()}
@@ -81,6 +83,8 @@ class CameraKinematics(LeafSystem):
         return x
 
     def _compute_view(self, context):
+        if self._compiled:
+            return camera_kernel.view(context.get_continuous_state_vector().CopyToVector(), self.points_W, self.A)
         P = self._points_C(context)
         return P, project_points_or_nan(self.A, P)
 
@@ -103,6 +107,9 @@ class CameraKinematics(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
+        if self._compiled:
+            derivatives.get_mutable_vector().SetFromVector(camera_kernel.derivative(x, self._twist.Eval(context)))
+            return
         q = x[:4]
         twist = self._twist.Eval(context)
         v, w = twist[:3], twist[3:]

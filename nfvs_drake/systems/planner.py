@@ -93,6 +93,7 @@ class NavigationFunctionPlanner(LeafSystem):
         self._compiled = kernels_enabled() and isinstance(navigation_function, NavigationFunction)
         self._nav_parameters = navigation_function.kernel_parameters() if self._compiled else None
         self._maps: dict[tuple, PoseImageMap] = {}
+        self._last_map: tuple | None = None
         # Measures Υ of the first image (prior n*) and of the image a re-plan starts from.
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A,
                                               self.n_star_prior / np.linalg.norm(self.n_star_prior))
@@ -129,9 +130,13 @@ class NavigationFunctionPlanner(LeafSystem):
         return calc
 
     def pose_image_map(self, n_star) -> PoseImageMap:
-        key = tuple(np.round(np.asarray(n_star, dtype=float), 15))
+        n = np.asarray(n_star, dtype=float)
+        if self._last_map is not None and np.array_equal(self._last_map[0], n):
+            return self._last_map[1]  # n* changes only at a re-plan
+        key = tuple(np.round(n, 15))
         if key not in self._maps:
             self._maps[key] = PoseImageMap(self.A, self.goal_features, n_star)
+        self._last_map = (n.copy(), self._maps[key])
         return self._maps[key]
 
     # The prior n* is kept when it explains the first image within this many px (below the

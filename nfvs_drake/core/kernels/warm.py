@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import homography_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
+from . import camera_kernel, homography_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
 from .jit import kernels_enabled
 
 _WARM = False
@@ -37,6 +37,9 @@ def warm_up(verbose: bool = True) -> float:
     rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
     rotation_kernels.is_rotation(np.eye(3))
     small_linalg.det3(np.eye(3))
+    x = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.4])
+    camera_kernel.view(x, np.zeros((4, 3)), A)
+    camera_kernel.derivative(x, np.ones(6))
     planner_kernel.warm(A, goal, m)
     tracking_kernel.warm(A)
     _WARM = True
