@@ -143,8 +143,9 @@ def test_random_run_flags_exit_0_or_2_without_traceback(scenario, flag_list):
     out, err = out_buf.getvalue(), err_buf.getvalue()
     assert code in (0, 2), (argv, err)
     assert "Traceback" not in out + err
-    if code == 2:
-        assert err.strip() and len(err.strip().splitlines()) <= 3, err
+    if code == 2:  # the error in at most three lines (deprecation notes aside)
+        lines = [line for line in err.strip().splitlines() if not line.startswith("note:")]
+        assert lines and len(lines) <= 3, err
 
 
 def test_the_fuzzed_bases_are_valid():
