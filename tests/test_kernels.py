@@ -50,6 +50,7 @@ def _solution_sets_agree(a, b, tol):
     for sa in a.solutions:  # the same set, whatever the order
         sb = min(b.solutions, key=lambda s: np.linalg.norm(s.n_star - sa.n_star))
         assert _rel(sa.n_star, sb.n_star) <= tol and _rel(sa.R, sb.R) <= tol and _rel(sa.t, sb.t) <= tol
+        assert abs(sa.margin - sb.margin) <= tol  # the visibility margin, for the same pixels
 
 
 def _pair(goal_pixels, n_prior):

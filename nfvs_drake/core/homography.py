@@ -18,6 +18,7 @@ coordinates (eq. 1).
 from __future__ import annotations
 
 import dataclasses
+import math
 from itertools import combinations
 
 import numpy as np
@@ -141,6 +142,8 @@ class HomographySolution:
     R: np.ndarray  # rotation, goal → current frame (eq. 1)
     t: np.ndarray  # x_f / d*, dimensionless
     n_star: np.ndarray  # unit plane normal in the goal frame, n*ᵀ m_i* > 0
+    # visibility_margin() of this solution for the image it was decomposed from (NaN: not known)
+    margin: float = math.nan
 
 
 def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> list[HomographySolution]:
@@ -159,7 +162,8 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     candidates = algebraic_solutions(H)
     if candidates is None:
         return [_nearest_rotation_solution(H)]
-    solutions = [c for c in candidates if visibility_margin(c, ms, m) > 0.0]
+    margins = [visibility_margin(c, ms, m) for c in candidates]
+    solutions = [dataclasses.replace(c, margin=g) for c, g in zip(candidates, margins) if g > 0.0]
     if not solutions and _eigen_gap(H) < _NEAR_ROTATION_GAP:
         # Measured (noisy) pixels of a camera almost at the goal: the translation is below
         # the noise and n* is undetermined, so the visibility tests can fail for both

@@ -15,7 +15,7 @@ import numpy as np
 
 from .camera_model import check_intrinsics, normalized_coordinates
 from .homography import (HomographySolution, _dlt, _prepare, decompose_euclidean_homography, euclidean_homography)
-from .kernels import homography_kernel, kernels_enabled, warm_up
+from .kernels import homography_kernel, kernels_enabled, small_linalg, warm_up
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,7 +75,7 @@ class HomographyEstimator:
             if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
                 self._recent.pop(next(iter(self._recent)))
             G, H, alphas, sols = self._decompose(pixels)
-            self._recent[key] = (G, H, alphas, tuple(sols), float(np.linalg.det(H)))
+            self._recent[key] = (G, H, alphas, tuple(sols), float(small_linalg.det3(H)))
         G, H, alphas, sols, gamma = self._recent[key]
         best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
         return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
@@ -85,10 +85,11 @@ class HomographyEstimator:
         if self._compiled:
             p = np.asarray(pixels, dtype=float).reshape(-1, 2)
             Ts, xs = self._goal[1], self._goal[2]
-            status, G, H, alphas, count, Rs, ts, ns = homography_kernel.decompose(
+            status, G, H, alphas, count, Rs, ts, ns, margins = homography_kernel.decompose(
                 Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
             if status == homography_kernel.OK:
-                return G, H, alphas, [HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k]) for k in range(count)]
+                return G, H, alphas, [HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k], margin=float(margins[k]))
+                                      for k in range(count)]
             # Degenerate input (the reference raises with the words for it) or a case left to it.
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)

@@ -8,6 +8,8 @@ its own frame) one has Ṙ = −[ω_c]ₓ R and, with Θ = μθ the axis-angle o
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 _SMALL_ANGLE = 1e-4  # rad; below this the closed forms switch to Taylor series
@@ -105,4 +107,5 @@ def l_omega_inverse(theta_vec) -> np.ndarray:
 
 def angle_deg(a, b) -> float:
     """Angle between two unit vectors, deg."""
-    return float(np.degrees(np.arccos(np.clip(np.dot(a, b), -1.0, 1.0))))
+    c = float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])
+    return math.degrees(math.acos(max(-1.0, min(1.0, c))))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
@@ -160,7 +161,7 @@ class AdaptiveHomographyController(LeafSystem):
         """The normal the branch is chosen by within a step: the one decided at the start of
         the step (state), else the planner's n*."""
         n = context.get_discrete_state(self._branch).value()
-        return n if np.all(np.isfinite(n)) else self.planned_normal(context)
+        return n if np.isfinite(n).all() else self.planned_normal(context)
 
     def anchored_choice(self, context):
         """The decomposition whose n* is nearest to the planner's among those whose
@@ -183,6 +184,8 @@ class AdaptiveHomographyController(LeafSystem):
     def _margin(self, candidates, n, p) -> float:
         """Visibility margin of the candidate whose normal is nearest to ``n``."""
         nearest = max(candidates, key=lambda c: float(c.n_star @ n))
+        if math.isfinite(nearest.margin):  # computed with the decomposition of these pixels
+            return nearest.margin
         m = np.column_stack([np.asarray(p).reshape(4, 2), np.ones(4)]) @ self._estimator.A_inv.T
         return visibility_margin(nearest, self._estimator.goal_normalized, m)
 
@@ -201,12 +204,12 @@ class AdaptiveHomographyController(LeafSystem):
         branch decided at the start of the step, minus BRANCH_MARGIN: it crosses zero just
         before that branch becomes invalid (−BRANCH_MARGIN once it is)."""
         n_s = context.get_discrete_state(self._branch).value()
-        if not np.all(np.isfinite(n_s)):
+        if not np.isfinite(n_s).all():
             return 1.0
         # Only the image is needed (not the planner's inputs): the estimator's decomposition of
         # these pixels is usually cached from the step's evaluations.
         est = self._estimator.estimate(self._features.Eval(context), n_s)
-        valid = [s for s in est.solutions if np.all(np.isfinite(s.n_star))]
+        valid = [s for s in est.solutions if np.isfinite(s.n_star).all()]
         if not valid:
             return 1.0  # pure rotation: n* undetermined, nothing to lose
         nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
@@ -225,23 +228,23 @@ class AdaptiveHomographyController(LeafSystem):
         that branch and from the planner's n*, the two candidates are well apart and the
         translation determines n*."""
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        if not (np.all(np.isfinite(n_new)) and np.all(np.isfinite(n_old))):
+        if not (np.isfinite(n_new).all() and np.isfinite(n_old).all()):
             return False
-        normals = [s.n_star for s in est.solutions if np.all(np.isfinite(s.n_star))]
+        normals = [s.n_star for s in est.solutions if np.isfinite(s.n_star).all()]
         apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
         # A switch moves the decision away from the branch in use *and* away from the plan
         # (noise that brings a measured normal back towards the planned one is no switch).
         plan = context.get_discrete_state(self._plan_seen).value()  # n* the last decision saw
-        plan = plan if np.all(np.isfinite(plan)) else self.planned_normal(context)
+        plan = plan if np.isfinite(plan).all() else self.planned_normal(context)
         return bool(np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
                     and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG and angle_deg(plan, n_new) > BRANCH_SWITCH_DEG)
 
     def _track_branch(self, context, discrete_state):
         est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        known = np.all(np.isfinite(n_old))
+        known = np.isfinite(n_old).all()
         undetermined = np.linalg.norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
-        if not np.all(np.isfinite(n_new)) or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
+        if not np.isfinite(n_new).all() or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
             return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
         if self._decision.Eval(context)[1]:
             context_log(self._log, context).switches.append(BranchSwitchEvent(

@@ -81,33 +81,34 @@ def dlt(Ts, xs, T, x):
 
 @njit
 def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
-    """(status, G, H, alphas, count, Rs, ts, ns) for the current ``pixels`` (4, 2)."""
+    """(status, G, H, alphas, count, Rs, ts, ns, margins) for the current ``pixels`` (4, 2)."""
     G = np.zeros((3, 3))
     H = np.zeros((3, 3))
     alphas = np.zeros(4)
     Rs = np.zeros((4, 3, 3))
     ts = np.zeros((4, 3))
     ns = np.zeros((4, 3))
+    margins = np.zeros(4)
     if not np.all(np.isfinite(pixels)):
-        return BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns
+        return BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns, margins
     T, x, status = normalise(pixels)
     if status != OK:
-        return status, G, H, alphas, 0, Rs, ts, ns
+        return status, G, H, alphas, 0, Rs, ts, ns, margins
     G, ok = dlt(goal_T, goal_x, T, x)
     if not ok:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns
+        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins
     # Euclidean homography H = A⁻¹ G A / σ2 (σ2² the middle eigenvalue of HᵀH), sign from α_i > 0 (eq. 5).
     H = A_inv @ G @ A
     w, _ = sym_eig3(H.T @ H)
     if not (np.all(np.isfinite(w)) and w[1] > 0.0):
-        return RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns
+        return RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins
     H = H / np.sqrt(w[1])
     zq = goal_m @ H[2]
     if np.all(zq < 0):
         H = -H
         zq = -zq
     if not np.all(zq > 0):
-        return BEHIND, G, H, alphas, 0, Rs, ts, ns
+        return BEHIND, G, H, alphas, 0, Rs, ts, ns, margins
     alphas = 1.0 / zq
     m = np.ones((4, 3))
     for i in range(4):
@@ -117,7 +118,7 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     s1 = max(evals[0], 0.0)
     s3 = max(evals[2], 0.0)
     if s1 - s3 < PURE_ROTATION_GAP:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns  # a pure rotation: the reference's SVD
+        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # a pure rotation: the reference's SVD
     v1, v2, v3 = V[:, 0].copy(), V[:, 1].copy(), V[:, 2].copy()
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
@@ -134,7 +135,7 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
         W[:, 0], W[:, 1], W[:, 2] = Hv2, Hu, cross3(Hv2, Hu)
         R = W @ U.T
         if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-9:
-            return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns  # inconsistent data: SVD projection
+            return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # inconsistent data: SVD projection
         N = N / np.sqrt(N @ N)
         Tv = (H - R) @ N
         for sign in (1.0, -1.0):
@@ -144,10 +145,11 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
                 Rs[count] = R
                 ts[count] = sign * Tv
                 ns[count] = nn
+                margins[count] = margin
                 count += 1
     if count == 0 and s1 - s3 < NEAR_ROTATION_GAP:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns  # taken as a rotation by the reference
-    return OK, G, H, alphas, count, Rs, ts, ns
+        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # taken as a rotation by the reference
+    return OK, G, H, alphas, count, Rs, ts, ns, margins
 
 
 __all__ = ["decompose", "dlt", "normalise"]
