@@ -60,7 +60,7 @@ class HomographyEstimator:
             raise ValueError("homography: the prior normal n* must be a finite non-zero 3-vector")
         self.n_prior = n_prior
         self._goal = _prepare("goal_pixels", goal_pixels)
-        self.goal_normalized = normalized_coordinates(self.A, self._goal[0])
+        self.goal_normalized = np.ascontiguousarray(normalized_coordinates(self.A, self._goal[0]))  # C order
         self.A_inv = np.linalg.inv(self.A)
         self._recent: dict[bytes, tuple] = {}
         self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)

@@ -43,7 +43,7 @@ class PoseImageMap:
     def __init__(self, A, goal_features, n_star):
         self.A = check_intrinsics(A)
         self.goal_pixels = np.asarray(goal_features, dtype=float).reshape(4, 2)
-        self.m_star = normalized_coordinates(self.A, self.goal_pixels)
+        self.m_star = np.ascontiguousarray(normalized_coordinates(self.A, self.goal_pixels))  # C order for the kernel
         self.A_inv = np.linalg.inv(self.A)
         n = np.asarray(n_star, dtype=float).reshape(3)
         if not np.all(np.isfinite(n)) or np.linalg.norm(n) == 0:

@@ -49,7 +49,8 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     R_d = rotation_from_axis_angle(y[3:])
     alpha1 = np.exp(-y[2])
     m_d1 = A_inv @ np.array([y[0], y[1], 1.0])
-    t_d = (m_d1 / alpha1 - R_d @ m_star[0]) / (n_star @ m_star[0])
+    ms1 = m_star[0].copy()  # contiguous for the products
+    t_d = (m_d1 / alpha1 - R_d @ ms1) / (n_star @ ms1)
     H_d = R_d + np.outer(t_d, n_star)
     q = m_star @ H_d.T
     for i in range(4):

@@ -5,9 +5,11 @@ from __future__ import annotations
 
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
+from numba.core.errors import NumbaPerformanceWarning
 
 from . import camera_kernel, homography_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
 from .jit import kernels_enabled
@@ -29,6 +31,14 @@ def warm_up(verbose: bool = True) -> float:
     if verbose and not _cached_on_disk():
         print("nfvs-drake: compiling kernels, first run only ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
+    with warnings.catch_warnings():  # numba's advice on array layouts is for us, not for users
+        warnings.simplefilter("ignore", NumbaPerformanceWarning)
+        _call_every_kernel()
+    _WARM = True
+    return time.perf_counter() - t0
+
+
+def _call_every_kernel() -> None:
     A = np.array([[1267.5, 0.0, 257.0], [0.0, 1267.5, 253.0], [0.0, 0.0, 1.0]])
     goal = np.array([[130.0, 380.0], [390.0, 367.0], [400.0, 127.0], [143.0, 114.0]])
     T, x, _ = homography_kernel.normalise(goal)
@@ -42,8 +52,6 @@ def warm_up(verbose: bool = True) -> float:
     camera_kernel.derivative(x, np.ones(6))
     planner_kernel.warm(A, goal, m)
     tracking_kernel.warm(A)
-    _WARM = True
-    return time.perf_counter() - t0
 
 
 __all__ = ["warm_up"]
