@@ -181,3 +181,8 @@ def test_camera_kernel_matches_the_reference():
                                  qw * w[2] - qx * w[3] + qy * w[0] + qz * w[1], qw * w[3] + qx * w[2] - qy * w[1] + qz * w[0]])
         ref_dot = np.r_[quat_w + 2.0 * (1.0 - q @ q) * q, R @ tw[:3]]
         assert _rel(camera_kernel.derivative(x, tw), ref_dot) <= 1e-12
+
+
+def test_the_estimator_s_old_path_names_its_new_module():
+    with pytest.raises(ImportError, match="moved to nfvs_drake.core.homography_estimator"):
+        exec("from nfvs_drake.core.homography import HomographyEstimator", {})
