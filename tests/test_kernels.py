@@ -16,6 +16,8 @@ from nfvs_drake.core.time_scaling import SpeedLimits
 from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
 from nfvs_drake.scenarios import get_scenario
 from nfvs_drake.systems.camera_kinematics import _quat_to_matrix
+from nfvs_drake.vision.marker_detection import MarkerDetector
+from nfvs_drake.vision.target_board import MARKER_COLORS
 
 A = intrinsic_matrix()
 
@@ -186,3 +188,40 @@ def test_camera_kernel_matches_the_reference():
 def test_the_estimator_s_old_path_names_its_new_module():
     with pytest.raises(ImportError, match="moved to nfvs_drake.core.homography_estimator"):
         exec("from nfvs_drake.core.homography import HomographyEstimator", {})
+
+
+def _disc_image(rng, centres, radius, occlude=False):
+    img = np.full((512, 512, 3), 235, dtype=np.uint8)
+    vv, uu = np.mgrid[0:512, 0:512]
+    for (u, v), rgb in zip(centres, MARKER_COLORS):
+        mask = (uu - u) ** 2 + ((vv - v) / rng.uniform(0.7, 1.0)) ** 2 <= radius ** 2
+        img[mask] = (np.array(rgb) * 255 * rng.uniform(0.8, 1.0)).astype(np.uint8)
+    if occlude:
+        img[: int(centres[0][1]), :] = 235  # cuts marker 1 in half
+    return img
+
+
+def test_marker_kernel_detects_exactly_what_the_reference_does(monkeypatch):
+    rng = np.random.default_rng(8)
+    det = MarkerDetector(MARKER_COLORS)
+    images = []
+    for k in range(30):
+        centres = [(rng.uniform(40, 470), rng.uniform(40, 470)) for _ in range(4)]
+        images.append(_disc_image(rng, centres, rng.uniform(6, 30), occlude=(k % 5 == 0)))
+    images.append(_disc_image(rng, [(5, 200), (300, 300), (200, 100), (400, 420)], 20))  # marker 1 at the border
+    two = _disc_image(rng, [(100, 100), (300, 300), (200, 400), (400, 100)], 15)
+    two[250:270, 250:270] = two[100, 100]  # a second blob of marker 1's colour
+    images.append(two)
+    compiled = [det.detect(img) for img in images]
+    monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
+    reference = [det.detect(img) for img in images]
+    kinds = set()
+    for a, b in zip(compiled, reference):
+        assert a.valid == b.valid and np.array_equal(a.marker_valid, b.marker_valid)
+        assert np.array_equal(a.pixel_counts, b.pixel_counts)
+        assert a.reasons == b.reasons
+        ok = np.isfinite(b.features)
+        assert np.array_equal(np.isfinite(a.features), ok)
+        assert np.all(np.abs(a.features[ok] - b.features[ok]) <= 1e-9)
+        kinds.update(r.split(" (")[0] for r in b.reasons)
+    assert {"", "touches the image border", "not a single elliptical blob"} <= kinds

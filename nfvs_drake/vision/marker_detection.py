@@ -28,6 +28,8 @@ import dataclasses
 
 import numpy as np
 
+from ..core.kernels import kernels_enabled, marker_kernel
+
 
 @dataclasses.dataclass(frozen=True)
 class MarkerDetection:
@@ -85,6 +87,8 @@ class MarkerDetector:
         rgb = np.asarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] < 3:
             raise ValueError(f"marker detection needs an H×W×3 (or ×4) image, got shape {rgb.shape}")
+        if kernels_enabled() and rgb.dtype == np.uint8:
+            return self._detect_compiled(np.ascontiguousarray(rgb[:, :, :3]))
         rgb = rgb[:, :, :3]
         H, W = rgb.shape[:2]
         st = self.stride
@@ -125,6 +129,53 @@ class MarkerDetector:
             # disc). Tolerance: discretisation of about 1.5 px on the semi-minor axis.
             w = (d.T @ vec) ** 2 / np.maximum(lam, 1e-12)
             m2 = float(w.sum(axis=1).max())
+            r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
+            if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
+                reasons.append(f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)")
+                continue
+            feats[2 * i:2 * i + 2] = (mu + self.offset, mv + self.offset)
+            valid[i] = True
+            reasons.append("")
+        return MarkerDetection(features=feats, valid=bool(valid.all()), marker_valid=valid, pixel_counts=counts,
+                               reasons=tuple(reasons))
+
+
+    def _detect_compiled(self, rgb: np.ndarray) -> MarkerDetection:
+        """:meth:`detect` with the pixel loops compiled (``core/kernels/marker_kernel.py``):
+        the same classification, windows, sums and validity rules."""
+        H, W = rgb.shape[:2]
+        st = self.stride
+        args = (self.chroma, int(100 * self.min_saturation), self.min_value, self.max_chroma_distance ** 2)
+        boxes = marker_kernel.coarse_boxes(rgb, st, *args)
+        feats = np.full(2 * self.n, np.nan)
+        valid = np.zeros(self.n, dtype=bool)
+        counts = np.zeros(self.n, dtype=int)
+        reasons = []
+        for i in range(self.n):
+            found, g0, g1, h0, h1 = boxes[i]
+            if found < 0:
+                reasons.append("not found")
+                continue
+            r0, r1 = max(g0 * st - 2 * st, 0), min(g1 * st + 3 * st, H)
+            c0, c1 = max(h0 * st - 2 * st, 0), min(h1 * st + 3 * st, W)
+            n, su, sv, suu, svv, suv, umin, umax, vmin, vmax = marker_kernel.blob_moments(rgb, i, r0, r1, c0, c1, *args)
+            counts[i] = n
+            if n < self.min_pixels:
+                reasons.append(f"too small ({n} px)")
+                continue
+            if vmin == 0 or umin == 0 or vmax == H - 1 or umax == W - 1:
+                reasons.append("touches the image border")
+                continue
+            mu, mv = su / n, sv / n
+            S = np.array([[suu / n - mu * mu, suv / n - mu * mv], [suv / n - mu * mv, svv / n - mv * mv]])
+            lam, vec = np.linalg.eigh(S)  # second moments Σ
+            det = float(lam[0] * lam[1])
+            expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
+            if expected <= 0 or abs(n / expected - 1.0) > self.max_ellipse_misfit:
+                reasons.append(f"not a single elliptical blob (area {n} px vs {expected:.0f} px)")
+                continue
+            S_inv = vec @ np.diag(1.0 / np.maximum(lam, 1e-12)) @ vec.T
+            m2 = marker_kernel.max_mahalanobis2(rgb, i, r0, r1, c0, c1, *args, mu, mv, np.ascontiguousarray(S_inv))
             r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
             if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
                 reasons.append(f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)")

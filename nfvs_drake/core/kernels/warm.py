@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
-from . import camera_kernel, homography_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
+from . import camera_kernel, homography_kernel, marker_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
 from .jit import kernels_enabled
 
 _WARM = False
@@ -52,6 +52,11 @@ def _call_every_kernel() -> None:
     camera_kernel.derivative(x, np.ones(6))
     planner_kernel.warm(A, goal, m)
     tracking_kernel.warm(A)
+    rgb = np.zeros((8, 8, 3), dtype=np.uint8)
+    chroma = np.full((4, 3), 1.0 / 3.0)
+    marker_kernel.coarse_boxes(rgb, 4, chroma, 50, 40, 0.0144)
+    marker_kernel.blob_moments(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144)
+    marker_kernel.max_mahalanobis2(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144, 1.0, 1.0, np.eye(2))
 
 
 __all__ = ["warm_up"]
