@@ -28,7 +28,7 @@ import dataclasses
 
 import numpy as np
 
-from ..core.kernels import kernels_enabled, marker_kernel
+from ..core.kernels import kernels_enabled, marker_kernel, warm_up
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,6 +65,7 @@ class MarkerDetector:
         self.max_chroma_distance = float(max_chroma_distance)
         self.max_ellipse_misfit = float(max_ellipse_misfit)
         self.offset = float(pixel_center_offset_px)
+        warm_up()  # the compiled pixel loops, once per process
 
     def classify(self, rgb: np.ndarray) -> np.ndarray:
         """Marker index (0..n−1) of every pixel of ``rgb`` (…×3 uint8), −1 for none."""
@@ -88,7 +89,7 @@ class MarkerDetector:
         if rgb.ndim != 3 or rgb.shape[2] < 3:
             raise ValueError(f"marker detection needs an H×W×3 (or ×4) image, got shape {rgb.shape}")
         if kernels_enabled() and rgb.dtype == np.uint8:
-            return self._detect_compiled(np.ascontiguousarray(rgb[:, :, :3]))
+            return self._detect_compiled(np.ascontiguousarray(rgb))  # RGB or RGBA: channels 0–2 are read
         rgb = rgb[:, :, :3]
         H, W = rgb.shape[:2]
         st = self.stride
