@@ -1,8 +1,6 @@
 """Event times and extremes from the continuous solution (runs/event_times.py), against
 closed forms and high-accuracy reference runs."""
 
-import copy
-
 import numpy as np
 import pytest
 
