@@ -9,6 +9,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from .cached_value import declare_object_cache
 from .camera_kinematics import CameraKinematics
 
 
@@ -36,16 +37,22 @@ class ArmCamera(LeafSystem):
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         pose_dep = {self._poses.ticket()}
-        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self.features(self.pose(c))),
+        # (pose vector, camera-frame points, features) once per plant pose: three outputs read it.
+        self._view = declare_object_cache(self, "camera view", self._compute_view, pose_dep)
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._view.Eval(c)[2]),
                                      prerequisites_of_calc=pose_dep)
-        self.DeclareVectorOutputPort("camera_pose", 7,
-                                     lambda c, o: o.SetFromVector(CameraKinematics.pose_to_vector(self.pose(c))),
+        self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._view.Eval(c)[0]),
                                      prerequisites_of_calc=pose_dep)
-        self.DeclareVectorOutputPort("point_depths", 4,
-                                     lambda c, o: o.SetFromVector(self.points_in_camera(self.pose(c))[:, 2]),
+        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[1][:, 2]),
                                      prerequisites_of_calc=pose_dep)
         self.DeclareVectorOutputPort("camera_twist", 6, self._calc_twist,
                                      prerequisites_of_calc={self._poses.ticket(), self._vels.ticket()})
+
+    def _compute_view(self, context):
+        X_WC = self.pose(context)
+        R, p = X_WC.rotation().matrix(), X_WC.translation()
+        P = (self.points_W - p) @ R  # R_WCᵀ (p_Wi − p_WC), m
+        return CameraKinematics.pose_to_vector(X_WC), P, project_points_or_nan(self.A, P)
 
     def pose(self, context) -> RigidTransform:
         return self._poses.Eval(context)[self.body_index].multiply(self.X_BC)
