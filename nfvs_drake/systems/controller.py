@@ -105,6 +105,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.n_star_prior = np.asarray(n_star_prior, dtype=float).reshape(3)
         self.gains = gains
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_star_prior)
+        self._memo: tuple | None = None  # (inputs, result) of the last law evaluation
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._features = self.DeclareVectorInputPort("features", 8)
         self._yd = self.DeclareVectorInputPort("upsilon_d", 6)
@@ -191,10 +192,18 @@ class AdaptiveHomographyController(LeafSystem):
 
     def _compute(self, context):
         z1_hat = float(context.get_continuous_state_vector()[0])
-        law = tracking_law(self._estimator, self._features.Eval(context), self._yd.Eval(context),
-                           self._yd_dot.Eval(context), z1_hat, self.gains, self.reference_normal(context))
+        p, y_d, yd_dot = self._features.Eval(context), self._yd.Eval(context), self._yd_dot.Eval(context)
+        n_ref = self.reference_normal(context)
+        # The law is a pure function of these values: the step-end evaluation the monitor and
+        # loggers ask for is asked again at the next step's start (RK3 does not reuse it).
+        key = (p.tobytes(), y_d.tobytes(), yd_dot.tobytes(), z1_hat, np.asarray(n_ref, dtype=float).tobytes())
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        law = tracking_law(self._estimator, p, y_d, yd_dot, z1_hat, self.gains, n_ref)
         v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
-        return {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
+        result = {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
+        self._memo = (key, result)
+        return result
 
     def DoGetWitnessFunctions(self, context):
         return [self._validity_witness]

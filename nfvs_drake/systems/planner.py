@@ -94,6 +94,7 @@ class NavigationFunctionPlanner(LeafSystem):
         self._nav_parameters = navigation_function.kernel_parameters() if self._compiled else None
         self._maps: dict[tuple, PoseImageMap] = {}
         self._last_map: tuple | None = None
+        self._memo: tuple | None = None  # (Υ_d, n*) and the evaluation of the last context
         # Measures Υ of the first image (prior n*) and of the image a re-plan starts from.
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A,
                                               self.n_star_prior / np.linalg.norm(self.n_star_prior))
@@ -208,7 +209,11 @@ class NavigationFunctionPlanner(LeafSystem):
 
     def evaluate_context(self, context) -> PlannerEvaluation:
         y = context.get_continuous_state_vector().CopyToVector()
-        return self.evaluate(y, context.get_discrete_state(self._n_index).value())
+        n = context.get_discrete_state(self._n_index).value()
+        key = (y.tobytes(), n.tobytes())  # a pure function of Υ_d and n*: see the controller's memo
+        if self._memo is None or self._memo[0] != key:
+            self._memo = (key, self.evaluate(y, n))
+        return self._memo[1]
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         derivatives.get_mutable_vector().SetFromVector(self._eval.Eval(context).upsilon_d_dot)
