@@ -17,9 +17,18 @@ from .jit import kernels_enabled
 _WARM = False
 
 
+_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate, camera_kernel.view,
+            marker_kernel.coarse_boxes)
+
+
 def _cached_on_disk() -> bool:
-    folder = Path(__file__).resolve().parent / "__pycache__"
-    return folder.is_dir() and any(folder.glob("*.nbi"))
+    """Whether numba's on-disk cache holds the kernels — where numba put it: beside the
+    modules, or its user-wide cache folder when the package folder is read-only."""
+    try:
+        return all(Path(k._cache._cache_file._index_path).is_file() for k in _KERNELS)
+    except AttributeError:  # another numba's internals: fall back to the package folder
+        folder = Path(__file__).resolve().parent / "__pycache__"
+        return folder.is_dir() and any(folder.glob("*.nbi"))
 
 
 def warm_up(verbose: bool = True) -> float:
