@@ -13,6 +13,6 @@ HELP = f"""exit codes:
   {BAD_INPUT:<4d}bad input or environment: the message names the field, flag or file
   {INTERRUPTED:<4d}interrupted (Ctrl-C or SIGTERM); the results up to then are written
 
-Errors are one or two lines; add --debug (before the command) for a Python traceback."""
+Errors are one or two lines; add --debug for a Python traceback (for a bug report)."""
 
 __all__ = ["BAD_INPUT", "CONVERGED", "HELP", "INTERRUPTED", "NOT_CONVERGED"]
