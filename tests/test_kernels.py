@@ -128,8 +128,13 @@ def test_planner_kernel_matches_the_reference(limits):
                     comp.evaluate(y, s.n_star_prior)
                 continue
             a = comp.evaluate(y, s.n_star_prior)
-            for field in ("features", "upsilon_d_dot", "v_cd", "omega_cd"):
-                assert _rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
+            assert _rel(a.features, b.features) <= 1e-12
+            # Υ̇_d and the twists are k1 (LᵀL)⁻¹Lᵀ∇φ: within 1e-6 of the goal ∇φ is made of
+            # p̄_d − p̄* ≈ 1e-4 px, whose round-off (≈ 1e-13 px) is a 1e-9 relative change,
+            # so there the two codes agree to ≈ 1e-12 absolute only (cond(LᵀL) ≈ 2e5).
+            tol = 1e-12 if scale >= 1e-3 else 1e-11
+            for field in ("upsilon_d_dot", "v_cd", "omega_cd"):
+                assert _rel(getattr(a, field), getattr(b, field)) <= tol, (field, scale)
             for field in ("phi", "scale", "gamma_d"):
                 assert abs(getattr(a, field) - getattr(b, field)) <= 1e-12 * max(1.0, abs(getattr(b, field))), field
             # The stall measure is a ratio of ∇φ terms that vanish at the goal: within 1e-6

@@ -82,8 +82,9 @@ class HomographyEstimator:
                                   gamma=gamma, solutions=sols)
 
     def _decompose(self, pixels):
-        if self._compiled:
-            p = np.asarray(pixels, dtype=float).reshape(-1, 2)
+        p = np.asarray(pixels, dtype=float)
+        if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
+            p = np.ascontiguousarray(p.reshape(4, 2))
             Ts, xs = self._goal[1], self._goal[2]
             status, G, H, alphas, count, Rs, ts, ns, margins = homography_kernel.decompose(
                 Ts, xs, self.goal_normalized, self.A, self.A_inv, p)

@@ -18,7 +18,7 @@ import numpy as np
 
 from .jit import njit
 from .rotation_kernels import cross3
-from .small_linalg import gauss_solve, sym_eig3
+from .small_linalg import dot, gauss_solve, mm, mv, sym_eig3
 
 DEGENERATE_AREA = 1e-6
 PURE_ROTATION_GAP = 1e-10
@@ -75,7 +75,7 @@ def dlt(Ts, xs, T, x):
     T_inv = np.eye(3)  # T is a similarity: [[s, 0, -s cx], [0, s, -s cy], [0, 0, 1]]
     T_inv[0, 0], T_inv[1, 1] = 1.0 / T[0, 0], 1.0 / T[1, 1]
     T_inv[0, 2], T_inv[1, 2] = -T[0, 2] / T[0, 0], -T[1, 2] / T[1, 1]
-    G = T_inv @ Gn @ Ts
+    G = mm(mm(T_inv, Gn), Ts)
     return G / np.sqrt(np.sum(G * G)), ok
 
 
@@ -98,12 +98,12 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     if not ok:
         return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins
     # Euclidean homography H = A⁻¹ G A / σ2 (σ2² the middle eigenvalue of HᵀH), sign from α_i > 0 (eq. 5).
-    H = A_inv @ G @ A
-    w, _ = sym_eig3(H.T @ H)
+    H = mm(mm(A_inv, G), A)
+    w, _ = sym_eig3(mm(H.T, H))
     if not (np.all(np.isfinite(w)) and w[1] > 0.0):
         return RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins
     H = H / np.sqrt(w[1])
-    zq = goal_m @ H[2]
+    zq = mv(goal_m, H[2].copy())
     if np.all(zq < 0):
         H = -H
         zq = -zq
@@ -112,9 +112,9 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     alphas = 1.0 / zq
     m = np.ones((4, 3))
     for i in range(4):
-        m[i] = A_inv @ np.array([pixels[i, 0], pixels[i, 1], 1.0])
+        m[i] = mv(A_inv, np.array([pixels[i, 0], pixels[i, 1], 1.0]))
     # Algebraic solutions (Ma et al. 2004): eigen-decomposition of HᵀH.
-    evals, V = sym_eig3(H.T @ H)
+    evals, V = sym_eig3(mm(H.T, H))
     s1 = max(evals[0], 0.0)
     s3 = max(evals[2], 0.0)
     if s1 - s3 < PURE_ROTATION_GAP:
@@ -123,24 +123,24 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
     c = np.sqrt(s1 - s3)
-    Hv2 = H @ v2
+    Hv2 = mv(H, v2)
     count = 0
     for branch in range(2):
         u = (a * v1 + b * v3) / c if branch == 0 else (a * v1 - b * v3) / c
         N = cross3(v2, u)
         U = np.empty((3, 3))
         U[:, 0], U[:, 1], U[:, 2] = v2, u, N
-        Hu = H @ u
+        Hu = mv(H, u)
         W = np.empty((3, 3))
         W[:, 0], W[:, 1], W[:, 2] = Hv2, Hu, cross3(Hv2, Hu)
-        R = W @ U.T
-        if np.max(np.abs(R.T @ R - np.eye(3))) > 1e-9:
+        R = mm(W, U.T)
+        if np.max(np.abs(mm(R.T, R) - np.eye(3))) > 1e-9:
             return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # inconsistent data: SVD projection
-        N = N / np.sqrt(N @ N)
-        Tv = (H - R) @ N
+        N = N / np.sqrt(dot(N, N))
+        Tv = mv(H - R, N)
         for sign in (1.0, -1.0):
             nn = sign * N
-            margin = min(np.min(goal_m @ nn), np.min(m @ (R @ nn)))
+            margin = min(np.min(mv(goal_m, nn)), np.min(mv(m, mv(R, nn))))
             if margin > 0.0:
                 Rs[count] = R
                 ts[count] = sign * Tv

@@ -11,7 +11,7 @@ import numpy as np
 
 from .jit import njit
 from .rotation_kernels import l_omega_inverse, rotation_from_axis_angle, skew3
-from .small_linalg import cholesky_solve
+from .small_linalg import dot, gauss_solve, mm, mv, vm
 
 OK, NOT_FINITE, BEHIND_DESIRED, DESIRED_BEHIND_PLANE, OUTSIDE_IMAGE, NEEDS_REFERENCE = 0, 1, 2, 3, 4, 5
 
@@ -48,18 +48,18 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     # Π(Υ_d), eq. (6): x_fd/d* and H_d, then m_di = α_di H_d m_i*.
     R_d = rotation_from_axis_angle(y[3:])
     alpha1 = np.exp(-y[2])
-    m_d1 = A_inv @ np.array([y[0], y[1], 1.0])
+    m_d1 = mv(A_inv, np.array([y[0], y[1], 1.0]))
     ms1 = m_star[0].copy()  # contiguous for the products
-    t_d = (m_d1 / alpha1 - R_d @ ms1) / (n_star @ ms1)
+    t_d = (m_d1 / alpha1 - mv(R_d, ms1)) / dot(n_star, ms1)
     H_d = R_d + np.outer(t_d, n_star)
-    q = m_star @ H_d.T
+    q = mm(m_star, H_d.T)
     for i in range(4):
         if q[i, 2] <= 0.0:
             return BEHIND_DESIRED, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
     alphas = 1.0 / q[:, 2]
     m = q * alphas.reshape(4, 1)
-    ph = m @ A.T
-    denom = m @ (R_d @ n_star)
+    ph = mm(m, A.T)
+    denom = mv(m, mv(R_d, n_star))
     for i in range(4):
         if denom[i] <= 0.0:
             return DESIRED_BEHIND_PLANE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
@@ -76,8 +76,8 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     for i in range(1, 4):
         r = beta[0] / beta[i]
         Aei = _a_e(A, ph[i, 0], ph[i, 1])
-        top = r * Aei @ Ae1_inv
-        rot = Aei @ skew3(r * m[0] - m[i]) @ Lw_inv
+        top = mm(r * Aei, Ae1_inv)
+        rot = mm(mm(Aei, skew3(r * m[0] - m[i])), Lw_inv)
         for a in range(2):
             for b in range(3):
                 L[2 * i + a, b] = top[a, b]
@@ -93,14 +93,14 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     k2 = 2.0 * kappa
     den = 1.0 - az ** k2
     f = (z - zeta_star) / den ** (1.0 / k2)
-    fK = f @ K
-    phibar = 0.5 * (fK @ f)
+    fK = vm(f, K)
+    phibar = 0.5 * dot(fK, f)
     dfdz = (1.0 - zeta_star * np.sign(z) * az ** (k2 - 1.0)) / den ** ((k2 + 1.0) / k2)
     grad = fK * dfdz / (1.0 + phibar) ** 2 * scale
     phi = phibar / (1.0 + phibar)
     # Eq. (28) and the arrival hold.
-    reduced = L.T @ grad
-    sol, ok = cholesky_solve(L.T @ L, reduced)
+    reduced = vm(grad, L)
+    sol, ok = gauss_solve(mm(L.T, L), reduced, 1e-14)  # LU with partial pivoting, as the reference's solve
     if not ok:
         return NEEDS_REFERENCE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0
     y_dot = -k1 * sol
@@ -108,18 +108,18 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
         y_dot = np.zeros(6)
     # Desired camera twist (B.3) and the time scaling.
     z_d1 = z1_star / alphas[0]
-    w_cd = -Lw_inv @ y_dot[3:]
-    v_cd = -z_d1 * (_a_e_inverse(A, ph[0, 0], ph[0, 1]) @ y_dot[:3]) + z_d1 * skew3(m[0]) @ w_cd
+    w_cd = -mv(Lw_inv, y_dot[3:].copy())
+    v_cd = -z_d1 * mv(_a_e_inverse(A, ph[0, 0], ph[0, 1]), y_dot[:3].copy()) + z_d1 * mv(skew3(m[0]), w_cd)
     s = 1.0
-    nv = np.sqrt(v_cd @ v_cd)
-    nw = np.sqrt(w_cd @ w_cd)
+    nv = np.sqrt(dot(v_cd, v_cd))
+    nw = np.sqrt(dot(w_cd, w_cd))
     if nv > v_max:
         s = min(s, v_max / nv)
     if nw > w_max:
         s = min(s, w_max / nw)
-    gamma_d = 1.0 + n_star @ (R_d.T @ t_d)
-    dn = np.sqrt(np.sum(L * L)) * np.sqrt(grad @ grad)
-    stall = np.sqrt(reduced @ reduced) / dn if dn > 0 else 0.0
+    gamma_d = 1.0 + dot(n_star, vm(t_d, R_d))
+    dn = np.sqrt(np.sum(L * L)) * np.sqrt(dot(grad, grad))
+    stall = np.sqrt(dot(reduced, reduced)) / dn if dn > 0 else 0.0
     return OK, feats, phi, s * y_dot, s * v_cd, s * w_cd, s, gamma_d, stall
 
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .jit import njit
-from .small_linalg import det3
+from .small_linalg import det3, dot, mm
 
 SMALL_ANGLE = 1e-4  # rad, as rotations._SMALL_ANGLE
 
@@ -41,14 +41,14 @@ def rotation_from_axis_angle(w):
     else:
         a = np.sin(th) / th
         b = (1.0 - np.cos(th)) / th ** 2
-    return np.eye(3) + a * W + b * (W @ W)
+    return np.eye(3) + a * W + b * mm(W, W)
 
 
 @njit
 def axis_angle_from_rotation(R):
     """Θ = μθ, 0 ≤ θ ≤ π (eqs. 17–18); the caller has checked R is a rotation."""
     s_vec = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
-    s = np.sqrt(s_vec @ s_vec)
+    s = np.sqrt(dot(s_vec, s_vec))
     c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
     theta = np.arctan2(s, min(max(c, -1.0), 1.0))
     if theta < SMALL_ANGLE:
@@ -61,9 +61,9 @@ def axis_angle_from_rotation(R):
         if M[j, j] > M[k, k]:
             k = j
     mu = M[:, k] / np.sqrt(max(M[k, k], 1e-300))
-    if s > 1e-12 and mu @ s_vec < 0.0:
+    if s > 1e-12 and dot(mu, s_vec) < 0.0:
         mu = -mu
-    return theta * mu / np.sqrt(mu @ mu)
+    return theta * mu / np.sqrt(dot(mu, mu))
 
 
 @njit
@@ -71,7 +71,7 @@ def is_rotation(R) -> bool:
     """The reference's test: ‖RᵀR − I‖_F ≤ 1e-6 and det R ≥ 0, all finite."""
     if not np.all(np.isfinite(R)):
         return False
-    E = R.T @ R - np.eye(3)
+    E = mm(R.T, R) - np.eye(3)
     return np.sqrt(np.sum(E * E)) <= 1e-6 and det3(R) >= 0.0
 
 
@@ -86,7 +86,7 @@ def l_omega_inverse(w):
     else:
         a = (1.0 - np.cos(th)) / th ** 2
         b = (th - np.sin(th)) / th ** 3
-    return np.eye(3) + a * W + b * (W @ W)
+    return np.eye(3) + a * W + b * mm(W, W)
 
 
 __all__ = ["axis_angle_from_rotation", "cross3", "is_rotation", "l_omega_inverse", "rotation_from_axis_angle",

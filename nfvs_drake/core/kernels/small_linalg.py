@@ -1,14 +1,63 @@
-"""Small dense linear algebra for the kernels, without LAPACK (numba's np.linalg needs
-SciPy; these sizes — 3×3, 6×6, 8×8 — are faster by hand anyway): 3×3 determinant, the
+"""Small dense linear algebra for the kernels, without BLAS or LAPACK (numba compiles
+``@`` and np.linalg through SciPy's bindings; these sizes — 3×3 to 8×8 — are faster as
+loops anyway): products (``mm``, ``mv``, ``vm``, ``dot``), the 3×3 determinant, the
 symmetric 3×3 eigenproblem (cyclic Jacobi), Cholesky solve, Gaussian elimination with
-partial pivoting. Each returns an ``ok`` flag where it can fail; callers then fall back to
-the numpy reference."""
+partial pivoting. Each solver returns an ``ok`` flag where it can fail; callers then fall
+back to the numpy reference."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from .jit import njit
+
+
+@njit
+def mm(A, B):
+    """A B for 2-D arrays."""
+    n, k, m = A.shape[0], A.shape[1], B.shape[1]
+    C = np.zeros((n, m))
+    for i in range(n):
+        for j in range(m):
+            acc = 0.0
+            for r in range(k):
+                acc += A[i, r] * B[r, j]
+            C[i, j] = acc
+    return C
+
+
+@njit
+def mv(A, x):
+    """A x for a 2-D A and a vector x."""
+    n, k = A.shape[0], A.shape[1]
+    y = np.zeros(n)
+    for i in range(n):
+        acc = 0.0
+        for r in range(k):
+            acc += A[i, r] * x[r]
+        y[i] = acc
+    return y
+
+
+@njit
+def vm(x, A):
+    """xᵀ A for a vector x and a 2-D A."""
+    k, m = A.shape[0], A.shape[1]
+    y = np.zeros(m)
+    for j in range(m):
+        acc = 0.0
+        for r in range(k):
+            acc += x[r] * A[r, j]
+        y[j] = acc
+    return y
+
+
+@njit
+def dot(a, b):
+    acc = 0.0
+    for i in range(a.shape[0]):
+        acc += a[i] * b[i]
+    return acc
 
 
 @njit
@@ -117,4 +166,4 @@ def gauss_solve(M, b, min_pivot_ratio):
     return x, True
 
 
-__all__ = ["cholesky_solve", "det3", "gauss_solve", "sym_eig3"]
+__all__ = ["cholesky_solve", "det3", "dot", "gauss_solve", "mm", "mv", "sym_eig3", "vm"]

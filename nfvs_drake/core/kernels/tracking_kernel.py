@@ -9,6 +9,7 @@ import numpy as np
 from .jit import njit
 from .planner_kernel import _a_e, _a_e_inverse
 from .rotation_kernels import axis_angle_from_rotation, l_omega_inverse, skew3
+from .small_linalg import dot, mm, mv
 
 
 @njit
@@ -20,11 +21,11 @@ def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
     upsilon[3:] = theta
     e_v = upsilon[:3] - y_d[:3]
     e_w = upsilon[3:] - y_d[3:]
-    omega_c = l_omega_inverse(theta) @ (K_omega * e_w - yd_dot[3:])
-    m1 = A_inv @ np.array([p[0], p[1], 1.0])
+    omega_c = mv(l_omega_inverse(theta), K_omega * e_w - yd_dot[3:])
+    m1 = mv(A_inv, np.array([p[0], p[1], 1.0]))
     m1x = skew3(m1)
-    v_c = (_a_e_inverse(A, p[0], p[1]) @ (K_v * e_v - z1_hat * yd_dot[:3]) + m1x @ omega_c * z1_hat) / alpha1
-    z_dot = k2 * (e_v @ (_a_e(A, p[0], p[1]) @ m1x @ omega_c - yd_dot[:3]))
+    v_c = (mv(_a_e_inverse(A, p[0], p[1]), K_v * e_v - z1_hat * yd_dot[:3]) + mv(m1x, omega_c) * z1_hat) / alpha1
+    z_dot = k2 * dot(e_v, mv(mm(_a_e(A, p[0], p[1]), m1x), omega_c) - yd_dot[:3])
     return upsilon, e_v, e_w, v_c, omega_c, z_dot
 
 
