@@ -1,7 +1,8 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.core.camera_model import a_e, intrinsic_matrix, normalized_coordinates, project_points
+from nfvs_drake.core.camera_model import (a_e, feature_rates, intrinsic_matrix, normalized_coordinates, point_rates,
+                                         project_points)
 from nfvs_drake.core.rotations import skew
 
 
@@ -54,3 +55,15 @@ def test_closed_form_a_e_inverse_matches_numpy():
     A = intrinsic_matrix(phi_rad=np.radians(80.0))  # skewed camera: a2 != 0
     for u, v in [(0.0, 0.0), (300.5, 120.25), (-40.0, 700.0)]:
         np.testing.assert_allclose(a_e_inverse(A, u, v), np.linalg.inv(a_e(A, u, v)), rtol=1e-12, atol=1e-15)
+
+
+def test_batched_feature_rates_equal_the_single_sample_ones():
+    rng = np.random.default_rng(12)
+    A = intrinsic_matrix()
+    P = rng.normal(size=(50, 4, 3)) * 0.05 + np.array([0.0, 0.0, 0.5])
+    tw = rng.normal(size=(50, 6))
+    batch = feature_rates(A, P, tw)
+    depth = point_rates(P, tw)
+    for k in range(50):
+        np.testing.assert_array_equal(batch[k], feature_rates(A, P[k], tw[k]))
+        np.testing.assert_array_equal(depth[k], point_rates(P[k], tw[k]))

@@ -107,17 +107,24 @@ def a_e(A, u: float, v: float) -> np.ndarray:
 
 def point_rates(points_in_camera, twist) -> np.ndarray:
     """d/dt m̄_i = −v_c + [m̄_i]ₓ ω_c (Appendix A) of world-fixed points (N, 3) seen from a
-    camera moving with ``twist`` = [v_c m/s; ω_c rad/s] in its own frame; (N, 3), m/s."""
-    P = np.asarray(points_in_camera, dtype=float).reshape(-1, 3)
-    tw = np.asarray(twist, dtype=float).reshape(6)
-    return -tw[:3][None, :] + np.cross(P, tw[3:][None, :])
+    camera moving with ``twist`` = [v_c m/s; ω_c rad/s] in its own frame; (N, 3), m/s.
+    Batched: points (S, N, 3) and twists (S, 6) give (S, N, 3)."""
+    P = np.asarray(points_in_camera, dtype=float)
+    tw = np.asarray(twist, dtype=float)
+    batched = P.ndim == 3
+    P, tw = (P, tw.reshape(-1, 6)) if batched else (P.reshape(1, -1, 3), tw.reshape(1, 6))
+    Pd = -tw[:, None, :3] + np.cross(P, tw[:, None, 3:])
+    return Pd if batched else Pd[0]
 
 
 def feature_rates(A, points_in_camera, twist) -> np.ndarray:
     """ṗ̄ (2N,), px/s: the image velocity of the points' projections p_i = A m̄_i / z_i (eq. 8)
-    under the camera twist (:func:`point_rates`)."""
-    P = np.asarray(points_in_camera, dtype=float).reshape(-1, 3)
-    Pd = point_rates(P, twist)
-    z, zd = P[:, 2:3], Pd[:, 2:3]
+    under the camera twist (:func:`point_rates`). Batched: (S, N, 3) and (S, 6) give (S, 2N)."""
+    P = np.asarray(points_in_camera, dtype=float)
+    batched = P.ndim == 3
+    P = P if batched else P.reshape(1, -1, 3)
+    Pd = point_rates(P, np.asarray(twist, dtype=float).reshape(-1, 6))
+    z, zd = P[..., 2:3], Pd[..., 2:3]
     m_dot = (Pd * z - P * zd) / (z * z)  # d/dt (m̄ / z)
-    return (m_dot @ np.asarray(A, dtype=float).T)[:, :2].reshape(-1)
+    rates = (m_dot @ np.asarray(A, dtype=float).T)[..., :2].reshape(len(P), -1)
+    return rates if batched else rates[0]

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.camera_model import feature_rates, normalized_coordinates, point_rates
+from ..core.camera_model import feature_rates, point_rates
 
 
 class CubicHermite:
@@ -63,16 +63,18 @@ def bisect(f, a: float, b: float, tol_s: float = 1e-7) -> float:
 
 
 def _points_and_twists(A, logs: dict, twist_key: str):
-    """Per logged sample, (m̄_i (4, 3) in the camera frame, m — rebuilt from the features
-    and point depths — or None where a point is not in front, and the realised twist);
-    None when the logs lack the twist or the depths."""
+    """(m̄_i per logged sample (S, 4, 3) in the camera frame, m — rebuilt from the features
+    and point depths; NaN rows where a point is not in front — and the realised twists
+    (S, 6)); None when the logs lack the twist or the depths."""
     if twist_key not in logs or "point_depths" not in logs or len(logs["t"]) < 2:
         return None
-    out = []
-    for p, z, twist in zip(logs["features"], logs["point_depths"], logs[twist_key]):
-        ok = np.all(np.isfinite(p)) and np.all(z > 0)
-        out.append((normalized_coordinates(A, p) * z[:, None] if ok else None, twist))
-    return out
+    p = np.asarray(logs["features"], dtype=float).reshape(-1, 4, 2)
+    z = np.asarray(logs["point_depths"], dtype=float)
+    ok = np.all(np.isfinite(p.reshape(len(p), -1)), axis=1) & np.all(z > 0, axis=1)
+    m = np.concatenate([p, np.ones(p.shape[:2] + (1,))], axis=2) @ np.linalg.inv(np.asarray(A, dtype=float)).T
+    P = m * z[:, :, None]
+    P[~ok] = np.nan
+    return P, np.asarray(logs[twist_key], dtype=float)
 
 
 def feature_interpolant(A, logs: dict, twist_key: str) -> CubicHermite | None:
@@ -81,7 +83,9 @@ def feature_interpolant(A, logs: dict, twist_key: str) -> CubicHermite | None:
     samples = _points_and_twists(A, logs, twist_key)
     if samples is None:
         return None
-    rates = np.array([feature_rates(A, P, tw) if P is not None else np.full(8, np.nan) for P, tw in samples])
+    P, twists = samples
+    with np.errstate(invalid="ignore"):
+        rates = feature_rates(A, P, twists)  # NaN where a point was not in front
     return CubicHermite(logs["t"], logs["features"], rates)
 
 
@@ -90,9 +94,8 @@ def depth_interpolant(A, logs: dict, twist_key: str) -> CubicHermite | None:
     samples = _points_and_twists(A, logs, twist_key)
     if samples is None:
         return None
-    mean = np.array([P[:, 2].mean() if P is not None else np.nan for P, _ in samples])
-    rate = np.array([point_rates(P, tw)[:, 2].mean() if P is not None else np.nan for P, tw in samples])
-    return CubicHermite(logs["t"], mean, rate)
+    P, twists = samples
+    return CubicHermite(logs["t"], P[:, :, 2].mean(axis=1), point_rates(P, twists)[:, :, 2].mean(axis=1))
 
 
 def refined_time_to_converge(interp: CubicHermite, goal, threshold_px: float, error_px) -> float | None:
