@@ -14,7 +14,9 @@ from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, warm_up
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.time_scaling import SpeedLimits
 from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
+from nfvs_drake.runs import run
 from nfvs_drake.scenarios import get_scenario
+from nfvs_drake.systems import controller as controller_module
 from nfvs_drake.systems.camera_kinematics import _quat_to_matrix
 from nfvs_drake.vision.marker_detection import MarkerDetector
 from nfvs_drake.vision.target_board import MARKER_COLORS
@@ -230,3 +232,21 @@ def test_marker_kernel_detects_exactly_what_the_reference_does(monkeypatch):
         assert np.all(np.abs(a.features[ok] - b.features[ok]) <= 1e-9)
         kinds.update(r.split(" (")[0] for r in b.reasons)
     assert {"", "touches the image border", "not a single elliptical blob"} <= kinds
+
+
+def test_logging_costs_no_second_law_evaluation(monkeypatch):
+    """The monitor and the loggers read the step-end values, which RK3 asks for again at the
+    next step's start; the planner's and controller's memos answer that second request, so a
+    run evaluates the law at most once per derivative evaluation (a count, not a timing)."""
+    calls = {"law": 0}
+    law = controller_module.tracking_law
+
+    def counting(*args, **kwargs):
+        calls["law"] += 1
+        return law(*args, **kwargs)
+
+    monkeypatch.setattr(controller_module, "tracking_law", counting)
+    r = run(get_scenario("task4"), progress=False, duration=2.0)
+    evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
+    assert r.status.value in ("converged", "timeout")
+    assert calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps
