@@ -88,66 +88,13 @@ class MarkerDetector:
         rgb = np.asarray(rgb)
         if rgb.ndim != 3 or rgb.shape[2] < 3:
             raise ValueError(f"marker detection needs an H×W×3 (or ×4) image, got shape {rgb.shape}")
-        if kernels_enabled() and rgb.dtype == np.uint8:
-            return self._detect_compiled(np.ascontiguousarray(rgb))  # RGB or RGBA: channels 0–2 are read
-        rgb = rgb[:, :, :3]
-        H, W = rgb.shape[:2]
-        st = self.stride
-        coarse = self.classify(rgb[::st, ::st])
-        feats = np.full(2 * self.n, np.nan)
-        valid = np.zeros(self.n, dtype=bool)
-        counts = np.zeros(self.n, dtype=int)
-        reasons = []
-        for i in range(self.n):
-            rows, cols = np.nonzero(coarse == i)
-            if len(rows) == 0:
-                reasons.append("not found")
-                continue
-            r0, r1 = max(rows.min() * st - 2 * st, 0), min(rows.max() * st + 3 * st, H)
-            c0, c1 = max(cols.min() * st - 2 * st, 0), min(cols.max() * st + 3 * st, W)
-            mask = self.classify(rgb[r0:r1, c0:c1]) == i
-            vv, uu = np.nonzero(mask)
-            counts[i] = len(vv)
-            if len(vv) < self.min_pixels:
-                reasons.append(f"too small ({len(vv)} px)")
-                continue
-            if (r0 == 0 and vv.min() == 0) or (c0 == 0 and uu.min() == 0) or \
-                    (r1 == H and vv.max() == r1 - r0 - 1) or (c1 == W and uu.max() == c1 - c0 - 1):
-                reasons.append("touches the image border")
-                continue
-            u = uu + c0
-            v = vv + r0
-            mu, mv = u.mean(), v.mean()
-            d = np.vstack([u - mu, v - mv])
-            lam, vec = np.linalg.eigh(d @ d.T / len(u))  # second moments Σ
-            det = float(lam[0] * lam[1])
-            expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
-            if expected <= 0 or abs(len(u) / expected - 1.0) > self.max_ellipse_misfit:
-                reasons.append(f"not a single elliptical blob (area {len(u)} px vs {expected:.0f} px)")
-                continue
-            # Every pixel of a uniform ellipse lies within Mahalanobis distance 2 of its
-            # centroid; a cut (occluded) disc has pixels beyond (its corners: √6.6 for a half
-            # disc). Tolerance: discretisation of about 1.5 px on the semi-minor axis.
-            w = (d.T @ vec) ** 2 / np.maximum(lam, 1e-12)
-            m2 = float(w.sum(axis=1).max())
-            r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
-            if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
-                reasons.append(f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)")
-                continue
-            feats[2 * i:2 * i + 2] = (mu + self.offset, mv + self.offset)
-            valid[i] = True
-            reasons.append("")
-        return MarkerDetection(features=feats, valid=bool(valid.all()), marker_valid=valid, pixel_counts=counts,
-                               reasons=tuple(reasons))
-
-
-    def _detect_compiled(self, rgb: np.ndarray) -> MarkerDetection:
-        """:meth:`detect` with the pixel loops compiled (``core/kernels/marker_kernel.py``):
-        the same classification, windows, sums and validity rules."""
+        compiled = kernels_enabled() and rgb.dtype == np.uint8  # core/kernels/marker_kernel.py
+        # The compiled loops read channels 0–2 of an RGB or RGBA frame in place.
+        rgb = np.ascontiguousarray(rgb) if compiled else rgb[:, :, :3]
         H, W = rgb.shape[:2]
         st = self.stride
         args = (self.chroma, int(100 * self.min_saturation), self.min_value, self.max_chroma_distance ** 2)
-        boxes = marker_kernel.coarse_boxes(rgb, st, *args)
+        boxes = marker_kernel.coarse_boxes(rgb, st, *args) if compiled else self._coarse_boxes(rgb)
         feats = np.full(2 * self.n, np.nan)
         valid = np.zeros(self.n, dtype=bool)
         counts = np.zeros(self.n, dtype=int)
@@ -157,35 +104,81 @@ class MarkerDetector:
             if found < 0:
                 reasons.append("not found")
                 continue
-            r0, r1 = max(g0 * st - 2 * st, 0), min(g1 * st + 3 * st, H)
-            c0, c1 = max(h0 * st - 2 * st, 0), min(h1 * st + 3 * st, W)
-            n, su, sv, suu, svv, suv, umin, umax, vmin, vmax = marker_kernel.blob_moments(rgb, i, r0, r1, c0, c1, *args)
-            counts[i] = n
-            if n < self.min_pixels:
-                reasons.append(f"too small ({n} px)")
-                continue
-            if vmin == 0 or umin == 0 or vmax == H - 1 or umax == W - 1:
-                reasons.append("touches the image border")
-                continue
-            mu, mv = su / n, sv / n
-            S = np.array([[suu / n - mu * mu, suv / n - mu * mv], [suv / n - mu * mv, svv / n - mv * mv]])
-            lam, vec = np.linalg.eigh(S)  # second moments Σ
-            det = float(lam[0] * lam[1])
-            expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
-            if expected <= 0 or abs(n / expected - 1.0) > self.max_ellipse_misfit:
-                reasons.append(f"not a single elliptical blob (area {n} px vs {expected:.0f} px)")
-                continue
-            S_inv = vec @ np.diag(1.0 / np.maximum(lam, 1e-12)) @ vec.T
-            m2 = marker_kernel.max_mahalanobis2(rgb, i, r0, r1, c0, c1, *args, mu, mv, np.ascontiguousarray(S_inv))
-            r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
-            if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
-                reasons.append(f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)")
-                continue
-            feats[2 * i:2 * i + 2] = (mu + self.offset, mv + self.offset)
-            valid[i] = True
-            reasons.append("")
+            window = (max(g0 * st - 2 * st, 0), min(g1 * st + 3 * st, H), max(h0 * st - 2 * st, 0),
+                      min(h1 * st + 3 * st, W))
+            blob = self._compiled_blob(rgb, i, window, args) if compiled else self._numpy_blob(rgb, i, window)
+            counts[i] = blob[0]
+            reason = self._judge(*blob)
+            if not reason:
+                feats[2 * i:2 * i + 2] = (blob[2] + self.offset, blob[3] + self.offset)
+                valid[i] = True
+            reasons.append(reason)
         return MarkerDetection(features=feats, valid=bool(valid.all()), marker_valid=valid, pixel_counts=counts,
                                reasons=tuple(reasons))
+
+    def _coarse_boxes(self, rgb):
+        """Per marker (found, row min, row max, col min, col max) on the stride grid (−1: none)."""
+        coarse = self.classify(rgb[::self.stride, ::self.stride])
+        boxes = np.full((self.n, 5), -1, dtype=np.int64)
+        for i in range(self.n):
+            rows, cols = np.nonzero(coarse == i)
+            if len(rows):
+                boxes[i] = (1, rows.min(), rows.max(), cols.min(), cols.max())
+        return boxes
+
+    def _numpy_blob(self, rgb, i, window):
+        """(pixel count, touches the image border, μu, μv, Σ, Mahalanobis² bound) of marker i
+        in ``window`` (rows r0:r1, cols c0:c1), from its mask."""
+        r0, r1, c0, c1 = window
+        vv, uu = np.nonzero(self.classify(rgb[r0:r1, c0:c1]) == i)
+        if len(vv) < self.min_pixels:
+            return len(vv), True, np.nan, np.nan, None, None
+        H, W = rgb.shape[:2]
+        touches = bool(vv.min() + r0 == 0 or uu.min() + c0 == 0 or vv.max() + r0 == H - 1 or uu.max() + c0 == W - 1)
+        u, v = uu + c0, vv + r0
+        mu, mv = u.mean(), v.mean()
+        d = np.vstack([u - mu, v - mv])
+
+        def max_mahalanobis2(lam, vec):
+            return float(((d.T @ vec) ** 2 / np.maximum(lam, 1e-12)).sum(axis=1).max())
+
+        return len(u), touches, mu, mv, d @ d.T / len(u), max_mahalanobis2
+
+    def _compiled_blob(self, rgb, i, window, args):
+        """:meth:`_numpy_blob` from the compiled pixel sums."""
+        r0, r1, c0, c1 = window
+        n, su, sv, suu, svv, suv, umin, umax, vmin, vmax = marker_kernel.blob_moments(rgb, i, r0, r1, c0, c1, *args)
+        if n < self.min_pixels:
+            return n, True, np.nan, np.nan, None, None
+        H, W = rgb.shape[:2]
+        mu, mv = su / n, sv / n
+        S = np.array([[suu / n - mu * mu, suv / n - mu * mv], [suv / n - mu * mv, svv / n - mv * mv]])
+
+        def max_mahalanobis2(lam, vec):
+            S_inv = np.ascontiguousarray(vec @ np.diag(1.0 / np.maximum(lam, 1e-12)) @ vec.T)
+            return marker_kernel.max_mahalanobis2(rgb, i, r0, r1, c0, c1, *args, mu, mv, S_inv)
+
+        return n, bool(vmin == 0 or umin == 0 or vmax == H - 1 or umax == W - 1), mu, mv, S, max_mahalanobis2
+
+    def _judge(self, n, touches_border, mu, mv, S, max_mahalanobis2) -> str:
+        """'' for a valid marker blob, else why not (the validity rules of the module docstring)."""
+        if n < self.min_pixels:
+            return f"too small ({n} px)"
+        if touches_border:
+            return "touches the image border"
+        lam, vec = np.linalg.eigh(S)  # second moments Σ
+        det = float(lam[0] * lam[1])
+        expected = 4.0 * np.pi * np.sqrt(det) if det > 0 else 0.0
+        if expected <= 0 or abs(n / expected - 1.0) > self.max_ellipse_misfit:
+            return f"not a single elliptical blob (area {n} px vs {expected:.0f} px)"
+        # Every pixel of a uniform ellipse lies within Mahalanobis distance 2 of its
+        # centroid; a cut (occluded) disc has pixels beyond (its corners: √6.6 for a half
+        # disc). Tolerance: discretisation of about 1.5 px on the semi-minor axis.
+        m2 = max_mahalanobis2(lam, vec)
+        r_minor = 2.0 * np.sqrt(max(lam[0], 1e-12))
+        if m2 > 4.0 * (1.0 + 1.5 / r_minor) ** 2:
+            return f"not a whole elliptical blob (partly occluded? Mahalanobis² {m2:.1f} > 4)"
+        return ""
 
 
 __all__ = ["MarkerDetection", "MarkerDetector"]
