@@ -50,15 +50,15 @@ class ArmCamera(LeafSystem):
 
     def _compute_view(self, context):
         X_WC = self.pose(context)
-        R, p = X_WC.rotation().matrix(), X_WC.translation()
-        P = (self.points_W - p) @ R  # R_WCᵀ (p_Wi − p_WC), m
+        P = self.points_in_camera(X_WC)
         return CameraKinematics.pose_to_vector(X_WC), P, project_points_or_nan(self.A, P)
 
     def pose(self, context) -> RigidTransform:
         return self._poses.Eval(context)[self.body_index].multiply(self.X_BC)
 
     def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
-        return X_WC.inverse().multiply(self.points_W.T).T
+        """m̄_i (4, 3), m: R_WCᵀ (p_Wi − p_WC)."""
+        return (self.points_W - X_WC.translation()) @ X_WC.rotation().matrix()
 
     def features(self, X_WC: RigidTransform) -> np.ndarray:
         return project_points_or_nan(self.A, self.points_in_camera(X_WC))
