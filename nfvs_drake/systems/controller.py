@@ -106,6 +106,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.gains = gains
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_star_prior)
         self._memo: tuple | None = None  # (inputs, result) of the last law evaluation
+        self._margin_memo: tuple | None = None  # (image, branch, value) of the last witness evaluation
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._features = self.DeclareVectorInputPort("features", 8)
         self._yd = self.DeclareVectorInputPort("upsilon_d", 6)
@@ -215,16 +216,25 @@ class AdaptiveHomographyController(LeafSystem):
         n_s = context.get_discrete_state(self._branch).value()
         if not np.isfinite(n_s).all():
             return 1.0
+        # A pure function of the image and the branch: the witness is evaluated at the end of a
+        # step and again, at the same state, at the start of the next one.
+        p = self._features.Eval(context)
+        key = (p.tobytes(), n_s.tobytes())
+        if self._margin_memo is None or self._margin_memo[0] != key:
+            self._margin_memo = (key, self._witness_value(p, n_s))
+        return self._margin_memo[1]
+
+    def _witness_value(self, p, n_s) -> float:
         # Only the image is needed (not the planner's inputs): the estimator's decomposition of
         # these pixels is usually cached from the step's evaluations.
-        est = self._estimator.estimate(self._features.Eval(context), n_s)
+        est = self._estimator.estimate(p, n_s)
         valid = [s for s in est.solutions if np.isfinite(s.n_star).all()]
         if not valid:
             return 1.0  # pure rotation: n* undetermined, nothing to lose
         nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
         if angle_deg(nearest.n_star, n_s) > BRANCH_SWITCH_DEG:
             return -BRANCH_MARGIN  # the branch in use is no longer among the valid ones
-        return self._margin([nearest], n_s, self._features.Eval(context)) - BRANCH_MARGIN
+        return self._margin([nearest], n_s, p) - BRANCH_MARGIN
 
     def _decide(self, context):
         """(anchored choice, whether it is a branch switch) for the cache entry."""
