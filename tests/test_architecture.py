@@ -22,7 +22,7 @@ from nfvs_drake.systems import CameraKinematics
 PACKAGE = Path(__file__).resolve().parents[1] / "nfvs_drake"
 # Rank of each layer; a module may import its own folder and lower ranks only.
 LAYERS = {"kinds": 0, "moved_modules": 0, "core": 1, "vision": 2, "robot": 2, "systems": 3, "scenarios": 4,
-          "builders": 5, "runs": 6, "report": 7, "cli": 8}
+          "builders": 5, "runs": 6, "report": 7, "campaigns": 8, "cli": 9}
 MAX_LINES = 300
 
 

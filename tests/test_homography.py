@@ -127,3 +127,27 @@ def test_decompose_keeps_only_physical_solutions(A):
         for sol in decompose_euclidean_homography(est.H, ms, m):
             assert np.all(ms @ sol.n_star > 0) and np.all(m @ (sol.R @ sol.n_star) > 0)
             np.testing.assert_allclose(sol.R + np.outer(sol.t, sol.n_star), est.H, atol=1e-9)
+
+
+
+@pytest.mark.parametrize("kernels", ["compiled", "numpy"])
+def test_noisy_pixels_near_the_goal_with_no_valid_branch_are_taken_as_a_rotation(kernels, monkeypatch):
+    """Found by the noisy rotation-sweep campaign (σ = 0.5 px, focal lengths 5 % long): 13 of
+    300 NF runs ended in "no physically valid solution" near the goal. One such image (frame
+    at t = 6.3 s of sample 89): σ1² − σ3² = 1.4e-2, ‖x_f/d*‖ ≈ 0.7 %, both branches' normals
+    ⟂ the optical axis and failing the visibility tests. Below ‖t‖ ≈ 2 % (gap 4e-2) the
+    normal is noise (the controller's BRANCH_MIN_TRANSLATION), so the estimate is the
+    rotation nearest to H, within the noise of the identity (the camera is at the goal)."""
+    from nfvs_drake.core.homography_estimator import HomographyEstimator
+
+    if kernels == "numpy":
+        monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
+    goal = [130.25, 379.75, 390.0875, 367.075, 399.59375, 126.25, 142.925, 113.575]
+    A_est = np.array([[1330.875, 0.0, 257.0], [0.0, 1330.875, 253.0], [0.0, 0.0, 1.0]])
+    pixels = [129.251806345104, 380.190399556554, 389.77949317640645, 366.52794682185544, 399.68254569929513,
+              126.11367889962523, 142.36385742840065, 114.40674430134851]
+    e = HomographyEstimator(np.reshape(goal, (4, 2)), A_est, [0.0, 0.0, 1.0]).estimate(pixels)
+    assert len(e.solutions) == 1 and np.isnan(e.solutions[0].n_star).all()
+    np.testing.assert_array_equal(e.t, 0.0)
+    assert np.degrees(np.arccos(np.clip((np.trace(e.R) - 1) / 2, -1, 1))) < 2.0
+    np.testing.assert_allclose(e.R @ e.R.T, np.eye(3), atol=1e-12)

@@ -1,7 +1,8 @@
 """The free-flying station: an ideal camera that moves with its commanded twist (eq. 14).
 
-    camera_twist ─► CameraKinematics ─► camera.features (= camera.true_features), camera.pose,
-                                        camera.point_depths;  constant 1 ─► camera.features_valid
+    camera_twist ─► CameraKinematics ─► camera.true_features, camera.pose, camera.point_depths
+                         └─ features ─[SampledFeatureCamera: frames + noise, if sampled]─► camera.features
+    constant 1 ─► camera.features_valid
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ..scenarios import Scenario, validate
-from ..systems import CameraKinematics, MarkerFeatureDetector
+from ..systems import CameraKinematics, MarkerFeatureDetector, SampledFeatureCamera
 from . import ports
 
 
@@ -34,6 +35,19 @@ class FreeFlyingStation(Station):
     camera: CameraKinematics
 
 
+def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features):
+    """The port of what an ideal camera measures: ``true_features`` itself, or — when the
+    scenario samples the camera (``camera.sampled`` or ``camera.pixel_noise_px`` > 0) — a
+    SampledFeatureCamera's frames at ``camera.frame_rate_hz`` with the scenario's noise."""
+    if not s.measures_at_frame_rate():
+        return true_features
+    c = s.camera
+    sampler = builder.AddSystem(SampledFeatureCamera(c.frame_rate_hz, c.pixel_noise_px, c.noise_seed))
+    sampler.set_name("sampled_camera")
+    builder.Connect(true_features, sampler.GetInputPort("true_features"))
+    return sampler.GetOutputPort("features")
+
+
 def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
     """The station of the module docstring; the camera starts at the scenario's initial pose."""
     s = validate(scenario)
@@ -43,14 +57,15 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")
     builder.ExportInput(camera.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
-    builder.ExportOutput(camera.GetOutputPort("features"), ports.FEATURES)
+    builder.ExportOutput(ideal_measured_features(builder, s, camera.GetOutputPort("features")), ports.FEATURES)
     builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
     builder.ExportOutput(camera.GetOutputPort("features"), ports.TRUE_FEATURES)
     builder.ExportOutput(camera.GetOutputPort("camera_pose"), ports.CAMERA_POSE)
     builder.ExportOutput(camera.GetOutputPort("point_depths"), ports.POINT_DEPTHS)
     diagram = builder.Build()
     diagram.set_name("free_flying_station")
-    return FreeFlyingStation(diagram=diagram, camera=camera)
+    return FreeFlyingStation(diagram=diagram, camera=camera,
+                             frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None)
 
 
-__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station"]
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_measured_features"]

@@ -39,7 +39,7 @@ from ..vision.rendering import add_rgbd_sensor
 from ..vision.target_board import MARKER_COLORS
 from . import ports
 from .arm_plant import initial_posture, make_arm_plants
-from .free_flying_station import Station
+from .free_flying_station import Station, ideal_measured_features
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -109,7 +109,7 @@ def build_iiwa_station(scenario: Scenario, *, meshcat=None, record_every: int = 
     else:
         valid = builder.AddSystem(ConstantVectorSource([1.0]))
         valid.set_name("features_valid")
-        builder.ExportOutput(camera.GetOutputPort("features"), ports.FEATURES)
+        builder.ExportOutput(ideal_measured_features(builder, s, camera.GetOutputPort("features")), ports.FEATURES)
         builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
 
     builder.ExportInput(twist_to_joint.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
@@ -130,7 +130,7 @@ def build_iiwa_station(scenario: Scenario, *, meshcat=None, record_every: int = 
                                        MeshcatVisualizerParams(publish_period=1 / 30))
     diagram = builder.Build()
     diagram.set_name("iiwa_station")
-    return IiwaStation(diagram=diagram, camera=camera, frame_rate_hz=s.camera.frame_rate_hz if detector else None,
+    return IiwaStation(diagram=diagram, camera=camera, frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None,
                        detector=detector, plant=plant, scene_graph=plants.scene_graph, arm=arm,
                        control_plant=plants.control_plant, twist_to_joint=twist_to_joint,
                        arm_controller=arm_controller, limits=limits, q_goal=q_goal, q_initial=q0, sensor=sensor)

@@ -63,6 +63,8 @@ def logged_signals(station: Station) -> list[tuple[str, str, str]]:
         signals += ports.ARM_LOGGED_SIGNALS
     if station.detector is not None:
         signals += ports.DETECTOR_LOGGED_SIGNALS
+    elif station.frame_rate_hz is not None:  # a sampled ideal camera: what it measured (with its noise)
+        signals += ports.SAMPLED_LOGGED_SIGNALS
     return signals
 
 

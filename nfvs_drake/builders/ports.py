@@ -79,6 +79,7 @@ ARM_LOGGED_SIGNALS = [
     ("requested_joint_speed_fraction", "station", "iiwa.requested_joint_speed_fraction"),
     ("realised_camera_twist", "station", "camera.realised_twist"),
 ]
+SAMPLED_LOGGED_SIGNALS = [("measured_features", "station", FEATURES)]
 DETECTOR_LOGGED_SIGNALS = [
     ("measured_features", "station", FEATURES),
     ("features_valid", "station", FEATURES_VALID),

@@ -23,7 +23,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 from ..core.navigation_function import NavigationFunction
 from ..core.time_scaling import SpeedLimits
 from ..core.tracking_law import TrackingGains
-from ..kinds import CameraKind, ControllerKind
+from ..kinds import ControllerKind
 from ..scenarios import Scenario, validate
 from ..systems import (AdaptiveHomographyController, BaselineController, FrameSampleHold, GoalReference,
                        NavigationFunctionPlanner, TwistHold)
@@ -53,7 +53,7 @@ def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> LeafSy
     if speed_limits is None:
         speed_limits = s.speed_limits.planner_limits()
     nav = NavigationFunction(s.goal_features(), s.gains.K, s.gains.kappa, s.image_bounds)
-    planner = NavigationFunctionPlanner(s.A(), s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits,
+    planner = NavigationFunctionPlanner(s.A_estimated(), s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits,
                                         s.planner_phi_hold)
     planner.set_name("planner")
     return planner
@@ -65,12 +65,12 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
         v_max, omega_max = s.speed_limits.twist_limits()
     if s.controller != ControllerKind.NF:
         b = s.baseline
-        c = BaselineController(s.controller, s.A(), s.goal_features(), s.n_star_prior, gain=b.gain,
+        c = BaselineController(s.controller, s.A_estimated(), s.goal_features(), s.n_star_prior, gain=b.gain,
                                depth_m=b.depth_estimate_m, interaction=b.ibvs_interaction, depth=b.ibvs_depth,
                                v_max_mps=v_max, omega_max_radps=omega_max)
     else:
         gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2)
-        c = AdaptiveHomographyController(s.A(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m,
+        c = AdaptiveHomographyController(s.A_estimated(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m,
                                          v_max, omega_max)
     c.set_name("controller")
     return c
@@ -78,7 +78,7 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
 
 def frame_rate_of(s: Scenario) -> float | None:
     """The rate (Hz) at which the scenario's camera delivers features; None = continuously."""
-    return s.camera.frame_rate_hz if s.camera.kind == CameraKind.RENDERED else None
+    return s.camera.frame_rate_hz if s.measures_at_frame_rate() else None
 
 
 def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = None) -> ServoController:

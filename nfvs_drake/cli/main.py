@@ -10,11 +10,12 @@ from ..robot.iiwa_model import RobotModelError
 from ..scenarios import ScenarioError
 from . import exit_codes
 from .errors import UserError
+from .montecarlo_command import montecarlo_command
 from .other_commands import compare_command, diagrams_command, list_command, scenarios_command
 from .parser import build_parser
 from .run_command import run_command
 
-COMMANDS = {"run": run_command, "compare": compare_command, "diagrams": diagrams_command,
+COMMANDS = {"run": run_command, "montecarlo": montecarlo_command, "compare": compare_command, "diagrams": diagrams_command,
             "scenarios": scenarios_command, "list": list_command}
 
 

@@ -99,6 +99,45 @@ def _add_run(sub) -> None:
     p.set_defaults(command_name="run")
 
 
+def _positive_int(flag: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} expects an integer, got {text!r}") from None
+        if value < (0 if flag == "--seed" else 1):
+            raise argparse.ArgumentTypeError(f"{flag} must be >= {0 if flag == '--seed' else 1}, got {value}")
+        return value
+    return parse
+
+
+def _add_montecarlo(sub) -> None:
+    p = sub.add_parser(
+        "montecarlo", help="run a Monte Carlo campaign (success rates over sampled starts and perturbations)",
+        formatter_class=_DefaultsFormatter, epilog=MONTECARLO_EPILOG + "\n\n" + exit_codes.HELP,
+        description="Draw the spec's samples (initial poses, pixel noise, calibration error, ẑ1*(0) error, board "
+                    "tilt), run each for every controller and write results.csv, timings.csv, summary.md/.csv, "
+                    "the figures and samples/NNNN.yaml (each re-runnable with 'nfvs-drake run'). Rerunning the same "
+                    "command on the same folder runs only what is missing.")
+    p.add_argument("spec", metavar="SPEC.yaml", help="campaign spec, e.g. examples/campaigns/rotation_sweep.yaml")
+    p.add_argument("--out", required=True, metavar="DIR", help="campaign folder (created; resumed when it exists)")
+    p.add_argument("--workers", type=_positive_int("--workers"), default=1, metavar="N",
+                   help="local worker processes (1 = run in this process)")
+    p.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
+                   help="run on an existing Dask cluster instead, e.g. tcp://10.0.0.5:8786 (needs the 'cluster' "
+                        "extra)")
+    p.add_argument("--samples", type=_positive_int("--samples"), default=None, metavar="N",
+                   help="override the spec's samples")
+    p.add_argument("--seed", type=_positive_int("--seed"), default=None, metavar="S", help="override the spec's seed")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(command_name="montecarlo")
+
+
+MONTECARLO_EPILOG = """A campaign interrupted (Ctrl-C, SIGTERM) keeps every finished run in results.csv; run the same
+command again to finish it. The same spec and seed give a byte-identical results.csv with any
+--workers or engine."""
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``nfvs-drake`` (``args.command_name`` says which command)."""
     parser = _Parser(prog="nfvs-drake", description=DESCRIPTION, epilog=exit_codes.HELP,
@@ -118,6 +157,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/compare", metavar="DIR", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(command_name="compare")
+    _add_montecarlo(sub)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)",
                        formatter_class=_DefaultsFormatter, description="Export the block diagrams of the free-flying, "
                        "iiwa and rendered-iiwa loops as Graphviz .dot (and .svg when `dot` is installed).")

@@ -27,7 +27,12 @@ from .camera_model import check_intrinsics
 
 _DEGENERATE_AREA = 1e-6  # normalised triangle area below which 3 points count as collinear
 _PURE_ROTATION_GAP = 1e-10  # σ1² − σ3² below which H is treated as a pure rotation
-_NEAR_ROTATION_GAP = 1e-2  # σ1² − σ3² under which a noisy H with no valid branch is taken as a rotation
+# σ1² − σ3² under which a noisy H with no valid branch is taken as a rotation: for H ≈ I + t nᵀ
+# the gap is ≈ 2‖t‖, so 4e-2 ↔ ‖x_f/d*‖ ≈ 2 % — the translation below which the controller
+# already treats n* as noise (BRANCH_MIN_TRANSLATION). Measured need: with σ = 0.5 px pixel
+# noise a camera at the goal decomposes to ‖t‖ up to 0.7 % (gap 1.4e-2) with both branches'
+# normals ⟂ the optical axis, failing the visibility tests (1e-2 was too tight for it).
+_NEAR_ROTATION_GAP = 4e-2
 
 
 def _cross(a, b) -> np.ndarray:
@@ -153,7 +158,7 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     solutions with n*ᵀ m_i* > 0 (points in front of the goal camera) and
     (R n*)ᵀ m_i > 0 (in front of the current camera). For a pure rotation (σ1 = σ3 = 1)
     a single solution with t = 0 and n* = NaN (undetermined) is returned; likewise when
-    σ1² − σ3² < 1e-2 (‖t‖ ≲ 0.5 % of d*) and noise has made both branches fail the visibility
+    σ1² − σ3² < 4e-2 (‖t‖ ≲ 2 % of d*) and noise has made both branches fail the visibility
     tests.
     """
     H = np.asarray(H, dtype=float)

@@ -103,7 +103,7 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         "V1_initial": float(logs["phi"][0, 0]),
         "V2_initial": float(V2[0]),
     }
-    if "measured_features" in logs:
+    if "marker_pixel_counts" in logs:
         metrics.update(detector_metrics(logs, s))
         metrics["features_lost_event"] = run_info.get("features_lost_event")
     if "joint_state" in logs and run_info.get("joint_limits") is not None:
@@ -113,6 +113,11 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     metrics["controller"] = s.controller
     metrics["diverged_event"] = run_info.get("diverged_event")
     metrics["self_occlusion_event"] = run_info.get("self_occlusion_event")
+    metrics["workspace_event"] = run_info.get("workspace_event")
+    if "measured_features" in logs and "marker_pixel_counts" not in logs:  # sampled ideal camera
+        diff = np.abs(logs["measured_features"] - logs["features"])
+        metrics["max_measured_vs_true_px"] = float(np.max(diff))
+        metrics["final_measured_vs_true_px"] = float(np.max(diff[-1]))
     metrics["planner_stall_event"] = run_info.get("planner_stall_event")
     if s.controller != ControllerKind.NF:  # V1, V2 are the NF method's Lyapunov functions
         for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
@@ -199,6 +204,8 @@ def path_metrics(s: Scenario, logs: dict) -> dict:
         "image_path_straightness": float(np.mean(ratio)),  # path / straight line, mean over points (1 = straight)
         "camera_path_length_m": float(np.linalg.norm(np.diff(p, axis=0), axis=1).sum()) if len(p) > 1 else 0.0,
         "max_camera_retreat_m": float(max(0.0, max_depth - max(depth[0], z_goal))),
+        # Farthest logged camera position from the goal camera's (the workspace a run needs), m.
+        "max_goal_distance_m": float(np.linalg.norm(p - s.X_WG().translation(), axis=1).max()) if len(p) else None,
     }
 
 

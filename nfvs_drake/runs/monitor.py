@@ -20,7 +20,7 @@ from ..builders import ports
 from ..builders.loop import ServoLoop
 from .interruption import StopRequest
 from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, InterruptedEvent, PlannerStallEvent, RunEvents,
-                     SelfOcclusionEvent)
+                     SelfOcclusionEvent, WorkspaceExceededEvent)
 
 
 class RunMonitor:
@@ -28,7 +28,8 @@ class RunMonitor:
 
     Stops the run when a target point gets behind the camera or leaves the image (unless
     ``stop_at_fov_exit`` is False: then it only records the first exit), when a point gets
-    farther than ``divergence_depth_factor`` × z1*, and when the rendered camera's features
+    farther than ``divergence_depth_factor`` × z1*, when the camera leaves the workspace
+    bound (``workspace_max_distance_m`` from the goal camera), when the rendered camera's features
     have been lost for ``camera.features_lost_hold_s``, when the desired or actual camera
     reaches the target plane (γ < ``self_occlusion_gamma``), when the planner stalls in a
     spurious minimum (``planner_stall_*``) and when ``stop`` is requested (a signal).
@@ -57,6 +58,8 @@ class RunMonitor:
         self._stall = d.GetOutputPort("planner.stall_measure")
         self._upsilon_d = d.GetOutputPort("planner.upsilon_d")
         self._stall_since: float | None = None
+        self._pose = d.GetOutputPort(ports.CAMERA_POSE)
+        self._goal_position = s.X_WG().translation()
         if self.detector is not None:
             self._valid = d.GetOutputPort(ports.FEATURES_VALID)
             self._marker_valid = d.GetOutputPort("camera.marker_valid")
@@ -105,6 +108,12 @@ class RunMonitor:
             ev.diverged = DivergedEvent(time_s=t, max_depth_m=float(np.max(depths)),
                                         depth_factor=self.loop.scenario.divergence_depth_factor)
             return EventStatus.ReachedTermination(self.loop.diagram, ev.diverged.message())
+        bound = s.workspace_max_distance_m
+        if bound > 0:
+            distance = float(np.linalg.norm(self._pose.Eval(root_context)[4:7] - self._goal_position))
+            if distance > bound:
+                ev.workspace_exceeded = WorkspaceExceededEvent(time_s=t, distance_m=distance, bound_m=bound)
+                return EventStatus.ReachedTermination(self.loop.diagram, ev.workspace_exceeded.message())
         if np.any(depths <= 0.0) or margin <= 0.0:
             if ev.fov_exit is None:
                 pts = np.flatnonzero((depths <= 0.0) | ~self._inside(features)).tolist()

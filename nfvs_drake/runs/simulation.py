@@ -54,7 +54,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
 
     Never raises for a failing run: the status (:class:`~nfvs_drake.runs.status.RunStatus`)
     says how it ended — ``converged``, ``features_left_fov``, ``features_lost`` (rendered
-    camera), ``diverged``, ``self_occlusion``, ``planner_local_minimum``, ``timeout`` or
+    camera), ``diverged``, ``workspace_exceeded``, ``self_occlusion``, ``planner_local_minimum``, ``timeout`` or
     ``interrupted`` or ``error`` (unexpected; with the message and the time).
     ``stop_at_fov_exit=False`` keeps simulating after a feature leaves the image (to measure
     how far it goes; the status still reports it). With ``catch_signals`` (in the main
@@ -107,6 +107,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         "features_lost_event": dataclasses.asdict(events.features_lost) if events.features_lost else None,
         "diverged_event": dataclasses.asdict(events.diverged) if events.diverged else None,
         "self_occlusion_event": dataclasses.asdict(events.self_occlusion) if events.self_occlusion else None,
+        "workspace_event": dataclasses.asdict(events.workspace_exceeded) if events.workspace_exceeded else None,
         "planner_stall_event": dataclasses.asdict(events.planner_stall) if events.planner_stall else None,
         "branch_switches": [dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [],
     }

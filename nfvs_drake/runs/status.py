@@ -19,6 +19,7 @@ class RunStatus(StrKind):
     INTERRUPTED = "interrupted"  # stopped by SIGINT (Ctrl-C) or SIGTERM; the partial results are kept
     ERROR = "error"  # an unexpected exception inside a system; the message says which, and when
     DIVERGED = "diverged"  # a target point got farther than divergence_depth_factor × z1*
+    WORKSPACE_EXCEEDED = "workspace_exceeded"  # the camera left the workspace bound around the goal
     SELF_OCCLUSION = "self_occlusion"  # the desired or actual camera reached the target plane (γ → 0, eq. 55)
     PLANNER_LOCAL_MINIMUM = "planner_local_minimum"  # eq. 28 stalled with ∇φ ∈ NS(L_Υdᵀ) (Remark 2)
     FEATURES_LOST = "features_lost"  # the rendered camera lost a marker and the hold time ran out
@@ -61,6 +62,19 @@ class DivergedEvent:
     def message(self) -> str:
         return (f"the camera diverged: a target point {self.max_depth_m:.2f} m away "
                 f"(> {self.depth_factor:g} × z1*) at t = {self.time_s:.3f} s")
+
+
+@dataclasses.dataclass
+class WorkspaceExceededEvent:
+    """The camera got farther than ``workspace_max_distance_m`` from the goal camera."""
+
+    time_s: float
+    distance_m: float
+    bound_m: float
+
+    def message(self) -> str:
+        return (f"the camera left the workspace at t = {self.time_s:.3f} s: {self.distance_m:.3f} m from the goal "
+                f"camera, bound {self.bound_m:g} m (workspace_max_distance_m)")
 
 
 @dataclasses.dataclass
@@ -117,6 +131,7 @@ class RunEvents:
     interrupted: InterruptedEvent | None = None
     error: str | None = None  # "ExceptionType: message at t = … s"
     diverged: DivergedEvent | None = None
+    workspace_exceeded: WorkspaceExceededEvent | None = None
     self_occlusion: SelfOcclusionEvent | None = None
     planner_stall: PlannerStallEvent | None = None
     features_lost: FeaturesLostEvent | None = None
@@ -145,6 +160,8 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
         return RunStatus.ERROR, events.error
     if events.diverged is not None:
         return RunStatus.DIVERGED, events.diverged.message()
+    if events.workspace_exceeded is not None:
+        return RunStatus.WORKSPACE_EXCEEDED, events.workspace_exceeded.message()
     if events.self_occlusion is not None:
         return RunStatus.SELF_OCCLUSION, events.self_occlusion.message()
     if events.planner_stall is not None:
@@ -161,4 +178,4 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
 
 
 __all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "InterruptedEvent", "PlannerStallEvent", "RunEvents",
-           "RunStatus", "SelfOcclusionEvent", "classify_run"]
+           "RunStatus", "SelfOcclusionEvent", "WorkspaceExceededEvent", "classify_run"]

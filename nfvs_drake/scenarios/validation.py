@@ -134,6 +134,21 @@ def _check_camera(s: Scenario) -> str | None:
     c = s.camera
     if not (c.frame_rate_hz > 0 and c.features_lost_hold_s >= 0):
         return "camera.frame_rate_hz must be positive and camera.features_lost_hold_s >= 0"
+    if not c.pixel_noise_px >= 0:
+        return f"camera.pixel_noise_px must be >= 0 (a standard deviation in px), got {c.pixel_noise_px}"
+    if c.pixel_noise_px > 0 and c.kind == CameraKind.RENDERED:
+        return "camera.pixel_noise_px applies to the ideal camera (the rendered camera's noise is its images'); set it to 0"
+    if not (isinstance(c.noise_seed, int) and c.noise_seed >= 0):
+        return f"camera.noise_seed must be an integer >= 0, got {c.noise_seed!r}"
+    cal = s.calibration
+    if len(cal.focal_length_error) != 2 or len(cal.principal_point_offset_px) != 2:
+        return "calibration.focal_length_error and calibration.principal_point_offset_px need 2 entries (u, v)"
+    if not all(-0.5 < e < 0.5 for e in cal.focal_length_error):
+        return (f"calibration.focal_length_error must be relative errors in (-0.5, 0.5), got "
+                f"{cal.focal_length_error}")
+    if not all(abs(d) < 0.5 * min(c.width, c.height) for d in cal.principal_point_offset_px):
+        return (f"calibration.principal_point_offset_px must stay within half the image size, got "
+                f"{cal.principal_point_offset_px}")
     return None
 
 
@@ -167,6 +182,12 @@ def _check_run(s: Scenario) -> str | None:
         return "self_occlusion_gamma must be in [0, 1) (γ = d/d* is 1 at the goal)"
     if not (s.planner_stall_phi > 0 and 0 <= s.planner_stall_ratio < 1 and s.planner_stall_time_s > 0):
         return "planner_stall_phi and planner_stall_time_s must be positive, planner_stall_ratio in [0, 1)"
+    if not s.workspace_max_distance_m >= 0:
+        return "workspace_max_distance_m must be >= 0 (m from the goal camera; 0 = no bound)"
+    start = float(np.linalg.norm(s.initial_camera_in_goal.GetDeterministicValue().translation()))
+    if s.workspace_max_distance_m > 0 and start >= s.workspace_max_distance_m:
+        return (f"workspace_max_distance_m: the initial camera is already {start:.3g} m from the goal, "
+                f"outside the bound of {s.workspace_max_distance_m:g} m")
     return None
 
 

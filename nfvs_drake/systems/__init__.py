@@ -12,9 +12,11 @@ from .frame_sample_hold import FrameSampleHold
 from .goal_reference import GoalReference
 from .marker_feature_detector import DetectorLog, MarkerFeatureDetector, MarkerLossEvent
 from .planner import NavigationFunctionPlanner, PlannerEvaluation
+from .sampled_feature_camera import SampledFeatureCamera, frame_noise
 from .twist_hold import TwistHold
 from .twist_to_joint_velocity import CameraTwistToJointVelocity
 
 __all__ = ["AdaptiveHomographyController", "ArmCamera", "BaselineController", "CameraKinematics",
            "CameraTwistToJointVelocity", "DetectorLog", "FrameSampleHold", "GoalReference", "MarkerFeatureDetector",
-           "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation", "TwistHold"]
+           "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation", "SampledFeatureCamera", "TwistHold",
+           "frame_noise"]

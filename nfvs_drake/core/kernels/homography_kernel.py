@@ -22,7 +22,7 @@ from .small_linalg import dot, gauss_solve, mm, mv, sym_eig3
 
 DEGENERATE_AREA = 1e-6
 PURE_ROTATION_GAP = 1e-10
-NEAR_ROTATION_GAP = 1e-2
+NEAR_ROTATION_GAP = 4e-2  # the reference's _NEAR_ROTATION_GAP (see there)
 OK, BAD_PIXELS, COINCIDENT, COLLINEAR, RANK_DEFICIENT, BEHIND, NEEDS_REFERENCE = 0, 1, 2, 3, 4, 5, 6
 
 

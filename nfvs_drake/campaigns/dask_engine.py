@@ -1,0 +1,83 @@
+"""Running a campaign's tasks on an existing Dask distributed cluster (``--dask-scheduler``).
+
+Dask is the optional ``cluster`` extra (``pip install -e '.[cluster]'``), imported only when
+this engine is used. Every worker of the cluster needs nfvs-drake installed (the same
+version) — the tasks are :func:`~nfvs_drake.campaigns.runner.run_task` calls on small
+picklable :class:`~nfvs_drake.campaigns.runner.RunTask` values. Results stream back as they
+finish and are recorded by the campaign's process; a stop request cancels the tasks not yet
+finished (the finished ones are recorded).
+"""
+
+from __future__ import annotations
+
+import importlib
+import uuid
+
+from ..runs.interruption import StopRequest
+from .engine_error import CampaignEngineError
+from .runner import RunTask, outcome_cells, run_task
+
+
+def _distributed():
+    try:
+        return importlib.import_module("distributed")
+    except ImportError:
+        raise CampaignEngineError("--dask-scheduler needs Dask distributed, the optional 'cluster' extra: "
+                                  "pip install -e '.[cluster]'") from None
+
+
+class DaskEngine:
+    """Submits every task to the scheduler at ``address`` (e.g. ``tcp://10.0.0.5:8786``)."""
+
+    name = "dask"
+
+    def __init__(self, address: str, connect_timeout_s: float = 10.0):
+        self.address, self.connect_timeout_s = address, connect_timeout_s
+        self._workers = None
+
+    def describe(self) -> str:
+        n = f", {self._workers} worker(s)" if self._workers is not None else ""
+        return f"the Dask scheduler at {self.address}{n}"
+
+    def _client(self):
+        distributed = _distributed()
+        try:
+            client = distributed.Client(self.address, timeout=f"{self.connect_timeout_s}s")
+        except Exception as err:  # OSError / TimeoutError with Dask's words
+            raise CampaignEngineError(f"cannot reach the Dask scheduler at {self.address}: {err}. Start one with "
+                                      "'dask scheduler' and workers with 'dask worker tcp://HOST:8786'") from None
+        self._workers = len(client.scheduler_info().get("workers", {}))
+        return distributed, client
+
+    def run(self, tasks: list[RunTask], on_result, stop: StopRequest) -> None:
+        distributed, client = self._client()
+        token = uuid.uuid4().hex[:8]
+        try:
+            pending = {client.submit(run_task, t, key=f"nfvs-{token}-{t.sample}-{t.controller}", pure=False): t
+                       for t in tasks}
+            while pending:
+                try:
+                    done, _ = distributed.wait(list(pending), timeout=0.5, return_when="FIRST_COMPLETED")
+                except distributed.TimeoutError:
+                    done = set()
+                for future in done:
+                    task = pending.pop(future)
+                    if future.status == "finished":
+                        on_result(future.result())
+                    elif future.status != "cancelled":  # the task's worker died (KilledWorker) or similar
+                        err = future.exception()
+                        on_result({"sample": task.sample, "controller": task.controller,
+                                   "outcome": outcome_cells({}, "error", f"Dask: {type(err).__name__}: {err}"),
+                                   "timing": {"sample": task.sample, "controller": task.controller,
+                                              "wall_s": None, "worker": "dask"}})
+                if stop.requested:
+                    finished = [f for f in pending if f.status == "finished"]
+                    for future in finished:
+                        on_result(future.result())
+                    client.cancel([f for f in pending if f.status != "finished"])
+                    return
+        finally:
+            client.close()
+
+
+__all__ = ["CampaignEngineError", "DaskEngine"]

@@ -1,0 +1,172 @@
+"""The sections of a scenario (camera, target, calibration error, gains, speed limits,
+baselines, robot): dataclasses loadable with ``pydrake.common.yaml.yaml_load_typed``, used by
+:class:`~nfvs_drake.scenarios.schema.Scenario`.
+
+No ``from __future__ import annotations``: ``yaml_load_typed`` reads the fields' types at run time.
+"""
+
+import dataclasses as dc
+import math
+
+import numpy as np
+from pydrake.common.schema import Rotation, Transform
+
+from ..core.camera_model import intrinsic_matrix
+from ..core.time_scaling import SpeedLimits
+from ..kinds import CameraKind, IbvsDepth, IbvsInteraction, RobotKind
+from ..robot.iiwa_model import CAMERA_MOUNT_RPY_DEG, CAMERA_MOUNT_XYZ_M, DEFAULT_IIWA_URL
+
+
+@dc.dataclass
+class CameraConfig:
+    """Intrinsics of eq. (56) and the image size."""
+
+    # Image size, px.
+    width: int = 512
+    height: int = 512
+    # Focal length f, mm.
+    focal_length_mm: float = 12.5
+    # Pixel scale factors k_u, k_v, px/mm.
+    ku_px_per_mm: float = 101.4
+    kv_px_per_mm: float = 101.4
+    # Principal point (u0, v0), px.
+    u0_px: float = 257.0
+    v0_px: float = 253.0
+    # Angle φ between the image axes, deg.
+    phi_deg: float = 90.0
+    # ``ideal``: features are the analytic projection (eq. 8); ``rendered``: an RgbdSensor
+    # renders the marker board and MarkerFeatureDetector measures them (robot kind iiwa).
+    kind: str = CameraKind.IDEAL.value
+    # Frame rate of the rendered camera (sample-and-hold of the detected features), Hz.
+    frame_rate_hz: float = 30.0
+    # After the detector loses a marker the arm holds for this long, then the run ends, s.
+    features_lost_hold_s: float = 0.5
+    # Ideal camera: measure the features at frame_rate_hz with sample-and-hold (a sampled
+    # camera, the rendered loop's structure) instead of continuously. Always on when
+    # pixel_noise_px > 0: noise is drawn once per frame, never inside the integrator.
+    sampled: bool = False
+    # Ideal camera: standard deviation of zero-mean Gaussian noise added to each of the 8
+    # measured coordinates of every frame (what the planner and controller see), px.
+    pixel_noise_px: float = 0.0
+    # Seed of that noise: frame k of a run draws from the generator seeded by (noise_seed, k).
+    noise_seed: int = 0
+
+    def intrinsic_matrix(self) -> np.ndarray:
+        return intrinsic_matrix(self.focal_length_mm, self.ku_px_per_mm, self.kv_px_per_mm, self.u0_px,
+                                self.v0_px, math.radians(self.phi_deg))
+
+
+@dc.dataclass
+class TargetConfig:
+    """Four coplanar, non-collinear target points."""
+
+    # Points O_1..O_4 in the target frame T (m); their z must be 0 (the plane π).
+    points: list[list[float]] = dc.field(default_factory=lambda: [
+        [-0.040, -0.040, 0.0], [0.042, -0.036, 0.0], [0.045, 0.040, 0.0], [-0.036, 0.044, 0.0]])
+    # Pose X_WT of the target frame in the world.
+    pose: Transform = dc.field(default_factory=Transform)
+    # Radius of the coloured marker discs centred on the points (rendered camera), m.
+    marker_radius_m: float = 0.008
+
+
+@dc.dataclass
+class CalibrationErrorConfig:
+    """Error of the intrinsics the planner and controller use (their A) against the
+    camera's true A (which projects the points): A_est = A with f·k_u, f·k_v scaled by
+    (1 + focal_length_error) and (u0, v0) shifted by principal_point_offset_px."""
+
+    # Relative error of f·k_u and f·k_v (e.g. 0.05: the controller's focal lengths 5 % long), -.
+    focal_length_error: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    # Offset of the controller's (u0, v0) from the true principal point, px.
+    principal_point_offset_px: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+
+
+@dc.dataclass
+class GainsConfig:
+    """Planner and controller gains (section 5)."""
+
+    # Planner gain k1 of K(Υ_d) = k1 (LᵀL)⁻¹ (eq. 28).
+    k1: float = 400000.0
+    # Diagonal of the NF gain K (eq. C.3), 8 entries.
+    K: list[float] = dc.field(default_factory=lambda: [10.0, 10.0, 10.0, 18.0, 13.0, 15.0, 10.0, 10.0])
+    # NF exponent κ (eq. C.4).
+    kappa: float = 8.0
+    # Diagonals of K_v and K_ω (eqs. 40–41).
+    K_v: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    K_omega: list[float] = dc.field(default_factory=lambda: [0.3, 0.3, 0.3])
+    # Adaptation gain k2 (eq. 42).
+    k2: float = 0.04
+
+
+@dc.dataclass
+class SpeedLimitsConfig:
+    """Speed bounds for running on a robot (0 = off). See ``nfvs_drake.time_scaling``."""
+
+    # Time scaling of the planner (eq. 28 times s > 0): bound on the desired camera twist
+    # of eq. (B.3), m/s and rad/s.
+    planner_v_max_mps: float = 0.0
+    planner_omega_max_radps: float = 0.0
+    # Upper bound of the unknown goal depth z1* (m) used to evaluate eq. (B.3).
+    z1_star_max_m: float = 1.0
+    # Whole-vector saturation of the controller's commanded twist (direction kept), m/s, rad/s.
+    twist_v_max_mps: float = 0.0
+    twist_omega_max_radps: float = 0.0
+
+    def planner_limits(self) -> SpeedLimits | None:
+        if self.planner_v_max_mps <= 0 and self.planner_omega_max_radps <= 0:
+            return None
+        return SpeedLimits(self.planner_v_max_mps if self.planner_v_max_mps > 0 else math.inf,
+                           self.planner_omega_max_radps if self.planner_omega_max_radps > 0 else math.inf,
+                           self.z1_star_max_m)
+
+    def twist_limits(self) -> tuple[float | None, float | None]:
+        return (self.twist_v_max_mps if self.twist_v_max_mps > 0 else None,
+                self.twist_omega_max_radps if self.twist_omega_max_radps > 0 else None)
+
+
+@dc.dataclass
+class BaselineConfig:
+    """Settings of the baseline controllers (``controller: ibvs | pbvs | 2.5d``)."""
+
+    # Gain λ of the exponential regulation, 1/s.
+    gain: float = 1.0
+    # Estimate of the goal depth z1* the baselines use (they do not adapt it), m.
+    depth_estimate_m: float = 0.4
+    # IBVS interaction matrix at the ``current``, ``desired`` or ``mean`` features.
+    ibvs_interaction: str = IbvsInteraction.CURRENT.value
+    # IBVS depths: ``goal`` (Z = Z*), ``estimated`` (Z*/α_i from the homography) or ``true``.
+    ibvs_depth: str = IbvsDepth.ESTIMATED.value
+
+
+@dc.dataclass
+class RobotConfig:
+    """What carries the camera. World frame W = the robot base frame for ``iiwa``."""
+
+    # ``free_flying``: the camera moves with its commanded twist (eq. 14);
+    # ``iiwa``: the camera rides a simulated KUKA LBR iiwa 14 (nfvs_drake.builders.iiwa_station).
+    kind: str = RobotKind.FREE_FLYING.value
+    # Robot model URL; the default ships with nfvs-drake and loads offline.
+    model_url: str = DEFAULT_IIWA_URL
+    # Extra packages for model_url: name -> folder holding its package.xml.
+    packages: dict[str, str] = dc.field(default_factory=dict)
+    # X_L7C: the camera frame relative to iiwa_link_7 (flange), m / deg: 6 cm along the
+    # flange axis, optical axis = z_L7, image x axis = -x_L7.
+    camera_mount: Transform = dc.field(default_factory=lambda: Transform(
+        translation=list(CAMERA_MOUNT_XYZ_M), rotation=Rotation(value=Rotation.Rpy(deg=list(CAMERA_MOUNT_RPY_DEG)))))
+    # Period of the camera-twist -> joint-velocity conversion (zero-order hold), s.
+    control_period_s: float = 0.005
+    # Joint PD gains of Drake's InverseDynamicsController (1/s^2 and 1/s).
+    kp: float = 400.0
+    kd: float = 40.0
+    # Fraction of the model's joint-velocity limits that commands may use.
+    joint_velocity_fraction: float = 1.0
+    # Commands keep every joint this far inside its position limits, rad.
+    joint_limit_margin_rad: float = 0.05
+    # Null-space pull of the redundant arm towards the goal posture, 1/s.
+    posture_gain: float = 1.0
+    # Seed posture for the inverse kinematics of the goal pose, deg (7 joints).
+    ik_seed_deg: list[float] = dc.field(default_factory=lambda: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0])
+
+
+__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "RobotConfig",
+           "SpeedLimitsConfig", "TargetConfig"]
