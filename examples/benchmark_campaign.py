@@ -2,7 +2,7 @@
 
 Runs the NF runs of a campaign spec (default: examples/campaigns/rotation_sweep.yaml, NF
 only) in fresh temporary folders with 1 local worker, N local worker processes and a Dask
-LocalCluster of N processes on loopback, and prints wall time, samples per minute and the
+LocalCluster of N processes on loopback (with ``QUIET_WORKER_CONFIG``), and prints wall time, samples per minute and the
 scaling ratio against 1 worker. Worker start-up (spawn, imports, loading the compiled
 kernels) is included: it is what a user waits for.
 
@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 
 from nfvs_drake.campaigns import DaskEngine, LocalEngine, load_spec, run_campaign
+from nfvs_drake.campaigns.dask_engine import QUIET_WORKER_CONFIG
 
 ROOT = Path(__file__).resolve().parent
 
@@ -28,8 +29,9 @@ def _engine_run(name: str, spec, workers: int):
     out = Path(tempfile.mkdtemp(prefix=f"nfvs_bench_{name}_"))
     t0 = time.perf_counter()
     if name == "dask":
-        import distributed  # optional extra: imported only for this engine
-        with distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+        import dask  # optional extra: imported only for this engine
+        import distributed
+        with dask.config.set(QUIET_WORKER_CONFIG), distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                                       dashboard_address=None) as cluster:
             run_campaign(spec, out, DaskEngine(cluster.scheduler_address), progress=False)
     else:

@@ -12,7 +12,7 @@ from pydrake.systems.analysis import Simulator
 from nfvs_drake.builders.loop import build_loop
 from nfvs_drake.campaigns import CampaignSpec, CampaignSpecError, load_spec, wilson_interval
 from nfvs_drake.campaigns.runner import RunTask, run_task
-from nfvs_drake.campaigns.sampling import REJECTION_REASONS, draw_sample
+from nfvs_drake.campaigns.sampling import REJECTION_REASONS, arm_check_for, draw_sample
 from nfvs_drake.campaigns.spec_io import base_scenario, check_spec
 from nfvs_drake.runs.simulation import run
 from nfvs_drake.scenarios import get_scenario, load_scenario
@@ -148,3 +148,16 @@ def test_a_bad_spec_is_one_message_naming_the_field(tmp_path, text, field):
         spec = load_spec(path)
         base_scenario(spec)
     assert field in str(info.value) and "\n" not in str(info.value)
+
+
+def test_iiwa_samples_are_reachable_and_unreachable_draws_are_counted():
+    spec = _spec(scenario="iiwa_task4", robot="iiwa")
+    p = spec.initial_pose
+    p.mode, p.rotation_deg, p.translation_m, p.feature_margin_px = "free", [0.0, 30.0], [0.3, 0.3, 0.6], 0.0
+    base = base_scenario(spec)
+    check = arm_check_for(spec, base)
+    samples = [draw_sample(spec, base, i, check) for i in range(3)]
+    assert sum(s.parameters.rejections["unreachable"] for s in samples) > 0
+    for smp in samples:
+        s = load_scenario(smp.scenario_yaml)
+        assert s.robot.kind == "iiwa" and check(s)  # the arm reaches the accepted start

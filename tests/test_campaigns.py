@@ -13,6 +13,7 @@ import time
 import pytest
 
 from nfvs_drake.campaigns import DaskEngine, LocalEngine, load_spec, run_campaign
+from nfvs_drake.campaigns.dask_engine import QUIET_WORKER_CONFIG
 from nfvs_drake.campaigns.runner import outcome_cells
 from nfvs_drake.cli import exit_codes, main
 from nfvs_drake.runs.simulation import run
@@ -83,8 +84,9 @@ def test_two_workers_give_the_same_results_csv(reference, tmp_path):
 def test_a_dask_local_cluster_gives_the_same_results_csv(reference, tmp_path):
     distributed = pytest.importorskip("distributed", reason="pip install -e '.[cluster]' to test the Dask engine")
     spec_path, out = reference
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster:
+    dask = pytest.importorskip("dask")
+    with dask.config.set(QUIET_WORKER_CONFIG), distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1", dashboard_address=None) as cluster:
         outcome = run_campaign(load_spec(spec_path), tmp_path / "dask", DaskEngine(cluster.scheduler_address),
                                progress=False)
     assert outcome.complete

@@ -26,6 +26,20 @@ def _distributed():
                                   "pip install -e '.[cluster]'") from None
 
 
+# Dask settings for workers that run CPU-bound Python tasks. A worker's statistical profiler
+# samples the task thread's stack every 10 ms and its event loop ticks every 20 ms; both take
+# the GIL from the run. Measured on the 2-core VM (40 NF runs, LocalCluster of 2 processes):
+# median run 0.82 s with Dask's defaults, 0.42 s with these (0.39 s in a plain process).
+# For `dask worker` set them as environment variables (README, "Scale-out"); a LocalCluster
+# takes them from `dask.config.set(QUIET_WORKER_CONFIG)`.
+QUIET_WORKER_CONFIG = {
+    "distributed.worker.profile.enabled": False,
+    "distributed.admin.tick.interval": "1s",
+    "distributed.admin.system-monitor.interval": "5s",
+    "distributed.worker.memory.monitor-interval": "5s",
+}
+
+
 class DaskEngine:
     """Submits every task to the scheduler at ``address`` (e.g. ``tcp://10.0.0.5:8786``)."""
 
@@ -80,4 +94,4 @@ class DaskEngine:
             client.close()
 
 
-__all__ = ["CampaignEngineError", "DaskEngine"]
+__all__ = ["CampaignEngineError", "DaskEngine", "QUIET_WORKER_CONFIG"]
