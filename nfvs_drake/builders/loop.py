@@ -18,6 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from ..kinds import RobotKind
 from ..scenarios import Scenario, validate
+from ..systems.log_record import LOG_RECORD_PORT
 from . import ports
 from .free_flying_station import Station, build_free_flying_station
 from .iiwa_station import IiwaStation, build_iiwa_station
@@ -31,7 +32,9 @@ class ServoLoop:
     diagram: Diagram
     station: Station  # FreeFlyingStation or IiwaStation
     servo: ServoController
-    loggers: dict[str, VectorLogSink]  # log name (ports.LOGGED_SIGNALS) -> sink
+    # log name (ports.LOGGED_SIGNALS) -> VectorLogSink, or RecordFieldLogger for a signal the
+    # planner or controller logs in its log_record; both have FindLog(context).
+    loggers: dict
     scenario: Scenario
 
     @property
@@ -95,13 +98,62 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
     owners = {"station": station_sys, "servo": servo_sys}
     loggers = {}
     if log:
-        for name, owner, port in logged_signals(station):
-            sink = LogVectorOutput(owners[owner].GetOutputPort(port), builder, s.log_period_s)
-            sink.set_name(f"log_{name}")
-            loggers[name] = sink
+        loggers = _add_loggers(builder, logged_signals(station), owners, servo, s.log_period_s)
     diagram = builder.Build()
     diagram.set_name(f"{s.robot.kind}_{s.name}")
     return ServoLoop(diagram=diagram, station=station, servo=servo, loggers=loggers, scenario=s)
 
 
-__all__ = ["ServoLoop", "build_loop", "build_station", "logged_signals"]
+class RecordFieldLog:
+    """One signal's view of a ``log_record`` sink's log: ``sample_times()``, ``data()``."""
+
+    def __init__(self, log, rows: slice):
+        self._log, self._rows = log, rows
+
+    def sample_times(self):
+        return self._log.sample_times()
+
+    def data(self):
+        return self._log.data()[self._rows]
+
+    def num_samples(self) -> int:
+        return self._log.num_samples()
+
+
+class RecordFieldLogger:
+    """What ``ServoLoop.loggers[name]`` holds for a signal logged inside a system's
+    ``log_record`` (one sink for all of them): ``FindLog(context)`` like a VectorLogSink's."""
+
+    def __init__(self, sink: VectorLogSink, rows: slice):
+        self.sink, self.rows = sink, rows
+
+    def FindLog(self, context) -> RecordFieldLog:
+        return RecordFieldLog(self.sink.FindLog(context), self.rows)
+
+
+def _add_loggers(builder, signals, owners, servo: ServoController, period: float) -> dict:
+    """A sink per logged signal, except the servo signals its planner and controller hold in
+    their ``log_record`` ports: one sink per record, split into the signals' names."""
+    loggers, records = {}, {}
+    for prefix, system in (("planner", servo.planner), ("controller", servo.controller)):
+        offset = 0
+        for field, size in getattr(system, "log_record_layout", []):
+            records[f"{prefix}.{field}"] = (prefix, slice(offset, offset + size))
+            offset += size
+    sinks = {}
+    for name, owner, port in signals:
+        if owner == "servo" and port in records:
+            prefix, rows = records[port]
+            if prefix not in sinks:
+                sinks[prefix] = LogVectorOutput(owners["servo"].GetOutputPort(f"{prefix}.{LOG_RECORD_PORT}"),
+                                                builder, period)
+                sinks[prefix].set_name(f"log_{prefix}_record")
+            loggers[name] = RecordFieldLogger(sinks[prefix], rows)
+            continue
+        sink = LogVectorOutput(owners[owner].GetOutputPort(port), builder, period)
+        sink.set_name(f"log_{name}")
+        loggers[name] = sink
+    return loggers
+
+
+__all__ = ["RecordFieldLogger", "ServoLoop", "build_loop", "build_station", "logged_signals"]

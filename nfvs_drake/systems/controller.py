@@ -15,6 +15,7 @@ from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
 from .cached_value import declare_object_cache
+from .log_record import LogRecord
 from .context_log import context_log, declare_context_log
 
 # A step in which the chosen decomposition's normal turns by more than this, while the two
@@ -129,9 +130,13 @@ class AdaptiveHomographyController(LeafSystem):
         # The step-start decision (anchored choice and whether it is a switch), once per context.
         self._decision = declare_object_cache(self, "branch decision", self._decide, deps)
 
+        record = LogRecord()
+
         def out(name, size, fn, prereq=deps):
-            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(fn(self._law.Eval(c)))),
+            value = lambda c: fn(self._law.Eval(c))  # noqa: E731
+            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(value(c))),
                                          prerequisites_of_calc=prereq)
+            record.add(name, size, value)
 
         out("camera_twist", 6, lambda r: r["twist"])
         out("e_v", 3, lambda r: r["law"].e_v)
@@ -150,6 +155,8 @@ class AdaptiveHomographyController(LeafSystem):
             prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
                                      prerequisites_of_calc={self.xc_ticket()})
+        record.add("z1_hat", 1, lambda c: c.get_continuous_state_vector().CopyToVector())
+        record.declare(self, deps)
 
     def FindLog(self, context) -> BranchLog:
         """The branch switches recorded in ``context`` (the controller's or the root Context)."""

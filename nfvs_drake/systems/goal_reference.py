@@ -5,6 +5,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+from .log_record import LogRecord
+
 
 class GoalReference(LeafSystem):
     """Stands in for the planner when a baseline regulates straight to the goal: constant
@@ -23,9 +25,12 @@ class GoalReference(LeafSystem):
                   "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior),
                   "gamma_d": np.ones(1), "stall_measure": np.ones(1)}
         self.speed_limits = None
+        record = LogRecord()
         for name, value in values.items():
             self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),
                                          prerequisites_of_calc={self.nothing_ticket()})
+            record.add(name, len(value), lambda c, v=value: v)
+        record.declare(self, {self.nothing_ticket()})
 
 
 __all__ = ["GoalReference"]

@@ -1,0 +1,42 @@
+"""LogRecord: several of a system's logged signals as one vector output port, ``log_record``.
+
+Logging one signal per output port costs a Python output calculation and a sink per signal
+per integrator step (21 sinks were 28 % of task 1's cost). A system that registers its logged
+outputs here also gets one ``log_record`` port whose value is the concatenation of those
+outputs, in ``layout`` order, computed in one call from the same functions (so the record
+holds exactly what the named ports give); the loop logs the record and splits it after the run.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LOG_RECORD_PORT = "log_record"
+
+
+class LogRecord:
+    """Collects (name, size, fn(context) → values) and declares the ``log_record`` port."""
+
+    def __init__(self):
+        self.fields: list[tuple[str, int, object]] = []
+
+    def add(self, name: str, size: int, fn) -> None:
+        self.fields.append((name, int(size), fn))
+
+    @property
+    def layout(self) -> list[tuple[str, int]]:
+        """(output port name, size) of each field, in record order."""
+        return [(name, size) for name, size, _ in self.fields]
+
+    def declare(self, system, prerequisites) -> None:
+        fns = [fn for _, _, fn in self.fields]
+        total = sum(size for _, size, _ in self.fields)
+
+        def calc(context, output):
+            output.SetFromVector(np.concatenate([np.atleast_1d(fn(context)) for fn in fns]))
+
+        system.DeclareVectorOutputPort(LOG_RECORD_PORT, total, calc, prerequisites_of_calc=set(prerequisites))
+        system.log_record_layout = self.layout
+
+
+__all__ = ["LOG_RECORD_PORT", "LogRecord"]
