@@ -35,6 +35,9 @@ class HomographyEstimate:
 def select_solution(solutions, n_prior) -> HomographySolution:
     """Pick the solution whose n* is closest to ``n_prior`` (paper, footnote 2)."""
     n_prior = np.asarray(n_prior, dtype=float)
+    if len(solutions) == 2:  # the usual case, without the general path's calls
+        a, b = solutions  # max() semantics: the first unless the second is strictly nearer
+        return b if float(b.n_star @ n_prior) > float(a.n_star @ n_prior) else a
     if not solutions:
         raise ValueError(
             "homography decomposition: no physically valid solution (points not in front of both "
@@ -65,6 +68,11 @@ class HomographyEstimator:
         self._recent: dict[bytes, tuple] = {}
         self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)
         warm_up()  # compile (first run on a machine, with a note) or load the kernels, once per process
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled kernels serve this estimator (and the tracking law using it)."""
+        return self._compiled
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``

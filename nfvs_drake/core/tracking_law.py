@@ -10,12 +10,13 @@ expressed in the current camera frame F, and the update ż1* (m/s) of the depth 
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
 from .camera_model import a_e, a_e_inverse
 from .homography_estimator import HomographyEstimate, HomographyEstimator
-from .kernels import kernels_enabled, rotation_kernels, tracking_kernel
+from .kernels import rotation_kernels, tracking_kernel
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -31,6 +32,9 @@ class TrackingGains:
     def __post_init__(self):
         if len(self.K_v) != 3 or len(self.K_omega) != 3 or min(*self.K_v, *self.K_omega) <= 0 or self.k2 <= 0:
             raise ValueError("tracking gains: K_v and K_ω need 3 positive entries and k2 must be positive")
+        # The diagonals as float arrays, made once (the compiled law takes arrays).
+        object.__setattr__(self, "K_v_array", np.asarray(self.K_v, dtype=float))
+        object.__setattr__(self, "K_omega_array", np.asarray(self.K_omega, dtype=float))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -73,15 +77,18 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     A = estimator.A
     y_d = np.asarray(upsilon_d, dtype=float).reshape(6)
     yd_dot = np.asarray(upsilon_d_dot, dtype=float).reshape(6)
-    if not (np.isfinite(y_d).all() and np.isfinite(yd_dot).all() and np.isfinite(z1_hat)):
+    # One sum is finite when every entry is (a NaN or ±inf anywhere makes it NaN or ±inf); only
+    # a sum that is not — also huge finite entries that overflow — needs the entry-wise check.
+    if not math.isfinite(float(y_d.sum() + yd_dot.sum()) + float(z1_hat)) and not (
+            np.isfinite(y_d).all() and np.isfinite(yd_dot).all() and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
-    if kernels_enabled():
+    if estimator.compiled:  # kernels_enabled() when the estimator was made (NFVS_DRAKE_KERNELS)
         est = estimator.estimate(features, n_reference)
-        if rotation_kernels.is_rotation(est.R) and est.alphas[0] > 0:
+        if est.alphas[0] > 0 and rotation_kernels.is_rotation(est.R):
             p = np.asarray(features, dtype=float).reshape(8)
             upsilon, e_v, e_w, v_c, omega_c, z_dot = tracking_kernel.evaluate(
                 A, estimator.A_inv, p, float(est.alphas[0]), est.R, y_d, yd_dot, float(z1_hat),
-                np.asarray(gains.K_omega, dtype=float), np.asarray(gains.K_v, dtype=float), float(gains.k2))
+                gains.K_omega_array, gains.K_v_array, float(gains.k2))
             return TrackingResult(v_c=v_c, omega_c=omega_c, z1_hat_dot=float(z_dot), e_v=e_v, e_omega=e_w,
                                   upsilon=upsilon, alpha1=float(est.alphas[0]), gamma=est.gamma, homography=est)
     # The reference (also the one that raises, with the words, for degenerate input).

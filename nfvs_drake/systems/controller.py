@@ -170,7 +170,7 @@ class AdaptiveHomographyController(LeafSystem):
         """The normal the branch is chosen by within a step: the one decided at the start of
         the step (state), else the planner's n*."""
         n = context.get_discrete_state(self._branch).value()
-        return n if np.isfinite(n).all() else self.planned_normal(context)
+        return n if math.isfinite(n.sum()) else self.planned_normal(context)  # NaN until the first decision
 
     def anchored_choice(self, context):
         """The decomposition whose n* is nearest to the planner's among those whose
