@@ -4,6 +4,7 @@ without repeating or losing a run; a changed spec is refused; every sample's YAM
 to its row; the summary and figures are written."""
 
 import csv
+import shutil
 import os
 import signal
 import subprocess
@@ -144,3 +145,26 @@ def test_a_sample_yaml_reruns_alone_to_its_row(reference):
     expected = outcome_cells(result.metrics, result.status.value, result.message)
     assert row["status"] == expected["status"]
     assert float(row["final_error_px"]) == expected["final_error_px"]
+
+
+def test_more_samples_extend_a_finished_campaign(reference, tmp_path):
+    spec_path, out = reference
+    grown = tmp_path / "grown"
+    shutil.copytree(out, grown)
+    outcome = run_campaign(load_spec(spec_path, samples=5), grown, LocalEngine(1), progress=False)
+    assert outcome.complete and outcome.runs_done_before == 8 and outcome.runs_done_now == 2
+    fresh = run_campaign(load_spec(spec_path, samples=5), tmp_path / "fresh", LocalEngine(1), progress=False)
+    assert fresh.complete
+    assert (grown / "results.csv").read_bytes() == (tmp_path / "fresh" / "results.csv").read_bytes()
+
+
+def test_a_line_cut_by_a_hard_kill_is_dropped_and_run_again(reference, tmp_path):
+    spec_path, out = reference
+    cut = tmp_path / "cut"
+    shutil.copytree(out, cut)
+    text = (cut / "results.csv").read_text()
+    lines = text.splitlines(keepends=True)
+    (cut / "results.csv").write_text("".join(lines[:-2]) + lines[-2][:40])  # the last row lost, the one before cut
+    outcome = run_campaign(load_spec(spec_path), cut, LocalEngine(1), progress=False)
+    assert outcome.runs_done_before == 6 and outcome.runs_done_now == 2
+    assert (cut / "results.csv").read_bytes() == (out / "results.csv").read_bytes()
