@@ -1,7 +1,7 @@
 """The free-flying station: an ideal camera that moves with its commanded twist (eq. 14).
 
     camera_twist ─► CameraKinematics ─► camera.true_features, camera.pose, camera.point_depths
-                         └─ features ─[SampledFeatureCamera: frames + noise, if sampled]─► camera.features
+                         └─ features ─[FrameSampleHold: frames + noise, if sampled]─► camera.features
     constant 1 ─► camera.features_valid
 """
 
@@ -13,7 +13,7 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from ..scenarios import Scenario, validate
-from ..systems import CameraKinematics, MarkerFeatureDetector, SampledFeatureCamera
+from ..systems import CameraKinematics, FrameSampleHold, MarkerFeatureDetector, frame_noise
 from . import ports
 
 
@@ -38,14 +38,15 @@ class FreeFlyingStation(Station):
 def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features):
     """The port of what an ideal camera measures: ``true_features`` itself, or — when the
     scenario samples the camera (``camera.sampled`` or ``camera.pixel_noise_px`` > 0) — a
-    SampledFeatureCamera's frames at ``camera.frame_rate_hz`` with the scenario's noise."""
+    FrameSampleHold's frames at ``camera.frame_rate_hz`` with the scenario's noise."""
     if not s.measures_at_frame_rate():
         return true_features
     c = s.camera
-    sampler = builder.AddSystem(SampledFeatureCamera(c.frame_rate_hz, c.pixel_noise_px, c.noise_seed))
+    sigma, seed = float(c.pixel_noise_px), int(c.noise_seed)
+    sampler = builder.AddSystem(FrameSampleHold(8, c.frame_rate_hz, noise=lambda k: frame_noise(seed, k, sigma)))
     sampler.set_name("sampled_camera")
-    builder.Connect(true_features, sampler.GetInputPort("true_features"))
-    return sampler.GetOutputPort("features")
+    builder.Connect(true_features, sampler.GetInputPort("u"))
+    return sampler.GetOutputPort("y")
 
 
 def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:

@@ -8,15 +8,14 @@ from .arm_camera import ArmCamera
 from .baseline_controller import BaselineController
 from .camera_kinematics import CameraKinematics
 from .controller import AdaptiveHomographyController
-from .frame_sample_hold import FrameSampleHold
+from .frame_sample_hold import FrameSampleHold, frame_noise
 from .goal_reference import GoalReference
 from .marker_feature_detector import DetectorLog, MarkerFeatureDetector, MarkerLossEvent
 from .planner import NavigationFunctionPlanner, PlannerEvaluation
-from .sampled_feature_camera import SampledFeatureCamera, frame_noise
 from .twist_hold import TwistHold
 from .twist_to_joint_velocity import CameraTwistToJointVelocity
 
 __all__ = ["AdaptiveHomographyController", "ArmCamera", "BaselineController", "CameraKinematics",
            "CameraTwistToJointVelocity", "DetectorLog", "FrameSampleHold", "GoalReference", "MarkerFeatureDetector",
-           "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation", "SampledFeatureCamera", "TwistHold",
+           "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation", "TwistHold",
            "frame_noise"]
