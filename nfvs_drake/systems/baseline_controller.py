@@ -72,18 +72,12 @@ class BaselineController(LeafSystem):
         deps = {self.all_input_ports_ticket()}
         self._law = declare_object_cache(self, "baseline law", self._compute, deps)
 
-        record = LogRecord()
-
-        def out(name, size, key):
-            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(self._law.Eval(c)[key])),
-                                         prerequisites_of_calc=deps)
-            record.add(name, size, lambda c: self._law.Eval(c)[key])
-
+        record = LogRecord(self)
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
                            ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_candidate", 3),
                            ("branch_switch_count", 1), ("z1_hat", 1)]:
-            out(name, size, name)
-        record.declare(self, deps)
+            record.output(name, size, lambda c, key=name: self._law.Eval(c)[key], deps)
+        record.declare(deps)
 
     def _compute(self, context):
         p = self._features.Eval(context).reshape(4, 2)

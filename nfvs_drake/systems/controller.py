@@ -130,13 +130,10 @@ class AdaptiveHomographyController(LeafSystem):
         # The step-start decision (anchored choice and whether it is a switch), once per context.
         self._decision = declare_object_cache(self, "branch decision", self._decide, deps)
 
-        record = LogRecord()
+        record = LogRecord(self)
 
-        def out(name, size, fn, prereq=deps):
-            value = lambda c: fn(self._law.Eval(c))  # noqa: E731
-            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(value(c))),
-                                         prerequisites_of_calc=prereq)
-            record.add(name, size, value)
+        def out(name, size, fn):
+            record.output(name, size, lambda c: fn(self._law.Eval(c)), deps)
 
         out("camera_twist", 6, lambda r: r["twist"])
         out("e_v", 3, lambda r: r["law"].e_v)
@@ -153,10 +150,8 @@ class AdaptiveHomographyController(LeafSystem):
             "branch_switch_count", 1,
             lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._decision.Eval(c)[1]),
             prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("z1_hat", 1, lambda c, o: o.SetFromVector(c.get_continuous_state_vector().CopyToVector()),
-                                     prerequisites_of_calc={self.xc_ticket()})
-        record.add("z1_hat", 1, lambda c: c.get_continuous_state_vector().CopyToVector())
-        record.declare(self, deps)
+        record.output("z1_hat", 1, lambda c: c.get_continuous_state_vector().CopyToVector(), {self.xc_ticket()})
+        record.declare(deps)
 
     def FindLog(self, context) -> BranchLog:
         """The branch switches recorded in ``context`` (the controller's or the root Context)."""

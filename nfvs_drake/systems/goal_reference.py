@@ -25,12 +25,10 @@ class GoalReference(LeafSystem):
                   "n_star": np.asarray(n_star_prior, dtype=float) / np.linalg.norm(n_star_prior),
                   "gamma_d": np.ones(1), "stall_measure": np.ones(1)}
         self.speed_limits = None
-        record = LogRecord()
+        record = LogRecord(self)
         for name, value in values.items():
-            self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),
-                                         prerequisites_of_calc={self.nothing_ticket()})
-            record.add(name, len(value), lambda c, v=value: v)
-        record.declare(self, {self.nothing_ticket()})
+            record.output(name, len(value), lambda c, v=value: v, {self.nothing_ticket()})
+        record.declare({self.nothing_ticket()})
 
 
 __all__ = ["GoalReference"]

@@ -1,7 +1,7 @@
 """LogRecord: several of a system's logged signals as one vector output port, ``log_record``.
 
 Logging one signal per output port costs a Python output calculation and a sink per signal
-per integrator step (21 sinks were 28 % of task 1's cost). A system that registers its logged
+per integrator step (21 sinks were 28 % of task 1's cost). A system that declares its logged
 outputs here also gets one ``log_record`` port whose value is the concatenation of those
 outputs, in ``layout`` order, computed in one call from the same functions (so the record
 holds exactly what the named ports give); the loop logs the record and splits it after the run.
@@ -15,12 +15,18 @@ LOG_RECORD_PORT = "log_record"
 
 
 class LogRecord:
-    """Collects (name, size, fn(context) → values) and declares the ``log_record`` port."""
+    """Declares a system's logged output ports (:meth:`output`) and then, from the same
+    functions, its ``log_record`` port (:meth:`declare`)."""
 
-    def __init__(self):
+    def __init__(self, system):
+        self.system = system
         self.fields: list[tuple[str, int, object]] = []
 
-    def add(self, name: str, size: int, fn) -> None:
+    def output(self, name: str, size: int, fn, prerequisites) -> None:
+        """Declare the vector output port ``name`` (``size``) with value ``fn(context)``
+        and record it as the next field of the record."""
+        self.system.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(fn(c))),
+                                            prerequisites_of_calc=set(prerequisites))
         self.fields.append((name, int(size), fn))
 
     @property
@@ -28,7 +34,9 @@ class LogRecord:
         """(output port name, size) of each field, in record order."""
         return [(name, size) for name, size, _ in self.fields]
 
-    def declare(self, system, prerequisites) -> None:
+    def declare(self, prerequisites) -> None:
+        """Declare ``log_record``, the concatenation of the recorded outputs."""
+        system = self.system
         fns = [fn for _, _, fn in self.fields]
         total = sum(size for _, size, _ in self.fields)
 

@@ -112,32 +112,21 @@ class NavigationFunctionPlanner(LeafSystem):
         self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
         state = {self.xc_ticket(), self.xd_ticket()}
         self._eval = declare_object_cache(self, "planner evaluation", self.evaluate_context, state)
-        record = LogRecord()
+        record = LogRecord(self)
         for name, size, field in [
             ("upsilon_d", 6, "upsilon_d"), ("upsilon_d_dot", 6, "upsilon_d_dot"),
             ("desired_features", 8, "features"), ("navigation_function", 1, "phi"), ("time_scaling", 1, "scale"),
             ("gamma_d", 1, "gamma_d"), ("stall_measure", 1, "stall"),
         ]:
-            self.DeclareVectorOutputPort(name, size, self._make_output(field), prerequisites_of_calc=state)
-            record.add(name, size, lambda c, field=field: getattr(self._eval.Eval(c), field))
+            record.output(name, size, lambda c, field=field: getattr(self._eval.Eval(c), field), state)
 
         def twist(c):
             e = self._eval.Eval(c)
             return np.concatenate([e.v_cd, e.omega_cd])
 
-        self.DeclareVectorOutputPort("desired_camera_twist", 6, lambda c, o: o.SetFromVector(twist(c)),
-                                     prerequisites_of_calc=state)
-        record.add("desired_camera_twist", 6, twist)
-        self.DeclareVectorOutputPort(
-            "n_star", 3, lambda c, o: o.SetFromVector(c.get_discrete_state(self._n_index).value()),
-            prerequisites_of_calc={self.xd_ticket()})
-        record.add("n_star", 3, lambda c: c.get_discrete_state(self._n_index).value())
-        record.declare(self, state)
-
-    def _make_output(self, field):
-        def calc(context, output: BasicVector):
-            output.SetFromVector(np.atleast_1d(getattr(self._eval.Eval(context), field)))
-        return calc
+        record.output("desired_camera_twist", 6, twist, state)
+        record.output("n_star", 3, lambda c: c.get_discrete_state(self._n_index).value(), {self.xd_ticket()})
+        record.declare(state)
 
     def pose_image_map(self, n_star) -> PoseImageMap:
         n = np.asarray(n_star, dtype=float)
