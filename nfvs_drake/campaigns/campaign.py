@@ -21,7 +21,7 @@ from pydrake.common.yaml import yaml_load_typed
 from ..report.campaign_figures import save_campaign_figures
 from ..runs.interruption import StopRequest
 from .results_table import (RESULT_COLUMNS, SAMPLE_COLUMNS, TIMING_COLUMNS, AppendOnlyTable, parameter_cells,
-                            sample_cells)
+                            sample_cells, write_table)
 from .runner import RunTask
 from .sampling import Sample, arm_check_for, draw_sample
 from .spec import CampaignSpec
@@ -76,8 +76,7 @@ def draw_samples(spec: CampaignSpec, out: Path, progress: bool) -> list[Sample]:
         if not path.exists() or path.read_text(encoding="utf-8") != sample.scenario_yaml:
             path.write_text(sample.scenario_yaml, encoding="utf-8")
         samples.append(sample)
-    table = AppendOnlyTable(out / "samples.csv", SAMPLE_COLUMNS)
-    table.write_all([sample_cells(s.parameters) for s in samples])
+    write_table(out / "samples.csv", SAMPLE_COLUMNS, [sample_cells(s.parameters) for s in samples])
     if progress:
         print(f"[{spec.name}] {len(samples)} samples drawn (seed {spec.seed}) in {out / 'samples'}",
               file=sys.stderr, flush=True)
@@ -128,20 +127,27 @@ def _order(spec: CampaignSpec):
     return lambda r: (int(r["sample"]), rank.get(r["controller"], len(rank)), r["controller"])
 
 
-def finish(spec: CampaignSpec, out: Path, results: AppendOnlyTable, timings: AppendOnlyTable, complete: bool,
-           progress: bool) -> list[dict]:
-    """Sort the tables (when complete), write the summary and the figures; the summaries."""
+def _sorted_once(spec: CampaignSpec, rows: list[dict]) -> list[dict]:
+    """``rows`` by sample and controller; a run recorded twice keeps its first row."""
+    out, seen = [], set()
+    for r in sorted(rows, key=_order(spec)):
+        if (r["sample"], r["controller"]) not in seen:
+            seen.add((r["sample"], r["controller"]))
+            out.append(r)
+    return out
+
+
+def finish(spec: CampaignSpec, out: Path, results: AppendOnlyTable, timings: AppendOnlyTable, samples: list[dict],
+           complete: bool, progress: bool) -> list[dict]:
+    """Sort the tables (when complete), write the summary and the figures; the summaries.
+    ``samples``: the rows of samples.csv."""
+    rows = results.rows()
     if complete:
-        for table in (results, timings):
-            rows, seen = [], set()
-            for r in sorted(table.rows(), key=_order(spec)):
-                if (r["sample"], r["controller"]) not in seen:  # a run recorded twice keeps its first row
-                    seen.add((r["sample"], r["controller"]))
-                    rows.append(r)
-            table.write_all(rows)
-    rows = [r for r in results.rows() if int(r["sample"]) < spec.samples]
+        rows = _sorted_once(spec, rows)
+        results.write_all(rows)
+        timings.write_all(_sorted_once(spec, timings.rows()))
+    rows = [r for r in rows if int(r["sample"]) < spec.samples]
     summaries = [controller_summary(rows, c) for c in spec.controllers]
-    samples = AppendOnlyTable(out / "samples.csv", SAMPLE_COLUMNS).rows()
     (out / "summary.csv").write_text(summary_csv(summaries), encoding="utf-8")
     (out / "summary.md").write_text(summary_markdown(spec.name, spec.description, summaries, samples, spec.samples,
                                                      complete, spec.success_threshold_px), encoding="utf-8")
@@ -190,7 +196,7 @@ def run_campaign(spec: CampaignSpec, out_dir, engine, *, progress: bool = True,
     if tasks:
         engine.run(tasks, on_result, stop)
     complete = before + finished >= total
-    summaries = finish(spec, out, results, timings, complete, progress)
+    summaries = finish(spec, out, results, timings, [sample_cells(s.parameters) for s in samples], complete, progress)
     return CampaignOutcome(out_dir=out, complete=complete, runs_total=total, runs_done_before=before,
                            runs_done_now=finished, summaries=summaries, stop_signal=stop.signal_name)
 

@@ -15,7 +15,7 @@ import uuid
 
 from ..runs.interruption import StopRequest
 from .engine_error import CampaignEngineError
-from .runner import RunTask, outcome_cells, run_task
+from .runner import RunTask, error_result, run_task
 
 
 def _distributed():
@@ -80,10 +80,7 @@ class DaskEngine:
                         on_result(future.result())
                     elif future.status != "cancelled":  # the task's worker died (KilledWorker) or similar
                         err = future.exception()
-                        on_result({"sample": task.sample, "controller": task.controller,
-                                   "outcome": outcome_cells({}, "error", f"Dask: {type(err).__name__}: {err}"),
-                                   "timing": {"sample": task.sample, "controller": task.controller,
-                                              "wall_s": None, "worker": "dask"}})
+                        on_result(error_result(task, f"Dask: {type(err).__name__}: {err}", "dask"))
                 if stop.requested:
                     finished = [f for f in pending if f.status == "finished"]
                     for future in finished:

@@ -19,7 +19,7 @@ from concurrent.futures.process import BrokenProcessPool
 from ..core.kernels import warm_up
 from ..runs.interruption import StopRequest
 from .engine_error import CampaignEngineError
-from .runner import RunTask, outcome_cells, run_task
+from .runner import RunTask, error_result, run_task
 
 # A task whose worker process died this many times is recorded as an error, not retried.
 MAX_WORKER_DEATHS = 2
@@ -32,10 +32,8 @@ def _init_worker() -> None:
 
 
 def _died(task: RunTask, err: Exception) -> dict:
-    outcome = outcome_cells({}, "error", f"the worker process running this sample died ({type(err).__name__}: "
-                                         f"{err}); it was retried {MAX_WORKER_DEATHS - 1} time(s)")
-    return {"sample": task.sample, "controller": task.controller, "outcome": outcome,
-            "timing": {"sample": task.sample, "controller": task.controller, "wall_s": None, "worker": "died"}}
+    return error_result(task, f"the worker process running this sample died ({type(err).__name__}: {err}); it was "
+                              f"retried {MAX_WORKER_DEATHS - 1} time(s)", "died")
 
 
 class LocalEngine:

@@ -80,19 +80,21 @@ class AppendOnlyTable:
     def rows(self) -> list[dict]:
         return read_rows(self.path, self.columns)
 
-    def rewrite_sorted(self, key) -> None:
-        """Rewrite the file with its rows sorted by ``key`` (atomically)."""
-        self.write_all(sorted(self.rows(), key=key))
-
     def write_all(self, rows: list[dict]) -> None:
-        tmp = self.path.with_name(self.path.name + ".partial")
-        with open(tmp, "w", encoding="utf-8", newline="") as f:
-            f.write(format_row({c: c for c in self.columns}, self.columns))
-            for row in rows:
-                f.write(format_row(row, self.columns))
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(tmp, self.path)
+        write_table(self.path, self.columns, rows)
+
+
+def write_table(path: Path, columns: list[str], rows: list[dict]) -> None:
+    """Write ``rows`` (header first) to ``path`` atomically (a ``.partial`` file, then renamed)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".partial")
+    with open(tmp, "w", encoding="utf-8", newline="") as f:
+        f.write(format_row({c: c for c in columns}, columns))
+        for row in rows:
+            f.write(format_row(row, columns))
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
 
 
 def read_rows(path: Path, columns: list[str]) -> list[dict]:
@@ -116,4 +118,4 @@ def read_rows(path: Path, columns: list[str]) -> list[dict]:
 
 
 __all__ = ["AppendOnlyTable", "OUTCOME_COLUMNS", "PARAMETER_COLUMNS", "RESULT_COLUMNS", "SAMPLE_COLUMNS",
-           "TIMING_COLUMNS", "cell", "format_row", "parameter_cells", "read_rows", "sample_cells"]
+           "TIMING_COLUMNS", "cell", "format_row", "parameter_cells", "read_rows", "sample_cells", "write_table"]

@@ -48,6 +48,13 @@ def outcome_cells(metrics: dict, status: str, message: str) -> dict:
     }
 
 
+def error_result(task: RunTask, message: str, worker: str) -> dict:
+    """The result of a task that did not run to an ending (its row has status ``error``)."""
+    return {"sample": task.sample, "controller": task.controller,
+            "outcome": outcome_cells({}, RunStatus.ERROR.value, message),
+            "timing": {"sample": task.sample, "controller": task.controller, "wall_s": None, "worker": worker}}
+
+
 def run_task(task: RunTask) -> dict:
     """Run ``task``: {"sample", "controller", "outcome": {...}, "timing": {...}}."""
     t0 = time.perf_counter()
@@ -73,4 +80,4 @@ def run_task(task: RunTask) -> dict:
     return {"sample": task.sample, "controller": task.controller, "outcome": outcome, "timing": timing}
 
 
-__all__ = ["RunTask", "outcome_cells", "run_task"]
+__all__ = ["RunTask", "error_result", "outcome_cells", "run_task"]

@@ -147,8 +147,7 @@ def _rejection(s: Scenario, spec: CampaignSpec, arm_check) -> str | None:
     if (s.image_bounds.border_margin(s.initial_features()) < margin
             or s.image_bounds.border_margin(s.goal_features()) < margin):
         return "feature_near_border"
-    distance = float(np.linalg.norm(s.X_WC_initial().translation() - s.X_WG().translation()))
-    if spec.workspace_max_distance_m > 0 and distance >= spec.workspace_max_distance_m:
+    if s.workspace_max_distance_m > 0 and s.initial_goal_distance_m() >= s.workspace_max_distance_m:
         return "outside_workspace"
     if arm_check is not None and not arm_check(s):
         return "unreachable"

@@ -115,11 +115,13 @@ def base_scenario(spec: CampaignSpec) -> Scenario:
     any sample's pose or perturbation)."""
     try:
         s = copy.deepcopy(get_scenario(spec.scenario))
-        if spec.overlay.strip():
-            s = apply_overlay(s, spec.overlay, "campaign spec overlay")
     except ScenarioError as err:
-        field = "overlay" if spec.overlay.strip() and "overlay" in str(err) else "scenario"
-        raise CampaignSpecError(f"campaign spec {field}: {err}") from None
+        raise CampaignSpecError(f"campaign spec scenario: {err}") from None
+    if spec.overlay.strip():
+        try:
+            s = apply_overlay(s, spec.overlay, "campaign spec overlay")
+        except ScenarioError as err:
+            raise CampaignSpecError(f"campaign spec overlay: {err}") from None
     s.robot.kind = spec.robot
     s.duration_s = spec.duration_s
     s.convergence_threshold_px = spec.success_threshold_px

@@ -34,6 +34,19 @@ def positive_finite(flag: str):
     return parse
 
 
+def int_at_least(flag: str, minimum: int):
+    """argparse type: an integer >= ``minimum``, the error naming ``flag``."""
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{flag} expects an integer, got {text!r}") from None
+        if value < minimum:
+            raise argparse.ArgumentTypeError(f"{flag} must be >= {minimum}, got {value}")
+        return value
+    return parse
+
+
 def controller_choice(text: str) -> str:
     """argparse type for controller names: a ControllerKind spelling; a deprecated one (see
     ``kinds.parse_kind``) is mapped, with a note on stderr."""
@@ -99,18 +112,6 @@ def _add_run(sub) -> None:
     p.set_defaults(command_name="run")
 
 
-def _positive_int(flag: str):
-    def parse(text: str) -> int:
-        try:
-            value = int(text)
-        except ValueError:
-            raise argparse.ArgumentTypeError(f"{flag} expects an integer, got {text!r}") from None
-        if value < (0 if flag == "--seed" else 1):
-            raise argparse.ArgumentTypeError(f"{flag} must be >= {0 if flag == '--seed' else 1}, got {value}")
-        return value
-    return parse
-
-
 def _add_montecarlo(sub) -> None:
     p = sub.add_parser(
         "montecarlo", help="run a Monte Carlo campaign (success rates over sampled starts and perturbations)",
@@ -121,14 +122,14 @@ def _add_montecarlo(sub) -> None:
                     "command on the same folder runs only what is missing.")
     p.add_argument("spec", metavar="SPEC.yaml", help="campaign spec, e.g. examples/campaigns/rotation_sweep.yaml")
     p.add_argument("--out", required=True, metavar="DIR", help="campaign folder (created; resumed when it exists)")
-    p.add_argument("--workers", type=_positive_int("--workers"), default=1, metavar="N",
+    p.add_argument("--workers", type=int_at_least("--workers", 1), default=1, metavar="N",
                    help="local worker processes (1 = run in this process)")
     p.add_argument("--dask-scheduler", default=None, metavar="ADDRESS",
                    help="run on an existing Dask cluster instead, e.g. tcp://10.0.0.5:8786 (needs the 'cluster' "
                         "extra)")
-    p.add_argument("--samples", type=_positive_int("--samples"), default=None, metavar="N",
+    p.add_argument("--samples", type=int_at_least("--samples", 1), default=None, metavar="N",
                    help="override the spec's samples")
-    p.add_argument("--seed", type=_positive_int("--seed"), default=None, metavar="S", help="override the spec's seed")
+    p.add_argument("--seed", type=int_at_least("--seed", 0), default=None, metavar="S", help="override the spec's seed")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(command_name="montecarlo")
 
@@ -173,4 +174,4 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-__all__ = ["build_parser", "controller_choice", "positive_finite"]
+__all__ = ["build_parser", "controller_choice", "int_at_least", "positive_finite"]

@@ -125,6 +125,10 @@ class Scenario:
     def X_WC_initial(self) -> RigidTransform:
         return self.X_WG().multiply(self.initial_camera_in_goal.GetDeterministicValue())
 
+    def initial_goal_distance_m(self) -> float:
+        """Distance of the initial camera from the goal camera, m (what the workspace bound limits)."""
+        return float(np.linalg.norm(self.initial_camera_in_goal.GetDeterministicValue().translation()))
+
     def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
         return X_WC.inverse().multiply(self.target_points_world().T).T
 

@@ -184,7 +184,7 @@ def _check_run(s: Scenario) -> str | None:
         return "planner_stall_phi and planner_stall_time_s must be positive, planner_stall_ratio in [0, 1)"
     if not s.workspace_max_distance_m >= 0:
         return "workspace_max_distance_m must be >= 0 (m from the goal camera; 0 = no bound)"
-    start = float(np.linalg.norm(s.initial_camera_in_goal.GetDeterministicValue().translation()))
+    start = s.initial_goal_distance_m()
     if s.workspace_max_distance_m > 0 and start >= s.workspace_max_distance_m:
         return (f"workspace_max_distance_m: the initial camera is already {start:.3g} m from the goal, "
                 f"outside the bound of {s.workspace_max_distance_m:g} m")
