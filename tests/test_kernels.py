@@ -163,6 +163,39 @@ def test_tracking_kernel_matches_the_reference(monkeypatch):
         assert abs(a.z1_hat_dot - b.z1_hat_dot) <= 1e-12 * max(1.0, abs(b.z1_hat_dot))
 
 
+def _controller_record(p, y_d, yd_dot, n_ref, tgt, gains, limits):
+    """The controller's log record and ż1* for one input (kernels as the environment says)."""
+    c = controller_module.AdaptiveHomographyController(A, tgt.goal_pixels.reshape(8), tgt.n_star, gains, 0.37, *limits)
+    ctx = c.CreateDefaultContext()
+    for name, value in (("features", p), ("upsilon_d", y_d), ("upsilon_d_dot", yd_dot), ("n_star", n_ref)):
+        c.GetInputPort(name).FixValue(ctx, value)
+    return c.GetOutputPort("log_record").Eval(ctx), c.EvalTimeDerivatives(ctx).CopyToVector()
+
+
+@pytest.mark.parametrize("limits", [(None, None), (0.05, 0.2)])
+def test_controller_s_compiled_law_matches_the_reference(monkeypatch, limits):
+    """The controller's one-call path (tracking_kernel.evaluate_branch: branch choice, law,
+    saturation) against the reference (homography, select_solution, tracking_law,
+    saturate_twist), with the branch chosen by either candidate's normal."""
+    gains = TrackingGains(K_v=(1.0, 1.2, 0.8), K_omega=(0.3, 0.4, 0.5), k2=0.04)
+    rng = np.random.default_rng(21)
+    saturated = branches = 0
+    for tgt, _, _, _, p in random_views(A, 60, seed=17, rotation_scale=0.8):
+        sols = HomographyEstimator(tgt.goal_pixels, A, tgt.n_star).estimate(p).solutions
+        y_d = np.r_[p[0, 0] + rng.normal() * 5, p[0, 1], rng.normal(size=4) * 0.2]
+        yd_dot = rng.normal(size=6)
+        for sol in sols:
+            n_ref = sol.n_star + rng.normal(size=3) * 0.01
+            a, da = _controller_record(p.reshape(8), y_d, yd_dot, n_ref, tgt, gains, limits)
+            monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
+            b, db = _controller_record(p.reshape(8), y_d, yd_dot, n_ref, tgt, gains, limits)
+            monkeypatch.delenv("NFVS_DRAKE_KERNELS")
+            assert _rel(a, b) <= 1e-12 and _rel(da, db) <= 1e-12
+            saturated += bool(b[20] < 1.0)  # record: twist 6, e_v 3, e_ω 3, Υ 6, α1, γ, saturation, n*, ẑ1*
+            branches += bool(np.allclose(b[21:24], sol.n_star))
+    assert branches >= 60 and (saturated > 10 if limits[0] else saturated == 0)
+
+
 def test_warm_up_loads_the_cached_kernels_quickly():
     warm_up()  # compiled or loaded once per process; a second call costs nothing
     assert warm_up() == 0.0
@@ -239,14 +272,18 @@ def test_logging_costs_no_second_law_evaluation(monkeypatch):
     next step's start; the planner's and controller's memos answer that second request, so a
     run evaluates the law at most once per derivative evaluation (a count, not a timing)."""
     calls = {"law": 0}
-    law = controller_module.tracking_law
 
-    def counting(*args, **kwargs):
-        calls["law"] += 1
-        return law(*args, **kwargs)
+    def counting(function):
+        def counted(*args, **kwargs):
+            calls["law"] += 1
+            return function(*args, **kwargs)
+        return counted
 
-    monkeypatch.setattr(controller_module, "tracking_law", counting)
+    # Either path of the law: the compiled one (tracking_kernel.evaluate_branch) or the reference.
+    monkeypatch.setattr(controller_module, "tracking_law", counting(controller_module.tracking_law))
+    monkeypatch.setattr(controller_module.tracking_kernel, "evaluate_branch",
+                        counting(controller_module.tracking_kernel.evaluate_branch))
     r = run(get_scenario("task4"), progress=False, duration=2.0)
     evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
     assert r.status.value in ("converged", "timeout")
-    assert calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps
+    assert evals - 2 <= calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps

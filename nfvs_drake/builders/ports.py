@@ -42,9 +42,11 @@ SERVO_FEATURES_VALID = "features_valid"
 SERVO_POINT_DEPTHS = "point_depths"
 SERVO_CAMERA_TWIST = "camera_twist"
 
-# Servo outputs a loop re-exports for the run monitor (self-occlusion and planner stalls).
+# Servo outputs a loop re-exports for the run monitor (self-occlusion and planner stalls). The
+# monitor reads their values from the two log records (one evaluation each per step, shared
+# with the loggers); the named ports stay exported for users.
 MONITORED_SERVO_OUTPUTS = ("planner.gamma_d", "planner.navigation_function", "planner.stall_measure",
-                           "planner.upsilon_d", "controller.gamma")
+                           "planner.upsilon_d", "controller.gamma", "planner.log_record", "controller.log_record")
 
 # Signals a loop logs: (log name, "station" | "servo", exported port). Log names are the
 # keys of ``log.npz`` and of RunResult.logs.

@@ -78,18 +78,24 @@ class HomographyEstimator:
         """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
         (default: the estimator's prior). The decompositions of the last few images are
         reused (held camera frames, integrator stages, events). Treat the result as read-only."""
+        d = self.decomposition(pixels)
+        sols = d.solutions
+        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
+        return HomographyEstimate(G=d.G, H=d.H, alphas=d.alphas, R=best.R, t=best.t, n_star=best.n_star,
+                                  gamma=d.gamma, solutions=sols)
+
+    def decomposition(self, pixels) -> "Decomposition":
+        """The :class:`Decomposition` of ``pixels``, memoised over the last few images. Read-only."""
         key = np.asarray(pixels, dtype=float).tobytes()
-        if key not in self._recent:
+        d = self._recent.get(key)
+        if d is None:
             if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
                 self._recent.pop(next(iter(self._recent)))
-            G, H, alphas, sols = self._decompose(pixels)
-            self._recent[key] = (G, H, alphas, tuple(sols), float(small_linalg.det3(H)))
-        G, H, alphas, sols, gamma = self._recent[key]
-        best = select_solution(sols, self.n_prior if n_prior is None else n_prior)
-        return HomographyEstimate(G=G, H=H, alphas=alphas, R=best.R, t=best.t, n_star=best.n_star,
-                                  gamma=gamma, solutions=sols)
+            d = self._decompose(pixels)
+            self._recent[key] = d
+        return d
 
-    def _decompose(self, pixels):
+    def _decompose(self, pixels) -> "Decomposition":
         p = np.asarray(pixels, dtype=float)
         if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
             p = np.ascontiguousarray(p.reshape(4, 2))
@@ -97,14 +103,34 @@ class HomographyEstimator:
             status, G, H, alphas, count, Rs, ts, ns, margins = homography_kernel.decompose(
                 Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
             if status == homography_kernel.OK:
-                return G, H, alphas, [HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k], margin=float(margins[k]))
-                                      for k in range(count)]
+                return Decomposition(G, H, alphas, None, (count, Rs, ts, ns, margins))
             # Degenerate input (the reference raises with the words for it) or a case left to it.
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)
         m = np.column_stack([current[0], np.ones(len(current[0]))]) @ self.A_inv.T
         H, alphas = euclidean_homography(G, self.A, self.goal_normalized)
-        return G, H, alphas, decompose_euclidean_homography(H, self.goal_normalized, m)
+        return Decomposition(G, H, alphas, decompose_euclidean_homography(H, self.goal_normalized, m), None)
+
+
+class Decomposition:
+    """One image's homography G, H, α_i, γ = det H and its physically valid solutions —
+    as the kernel's stacked ``arrays`` (count, Rs, ts, ns, margins; None when the reference
+    decomposed), and as :class:`HomographySolution` objects (``solutions``, made on first use)."""
+
+    __slots__ = ("G", "H", "alphas", "gamma", "arrays", "_solutions")
+
+    def __init__(self, G, H, alphas, solutions, arrays):
+        self.G, self.H, self.alphas, self.arrays = G, H, alphas, arrays
+        self.gamma = float(small_linalg.det3(H))
+        self._solutions = None if solutions is None else tuple(solutions)
+
+    @property
+    def solutions(self) -> tuple[HomographySolution, ...]:
+        if self._solutions is None:
+            count, Rs, ts, ns, margins = self.arrays
+            self._solutions = tuple(HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k], margin=float(margins[k]))
+                                    for k in range(count))
+        return self._solutions
 
 
 def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimate:
@@ -117,4 +143,4 @@ def homography_from_pixels(pixels, goal_pixels, A, n_prior) -> HomographyEstimat
     return HomographyEstimator(goal_pixels, A, n_prior).estimate(pixels)
 
 
-__all__ = ["HomographyEstimate", "HomographyEstimator", "homography_from_pixels", "select_solution"]
+__all__ = ["Decomposition", "HomographyEstimate", "HomographyEstimator", "homography_from_pixels", "select_solution"]

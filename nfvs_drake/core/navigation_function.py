@@ -9,6 +9,7 @@ section, and ``yaml_load_typed`` reads its fields' types at run time.
 """
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -30,6 +31,8 @@ class ImageBounds:
     def border_margin(self, features) -> float:
         """Smallest distance (px) of any feature to the image border; negative when outside."""
         p = np.asarray(features, dtype=float).reshape(-1, 2)
+        if p.shape[0] <= 8:  # a few points (the run monitor, every step): plain floats
+            return self._few_points_margin(p.ravel().tolist())
         return float(
             np.min(
                 np.concatenate(
@@ -37,6 +40,13 @@ class ImageBounds:
                 )
             )
         )
+
+    def _few_points_margin(self, values: list) -> float:
+        """``border_margin`` of a flat list u1, v1, u2, ...: np.min's value, NaN included."""
+        if any(x != x for x in values):
+            return math.nan
+        u, v = values[0::2], values[1::2]
+        return min(min(u) - self.u_min, self.u_max - max(u), min(v) - self.v_min, self.v_max - max(v))
 
 
 class NavigationFunction:

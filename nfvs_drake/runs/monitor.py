@@ -53,13 +53,20 @@ class RunMonitor:
         d = loop.diagram
         self._features = d.GetOutputPort(ports.TRUE_FEATURES)
         self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
-        self._gamma = {"desired": d.GetOutputPort("planner.gamma_d"), "actual": d.GetOutputPort("controller.gamma")}
-        self._phi = d.GetOutputPort("planner.navigation_function")
-        self._stall = d.GetOutputPort("planner.stall_measure")
-        self._upsilon_d = d.GetOutputPort("planner.upsilon_d")
+        # The planner's and controller's values come from their log records: one evaluation of
+        # each per step, the one the loggers make anyway (see ``log_record.py``).
+        self._planner_record = d.GetOutputPort("planner.log_record")
+        self._controller_record = d.GetOutputPort("controller.log_record")
+        planner_fields = _record_slices(loop.planner.log_record_layout)
+        self._gamma_d_at = planner_fields["gamma_d"].start
+        self._phi_at = planner_fields["navigation_function"].start
+        self._stall_at = planner_fields["stall_measure"].start
+        self._upsilon_d_at = planner_fields["upsilon_d"]
+        self._gamma_at = _record_slices(loop.controller.log_record_layout)["gamma"].start
         self._stall_since: float | None = None
         self._pose = d.GetOutputPort(ports.CAMERA_POSE)
         self._goal_position = s.X_WG().translation()
+        self._self_occlusion_gamma = s.self_occlusion_gamma
         if self.detector is not None:
             self._valid = d.GetOutputPort(ports.FEATURES_VALID)
             self._marker_valid = d.GetOutputPort("camera.marker_valid")
@@ -71,8 +78,9 @@ class RunMonitor:
             self.events.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
             return EventStatus.ReachedTermination(self.loop.diagram, self.events.interrupted.message())
         features = self._features.Eval(root_context)
-        depths = self._depths.Eval(root_context)
-        margin = self.bounds.border_margin(features) if np.all(np.isfinite(features)) else -math.inf
+        depths = self._depths.Eval(root_context).tolist()
+        margin = self.bounds.border_margin(features)  # NaN when a feature is not finite
+        margin = margin if margin == margin else -math.inf
         self.min_margin = min(self.min_margin, margin)
         if self.progress and t >= self.next_report:
             print(f"[{self.loop.scenario.name}] t = {t:6.2f} / {self.duration:.2f} s  "
@@ -94,38 +102,42 @@ class RunMonitor:
                           file=sys.stderr, flush=True)
             if ev.features_lost is not None and t >= ev.features_lost.time_s + self.hold_s:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.features_lost.message())
-        s = self.loop.scenario
-        for camera, port in self._gamma.items():
-            gamma = float(port.Eval(root_context)[0])
-            if gamma < s.self_occlusion_gamma:
+        planner = self._planner_record.Eval(root_context)
+        for camera, gamma in (("desired", float(planner[self._gamma_d_at])),
+                              ("actual", float(self._controller_record.Eval(root_context)[self._gamma_at]))):
+            if gamma < self._self_occlusion_gamma:
                 ev.self_occlusion = SelfOcclusionEvent(time_s=t, camera=camera, gamma=gamma,
-                                                       threshold=s.self_occlusion_gamma)
+                                                       threshold=self._self_occlusion_gamma)
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.self_occlusion.message())
-        stall = self._check_stall(root_context, t)
+        stall = self._check_stall(planner, t)
         if stall is not None:
             return stall
-        if np.max(depths) > self.max_depth:
-            ev.diverged = DivergedEvent(time_s=t, max_depth_m=float(np.max(depths)),
+        # numpy's NaN semantics: a NaN depth makes both extremes NaN (no comparison holds)
+        max_depth, min_depth = (max(depths), min(depths)) if not any(z != z for z in depths) else (math.nan, math.nan)
+        if max_depth > self.max_depth:
+            ev.diverged = DivergedEvent(time_s=t, max_depth_m=float(max_depth),
                                         depth_factor=self.loop.scenario.divergence_depth_factor)
             return EventStatus.ReachedTermination(self.loop.diagram, ev.diverged.message())
+        s = self.loop.scenario
         bound = s.workspace_max_distance_m
         if bound > 0:
             distance = float(np.linalg.norm(self._pose.Eval(root_context)[4:7] - self._goal_position))
             if distance > bound:
                 ev.workspace_exceeded = WorkspaceExceededEvent(time_s=t, distance_m=distance, bound_m=bound)
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.workspace_exceeded.message())
-        if np.any(depths <= 0.0) or margin <= 0.0:
+        behind = min_depth <= 0.0
+        if behind or margin <= 0.0:
             if ev.fov_exit is None:
-                pts = np.flatnonzero((depths <= 0.0) | ~self._inside(features)).tolist()
+                pts = np.flatnonzero((np.asarray(depths) <= 0.0) | ~self._inside(features)).tolist()
                 ev.fov_exit = FovExitEvent(time_s=t, points=pts, margin_px=margin)
-            if self.stop_at_fov_exit or np.any(depths <= 0.0):
+            if self.stop_at_fov_exit or behind:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.fov_exit.message())
         return EventStatus.Succeeded()
 
-    def _check_stall(self, root_context, t):
+    def _check_stall(self, planner_record, t):
         s = self.loop.scenario
-        phi = float(self._phi.Eval(root_context)[0])
-        ratio = float(self._stall.Eval(root_context)[0])
+        phi = float(planner_record[self._phi_at])
+        ratio = float(planner_record[self._stall_at])
         if not (phi > s.planner_stall_phi and ratio < s.planner_stall_ratio):
             self._stall_since = None
             return None
@@ -134,7 +146,7 @@ class RunMonitor:
         if t - self._stall_since < s.planner_stall_time_s:
             return None
         self.events.planner_stall = PlannerStallEvent(time_s=t, since_s=self._stall_since, phi=phi, stall_measure=ratio,
-                                                      upsilon_d=self._upsilon_d.Eval(root_context).tolist())
+                                                      upsilon_d=planner_record[self._upsilon_d_at].tolist())
         return EventStatus.ReachedTermination(self.loop.diagram, self.events.planner_stall.message())
 
     def _inside(self, features):
@@ -142,6 +154,15 @@ class RunMonitor:
         b = self.bounds
         with np.errstate(invalid="ignore"):
             return (p[:, 0] > b.u_min) & (p[:, 0] < b.u_max) & (p[:, 1] > b.v_min) & (p[:, 1] < b.v_max)
+
+
+def _record_slices(layout) -> dict[str, slice]:
+    """Field name -> its rows in a ``log_record`` of ``layout`` ((name, size) pairs)."""
+    slices, offset = {}, 0
+    for name, size in layout:
+        slices[name] = slice(offset, offset + size)
+        offset += size
+    return slices
 
 
 __all__ = ["RunMonitor"]

@@ -76,7 +76,7 @@ class BaselineController(LeafSystem):
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
                            ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_candidate", 3),
                            ("branch_switch_count", 1), ("z1_hat", 1)]:
-            record.output(name, size, lambda c, key=name: self._law.Eval(c)[key], deps)
+            record.output(name, size, lambda r, key=name: r[key], deps, source=self._law)
         record.declare(deps)
 
     def _compute(self, context):

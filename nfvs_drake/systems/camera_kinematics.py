@@ -58,10 +58,11 @@ class CameraKinematics(LeafSystem):
         self.X_WC_initial = X_WC_initial
         self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
         st = {self.xc_ticket()}
-        # (camera-frame points, features) once per state: both outputs and the metrics read them.
-        self._view = declare_object_cache(self, "camera view", self._compute_view, st)
-        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._view.Eval(c)[1]),
+        # features: computed by the port itself (Drake caches it) — the one output every derivative
+        # evaluation reads; the depths (read per step) come from the same kernel call made again.
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._compute_view(c)[1]),
                                      prerequisites_of_calc=st)
+        self._view = declare_object_cache(self, "camera view", self._compute_view, st)
         self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._state(c)), prerequisites_of_calc=st)
         self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[0][:, 2]),
                                      prerequisites_of_calc=st)

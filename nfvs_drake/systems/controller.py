@@ -2,18 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
+from pydrake.systems.framework import (BasicVector, ContinuousStateIndex, EventStatus, LeafSystem,
+                                       WitnessFunctionDirection)
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography import visibility_margin
 from ..core.homography_estimator import HomographyEstimator
+from ..core.kernels import tracking_kernel
 from ..core.rotations import angle_deg
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
+from .branch_records import BranchLog, BranchSwitchEvent, LawOutputs
 from .cached_value import declare_object_cache
 from .log_record import LogRecord
 from .context_log import context_log, declare_context_log
@@ -27,25 +29,6 @@ BRANCH_MIN_TRANSLATION = 0.02
 # A branch whose visibility margin (normalised coordinates) is below this counts as gone: the
 # witness function ends the step when the branch in use reaches it, while it is still valid.
 BRANCH_MARGIN = 1e-3
-
-
-@dataclasses.dataclass
-class BranchSwitchEvent:
-    """The decomposition branch in use changed abruptly between two steps."""
-
-    time_s: float
-    angle_deg: float  # between the old and the new branch normal
-    n_previous: list[float]
-    n_new: list[float]
-    reason: str  # "drift": the branch in use drifted from the planned n* past the other one;
-    #             "invalid": the branch in use stopped being a valid decomposition
-
-
-@dataclasses.dataclass
-class BranchLog:
-    """What an :class:`AdaptiveHomographyController` recorded in one Context."""
-
-    switches: list[BranchSwitchEvent] = dataclasses.field(default_factory=list)
 
 
 class AdaptiveHomographyController(LeafSystem):
@@ -109,6 +92,8 @@ class AdaptiveHomographyController(LeafSystem):
         self._memo: tuple | None = None  # (inputs, result) of the last law evaluation
         self._margin_memo: tuple | None = None  # (image, branch, value) of the last witness evaluation
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
+        self._v_limit = math.inf if v_max_mps is None else float(v_max_mps)  # the kernel's "no limit"
+        self._omega_limit = math.inf if omega_max_radps is None else float(omega_max_radps)
         self._features = self.DeclareVectorInputPort("features", 8)
         self._yd = self.DeclareVectorInputPort("upsilon_d", 6)
         self._yd_dot = self.DeclareVectorInputPort("upsilon_d_dot", 6)
@@ -133,16 +118,16 @@ class AdaptiveHomographyController(LeafSystem):
         record = LogRecord(self)
 
         def out(name, size, fn):
-            record.output(name, size, lambda c: fn(self._law.Eval(c)), deps)
+            record.output(name, size, fn, deps, source=self._law)
 
-        out("camera_twist", 6, lambda r: r["twist"])
-        out("e_v", 3, lambda r: r["law"].e_v)
-        out("e_omega", 3, lambda r: r["law"].e_omega)
-        out("upsilon", 6, lambda r: r["law"].upsilon)
-        out("alpha1", 1, lambda r: r["law"].alpha1)
-        out("gamma", 1, lambda r: r["law"].gamma)
-        out("saturation", 1, lambda r: r["saturation"])
-        out("branch_normal", 3, lambda r: r["law"].homography.n_star)
+        out("camera_twist", 6, lambda r: r.twist)
+        out("e_v", 3, lambda r: r.e_v)
+        out("e_omega", 3, lambda r: r.e_omega)
+        out("upsilon", 6, lambda r: r.upsilon)
+        out("alpha1", 1, lambda r: r.alpha1)
+        out("gamma", 1, lambda r: r.gamma)
+        out("saturation", 1, lambda r: r.saturation)
+        out("branch_normal", 3, lambda r: r.branch_normal)
         self.DeclareVectorOutputPort("branch_candidate", 3,
                                      lambda c, o: o.SetFromVector(self._decision.Eval(c)[0].n_star),
                                      prerequisites_of_calc=deps)
@@ -150,7 +135,7 @@ class AdaptiveHomographyController(LeafSystem):
             "branch_switch_count", 1,
             lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._decision.Eval(c)[1]),
             prerequisites_of_calc=deps)
-        record.output("z1_hat", 1, lambda c: c.get_continuous_state_vector().CopyToVector(), {self.xc_ticket()})
+        record.state_output("z1_hat", 1, ContinuousStateIndex(0))
         record.declare(deps)
 
     def FindLog(self, context) -> BranchLog:
@@ -193,20 +178,40 @@ class AdaptiveHomographyController(LeafSystem):
         m = np.column_stack([np.asarray(p).reshape(4, 2), np.ones(4)]) @ self._estimator.A_inv.T
         return visibility_margin(nearest, self._estimator.goal_normalized, m)
 
-    def _compute(self, context):
+    def _compute(self, context) -> LawOutputs:
         z1_hat = float(context.get_continuous_state_vector()[0])
         p, y_d, yd_dot = self._features.Eval(context), self._yd.Eval(context), self._yd_dot.Eval(context)
         n_ref = self.reference_normal(context)
         # The law is a pure function of these values: the step-end evaluation the monitor and
         # loggers ask for is asked again at the next step's start (RK3 does not reuse it).
-        key = (p.tobytes(), y_d.tobytes(), yd_dot.tobytes(), z1_hat, np.asarray(n_ref, dtype=float).tobytes())
+        key = (p.tobytes(), y_d.tobytes(), yd_dot.tobytes(), z1_hat, n_ref.tobytes())
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
-        law = tracking_law(self._estimator, p, y_d, yd_dot, z1_hat, self.gains, n_ref)
-        v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
-        result = {"law": law, "twist": np.concatenate([v, w]), "saturation": s}
+        result = self._compiled_law(p, y_d, yd_dot, z1_hat, n_ref) if self._estimator.compiled else None
+        if result is None:  # the reference (it also raises, with the words, for degenerate input)
+            law = tracking_law(self._estimator, p, y_d, yd_dot, z1_hat, self.gains, n_ref)
+            v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
+            result = LawOutputs(np.concatenate([v, w]), law.e_v, law.e_omega, law.upsilon, law.alpha1, law.gamma, s,
+                                law.homography.n_star, law.z1_hat_dot)
         self._memo = (key, result)
         return result
+
+    def _compiled_law(self, p, y_d, yd_dot, z1_hat, n_ref) -> LawOutputs | None:
+        """Eqs. (36)–(42), the branch choice and the saturation in one compiled call
+        (``tracking_kernel.evaluate_branch``) on the estimator's memoised decomposition;
+        None when the reference must answer (no kernel decomposition, or a case it words)."""
+        d = self._estimator.decomposition(p)
+        if d.arrays is None:
+            return None
+        count, Rs, _, ns, _ = d.arrays
+        alphas = d.alphas
+        g = self.gains
+        status, best, upsilon, e_v, e_w, twist, s, z_dot = tracking_kernel.evaluate_branch(
+            self.A, self._estimator.A_inv, p, alphas, count, Rs, ns, np.asarray(n_ref, dtype=float), y_d, yd_dot,
+            z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit)
+        if status != tracking_kernel.OK:
+            return None
+        return LawOutputs(twist, e_v, e_w, upsilon, float(alphas[0]), d.gamma, s, ns[best], z_dot)
 
     def DoGetWitnessFunctions(self, context):
         return [self._validity_witness]
@@ -229,8 +234,8 @@ class AdaptiveHomographyController(LeafSystem):
     def _witness_value(self, p, n_s) -> float:
         # Only the image is needed (not the planner's inputs): the estimator's decomposition of
         # these pixels is usually cached from the step's evaluations.
-        est = self._estimator.estimate(p, n_s)
-        valid = [s for s in est.solutions if np.isfinite(s.n_star).all()]
+        solutions = self._estimator.decomposition(p).solutions
+        valid = [s for s in solutions if math.isfinite(s.n_star.sum())]  # a NaN or inf entry makes the sum so
         if not valid:
             return 1.0  # pure rotation: n* undetermined, nothing to lose
         nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
@@ -250,6 +255,8 @@ class AdaptiveHomographyController(LeafSystem):
         translation determines n*."""
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
         if not (np.isfinite(n_new).all() and np.isfinite(n_old).all()):
+            return False
+        if angle_deg(n_old, n_new) <= BRANCH_SWITCH_DEG:  # the usual step: no turn (the cheapest test first)
             return False
         normals = [s.n_star for s in est.solutions if np.isfinite(s.n_star).all()]
         apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
@@ -278,7 +285,7 @@ class AdaptiveHomographyController(LeafSystem):
         return EventStatus.Succeeded()
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context)["law"].z1_hat_dot])
+        derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context).z1_hat_dot])
 
 
 __all__ = ["AdaptiveHomographyController", "BRANCH_MIN_TRANSLATION", "BRANCH_SWITCH_DEG", "BranchLog",

@@ -5,11 +5,16 @@ per integrator step (21 sinks were 28 % of task 1's cost). A system that declare
 outputs here also gets one ``log_record`` port whose value is the concatenation of those
 outputs, in ``layout`` order, computed in one call from the same functions (so the record
 holds exactly what the named ports give); the loop logs the record and splits it after the run.
+
+A field may read a shared ``source`` (a cache entry, e.g. the system's law evaluation): its
+function then receives ``source.Eval(context)``, and the record evaluates each source once
+rather than once per field.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.systems.framework import ContinuousStateIndex
 
 LOG_RECORD_PORT = "log_record"
 
@@ -20,31 +25,70 @@ class LogRecord:
 
     def __init__(self, system):
         self.system = system
-        self.fields: list[tuple[str, int, object]] = []
+        self.fields: list[tuple[str, int, object, object]] = []  # (name, size, fn, source or None)
 
-    def output(self, name: str, size: int, fn, prerequisites) -> None:
-        """Declare the vector output port ``name`` (``size``) with value ``fn(context)``
-        and record it as the next field of the record."""
-        self.system.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(np.atleast_1d(fn(c))),
-                                            prerequisites_of_calc=set(prerequisites))
-        self.fields.append((name, int(size), fn))
+    def output(self, name: str, size: int, fn, prerequisites, source=None) -> None:
+        """Declare the vector output port ``name`` (``size``) and record it as the next field
+        of the record. Its value is ``fn(context)``, or ``fn(source.Eval(context))`` when a
+        ``source`` cache entry is given."""
+        if source is None:
+            def calc(c, o):
+                o.SetFromVector(np.atleast_1d(fn(c)))
+        elif size == 1:
+            def calc(c, o):
+                o.SetFromVector(np.atleast_1d(fn(source.Eval(c))))
+        else:  # fn returns an array of ``size``
+            def calc(c, o):
+                o.SetFromVector(fn(source.Eval(c)))
+        self.system.DeclareVectorOutputPort(name, size, calc, prerequisites_of_calc=set(prerequisites))
+        self.fields.append((name, int(size), fn, source))
+
+    def state_output(self, name: str, size: int, state_index) -> None:
+        """Declare ``name`` as Drake's output port of a state group (``ContinuousStateIndex(0)``
+        or a ``DiscreteStateIndex``: computed in C++, no Python call) and record that state
+        as the next field of the record."""
+        self.system.DeclareStateOutputPort(name, state_index)
+        if isinstance(state_index, ContinuousStateIndex):
+            fn = _continuous_state
+        else:
+            index = int(state_index)
+
+            def fn(c):
+                return c.get_discrete_state(index).value()
+        self.fields.append((name, int(size), fn, None))
 
     @property
     def layout(self) -> list[tuple[str, int]]:
         """(output port name, size) of each field, in record order."""
-        return [(name, size) for name, size, _ in self.fields]
+        return [(name, size) for name, size, _, _ in self.fields]
 
     def declare(self, prerequisites) -> None:
         """Declare ``log_record``, the concatenation of the recorded outputs."""
         system = self.system
-        fns = [fn for _, _, fn in self.fields]
-        total = sum(size for _, size, _ in self.fields)
+        sources = []  # distinct sources, each evaluated once per record
+        for _, _, _, source in self.fields:
+            if source is not None and all(source is not s for s in sources):
+                sources.append(source)
+        plan, offset = [], 0  # (start, stop, fn, index of its source or -1)
+        for _, size, fn, source in self.fields:
+            index = -1 if source is None else next(i for i, s in enumerate(sources) if s is source)
+            plan.append((offset, offset + size, fn, index))
+            offset += size
+        total = offset
 
         def calc(context, output):
-            output.SetFromVector(np.concatenate([np.atleast_1d(fn(context)) for fn in fns]))
+            values = [s.Eval(context) for s in sources]
+            record = np.empty(total)
+            for start, stop, fn, index in plan:
+                record[start:stop] = fn(context) if index < 0 else fn(values[index])
+            output.SetFromVector(record)
 
         system.DeclareVectorOutputPort(LOG_RECORD_PORT, total, calc, prerequisites_of_calc=set(prerequisites))
         system.log_record_layout = self.layout
+
+
+def _continuous_state(context):
+    return context.get_continuous_state_vector().CopyToVector()
 
 
 __all__ = ["LOG_RECORD_PORT", "LogRecord"]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, ContinuousStateIndex, EventStatus, LeafSystem
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography_estimator import HomographyEstimator
@@ -113,29 +113,27 @@ class NavigationFunctionPlanner(LeafSystem):
         state = {self.xc_ticket(), self.xd_ticket()}
         self._eval = declare_object_cache(self, "planner evaluation", self.evaluate_context, state)
         record = LogRecord(self)
+        record.state_output("upsilon_d", 6, ContinuousStateIndex(0))  # Υ_d is the state itself
         for name, size, field in [
-            ("upsilon_d", 6, "upsilon_d"), ("upsilon_d_dot", 6, "upsilon_d_dot"),
+            ("upsilon_d_dot", 6, "upsilon_d_dot"),
             ("desired_features", 8, "features"), ("navigation_function", 1, "phi"), ("time_scaling", 1, "scale"),
             ("gamma_d", 1, "gamma_d"), ("stall_measure", 1, "stall"),
         ]:
-            record.output(name, size, lambda c, field=field: getattr(self._eval.Eval(c), field), state)
-
-        def twist(c):
-            e = self._eval.Eval(c)
-            return np.concatenate([e.v_cd, e.omega_cd])
-
-        record.output("desired_camera_twist", 6, twist, state)
-        record.output("n_star", 3, lambda c: c.get_discrete_state(self._n_index).value(), {self.xd_ticket()})
+            record.output(name, size, lambda e, field=field: getattr(e, field), state, source=self._eval)
+        record.output("desired_camera_twist", 6, lambda e: np.concatenate([e.v_cd, e.omega_cd]), state,
+                      source=self._eval)
+        record.state_output("n_star", 3, self._n_index)
         record.declare(state)
 
     def pose_image_map(self, n_star) -> PoseImageMap:
         n = np.asarray(n_star, dtype=float)
-        if self._last_map is not None and np.array_equal(self._last_map[0], n):
+        exact = n.tobytes()
+        if self._last_map is not None and self._last_map[0] == exact:
             return self._last_map[1]  # n* changes only at a re-plan
         key = tuple(np.round(n, 15))
         if key not in self._maps:
             self._maps[key] = PoseImageMap(self.A, self.goal_features, n_star)
-        self._last_map = (n.copy(), self._maps[key])
+        self._last_map = (exact, self._maps[key])
         return self._maps[key]
 
     # The prior n* is kept when it explains the first image within this many px (below the
@@ -160,10 +158,11 @@ class NavigationFunctionPlanner(LeafSystem):
 
     def _follow_branch(self, context, state):
         # DidNothing leaves the state (and every cache that depends on it) untouched.
-        if not (self._branch_in.HasValue(context) and self._switches_in.HasValue(context)):
+        # (HasValue evaluates a connected port: the normal is asked for only when it is used.)
+        if not self._switches_in.HasValue(context):
             return EventStatus.DidNothing()
         count = self._switches_in.Eval(context)[0]
-        if count <= context.get_discrete_state(self._seen_index).value()[0]:
+        if count <= context.get_discrete_state(self._seen_index).value()[0] or not self._branch_in.HasValue(context):
             return EventStatus.DidNothing()
         n_branch = self._branch_in.Eval(context)
         features = self._features_in.Eval(context)

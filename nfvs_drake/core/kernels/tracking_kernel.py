@@ -1,6 +1,12 @@
 """Tracking-law kernel: Υ from the chosen decomposition (eqs. 11–13), e_v, e_ω (eqs.
 36–37), ω_c (40), v_c (41) and ż1* (42) — the arithmetic of
-:func:`nfvs_drake.core.tracking_law.tracking_law` (the reference) in one compiled call."""
+:func:`nfvs_drake.core.tracking_law.tracking_law` (the reference) in one compiled call.
+
+:func:`evaluate_branch` adds what the controller does around it, in the same call: the
+choice among the decompositions (footnote 2, ``select_solution``), the reference's checks
+(α_1 > 0, R a rotation, finite inputs) and the twist saturation (``saturate_twist``).
+A status other than OK sends the caller to the reference, which raises with the words
+for it or handles the case."""
 
 from __future__ import annotations
 
@@ -8,8 +14,10 @@ import numpy as np
 
 from .jit import njit
 from .planner_kernel import _a_e, _a_e_inverse
-from .rotation_kernels import axis_angle_from_rotation, l_omega_inverse, skew3
+from .rotation_kernels import axis_angle_from_rotation, is_rotation, l_omega_inverse, skew3
 from .small_linalg import dot, mm, mv
+
+OK, NO_SOLUTION, NOT_FINITE, NOT_A_ROTATION = 0, 1, 2, 3
 
 
 @njit
@@ -29,10 +37,46 @@ def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
     return upsilon, e_v, e_w, v_c, omega_c, z_dot
 
 
+@njit
+def evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_hat, K_omega, K_v, k2, v_max,
+                    omega_max):
+    """(status, chosen index, Υ, e_v, e_ω, twist (6, saturated), saturation factor, ż1*) for
+    pixels ``p`` (8), the ``count`` decompositions (Rs, ns) of its homography and the normal
+    ``n_ref`` the branch is chosen by (nearest n*: the first of the largest n*ᵀ n_ref).
+    ``v_max`` / ``omega_max`` in m/s, rad/s (inf: no limit); ż1* is the unsaturated law's (42)."""
+    upsilon, e_v, e_w, twist = np.zeros(6), np.zeros(3), np.zeros(3), np.zeros(6)
+    if count == 0:
+        return NO_SOLUTION, -1, upsilon, e_v, e_w, twist, 1.0, 0.0
+    if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
+        return NOT_FINITE, -1, upsilon, e_v, e_w, twist, 1.0, 0.0
+    best = 0
+    for k in range(1, count):
+        if dot(ns[k], n_ref) > dot(ns[best], n_ref):
+            best = k
+    R = Rs[best]
+    if not (alphas[0] > 0.0 and is_rotation(R)):
+        return NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0
+    upsilon, e_v, e_w, v_c, omega_c, z_dot = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v,
+                                                      k2)
+    s = 1.0
+    v_norm, w_norm = np.sqrt(dot(v_c, v_c)), np.sqrt(dot(omega_c, omega_c))
+    if v_norm > v_max:
+        s = min(s, v_max / v_norm)
+    if w_norm > omega_max:
+        s = min(s, omega_max / w_norm)
+    twist[:3] = s * v_c
+    twist[3:] = s * omega_c
+    return OK, best, upsilon, e_v, e_w, twist, s, z_dot
+
+
 def warm(A):
     """Compile / load :func:`evaluate` on a sample."""
     p = np.array([130.0, 380.0, 390.0, 367.0, 400.0, 127.0, 143.0, 114.0])
     evaluate(A, np.linalg.inv(A), p, 1.0, np.eye(3), np.zeros(6), np.zeros(6), 0.4, np.full(3, 0.3), np.ones(3), 0.04)
+    Rs, ns = np.zeros((4, 3, 3)), np.zeros((4, 3))
+    Rs[0], ns[0] = np.eye(3), np.array([0.0, 0.0, 1.0])
+    evaluate_branch(A, np.linalg.inv(A), p, np.ones(4), 1, Rs, ns, np.array([0.0, 0.0, 1.0]), np.zeros(6), np.zeros(6),
+                    0.4, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf)
 
 
-__all__ = ["evaluate", "warm"]
+__all__ = ["NOT_A_ROTATION", "NOT_FINITE", "NO_SOLUTION", "OK", "evaluate", "evaluate_branch", "warm"]

@@ -17,7 +17,8 @@ from .jit import kernels_enabled
 _WARM = False
 
 
-_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate, camera_kernel.view,
+_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate,
+            tracking_kernel.evaluate_branch, camera_kernel.view,
             marker_kernel.coarse_boxes)
 
 

@@ -1,0 +1,40 @@
+"""What the adaptive homography controller records: its branch switches (per Context) and
+the outputs of one law evaluation (eqs. 40–42 and what is logged with them)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+
+@dataclasses.dataclass
+class BranchSwitchEvent:
+    """The decomposition branch in use changed abruptly between two steps."""
+
+    time_s: float
+    angle_deg: float  # between the old and the new branch normal
+    n_previous: list[float]
+    n_new: list[float]
+    reason: str  # "drift": the branch in use drifted from the planned n* past the other one;
+    #             "invalid": the branch in use stopped being a valid decomposition
+
+
+@dataclasses.dataclass
+class BranchLog:
+    """What an :class:`AdaptiveHomographyController` recorded in one Context."""
+
+    switches: list[BranchSwitchEvent] = dataclasses.field(default_factory=list)
+
+
+class LawOutputs:
+    """One evaluation of the controller: the commanded twist and what is logged with it."""
+
+    __slots__ = ("twist", "e_v", "e_omega", "upsilon", "alpha1", "gamma", "saturation", "branch_normal",
+                 "z1_hat_dot")
+
+    def __init__(self, twist, e_v, e_omega, upsilon, alpha1, gamma, saturation, branch_normal, z1_hat_dot):
+        self.twist, self.e_v, self.e_omega, self.upsilon = twist, e_v, e_omega, upsilon  # (6), (3), (3), (6)
+        self.alpha1, self.gamma, self.saturation = alpha1, gamma, saturation  # α_1, d/d* (eq. 55), factor ≤ 1
+        self.branch_normal, self.z1_hat_dot = branch_normal, z1_hat_dot  # n* of the branch (3), ż1* (m/s)
+
+
+__all__ = ["BranchLog", "BranchSwitchEvent", "LawOutputs"]
