@@ -4,11 +4,12 @@ homographies; the systems fall back to the reference where the kernel leaves a c
 
 import numpy as np
 import pytest
+from pydrake.math import RigidTransform, RotationMatrix
 from conftest import random_rotation, random_views
 
 from nfvs_drake.builders.servo_controller import make_planner
 from nfvs_drake.core import rotations
-from nfvs_drake.core.camera_model import intrinsic_matrix, project_points
+from nfvs_drake.core.camera_model import intrinsic_matrix, project_points, project_points_or_nan
 from nfvs_drake.core.homography_estimator import HomographyEstimator
 from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, warm_up
 from nfvs_drake.core.pose_image_map import PoseImageMap
@@ -223,6 +224,24 @@ def test_camera_kernel_matches_the_reference():
                                  qw * w[2] - qx * w[3] + qy * w[0] + qz * w[1], qw * w[3] + qx * w[2] - qy * w[1] + qz * w[0]])
         ref_dot = np.r_[quat_w + 2.0 * (1.0 - q @ q) * q, R @ tw[:3]]
         assert _rel(camera_kernel.derivative(x, tw), ref_dot) <= 1e-12
+
+
+def test_arm_camera_kernel_matches_drake_s_transforms():
+    """body_view (the arm camera's view) against Drake's RigidTransform product X_WB·X_BC and
+    the numpy projection of the reference."""
+    rng = np.random.default_rng(8)
+    points = rng.normal(size=(4, 3)) * 0.05
+    for _ in range(200):
+        X_WB = RigidTransform(RotationMatrix(random_rotation(rng, 3.0)), rng.normal(size=3) * 0.5)
+        X_BC = RigidTransform(RotationMatrix(random_rotation(rng, 3.0)), rng.normal(size=3) * 0.1)
+        X_WC = X_WB.multiply(X_BC)
+        R_WC, p_WC, P, feats = camera_kernel.body_view(X_WB.GetAsMatrix4(), X_BC.GetAsMatrix4(), points, A)
+        assert _rel(R_WC, X_WC.rotation().matrix()) <= 1e-14 and _rel(p_WC, X_WC.translation()) <= 1e-14
+        P_ref = (points - X_WC.translation()) @ X_WC.rotation().matrix()
+        assert _rel(P, P_ref) <= 1e-12
+        ref = project_points_or_nan(A, P_ref)
+        ok = np.isfinite(ref)
+        assert np.array_equal(ok, np.isfinite(feats)) and _rel(feats[ok], ref[ok]) <= 1e-12 if ok.any() else True
 
 
 def test_the_estimator_s_old_path_names_its_new_module():

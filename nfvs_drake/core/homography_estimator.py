@@ -43,8 +43,10 @@ def select_solution(solutions, n_prior) -> HomographySolution:
             "homography decomposition: no physically valid solution (points not in front of both "
             "cameras); check the correspondences and the camera intrinsics"
         )
-    if len(solutions) == 1 and np.any(np.isnan(solutions[0].n_star)):
+    if len(solutions) == 1:  # one valid branch, or a pure rotation (n* undetermined: NaN)
         s = solutions[0]
+        if not any(x != x for x in np.asarray(s.n_star, dtype=float).tolist()):
+            return s
         return HomographySolution(R=s.R, t=s.t, n_star=n_prior / np.linalg.norm(n_prior))
     return max(solutions, key=lambda s: float(s.n_star @ n_prior))
 

@@ -105,6 +105,16 @@ def l_omega_inverse(theta_vec) -> np.ndarray:
     return np.eye(3) + a * W + b * (W @ W)
 
 
+def finite_vector(v) -> bool:
+    """np.isfinite(v).all() for a short vector, in plain floats (cheaper per call)."""
+    return all(map(math.isfinite, np.asarray(v, dtype=float).tolist()))
+
+
+def vector_norm(v) -> float:
+    """‖v‖ of a short vector in plain floats."""
+    return math.sqrt(sum(x * x for x in np.asarray(v, dtype=float).tolist()))
+
+
 def angle_deg(a, b) -> float:
     """Angle between two unit vectors, deg."""
     c = float(a[0] * b[0] + a[1] * b[1] + a[2] * b[2])

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from ..core.kernels import camera_kernel, kernels_enabled
 from .cached_value import declare_object_cache
-from .camera_kinematics import CameraKinematics
 
 
 class ArmCamera(LeafSystem):
@@ -34,24 +34,34 @@ class ArmCamera(LeafSystem):
         self.points_W = np.asarray(target_points_W, dtype=float).reshape(-1, 3)
         self.body_index = int(body_index)
         self.X_BC = X_BC
+        self._X_BC_matrix = np.ascontiguousarray(X_BC.GetAsMatrix4())
+        self._compiled = kernels_enabled()  # core/kernels/camera_kernel.body_view; else the pydrake/numpy below
         self._poses = self.DeclareAbstractInputPort("body_poses", AbstractValue.Make([RigidTransform()]))
         self._vels = self.DeclareAbstractInputPort("body_spatial_velocities", AbstractValue.Make([SpatialVelocity()]))
         pose_dep = {self._poses.ticket()}
-        # (pose vector, camera-frame points, features) once per plant pose: three outputs read it.
+        # (R_WC, p_WC, camera-frame points, features) once per plant pose: three outputs read it.
         self._view = declare_object_cache(self, "camera view", self._compute_view, pose_dep)
-        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._view.Eval(c)[2]),
+        self.DeclareVectorOutputPort("features", 8, lambda c, o: o.SetFromVector(self._view.Eval(c)[3]),
                                      prerequisites_of_calc=pose_dep)
-        self.DeclareVectorOutputPort("camera_pose", 7, lambda c, o: o.SetFromVector(self._view.Eval(c)[0]),
-                                     prerequisites_of_calc=pose_dep)
-        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[1][:, 2]),
+        self.DeclareVectorOutputPort("camera_pose", 7, self._calc_pose, prerequisites_of_calc=pose_dep)
+        self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[2][:, 2]),
                                      prerequisites_of_calc=pose_dep)
         self.DeclareVectorOutputPort("camera_twist", 6, self._calc_twist,
                                      prerequisites_of_calc={self._poses.ticket(), self._vels.ticket()})
 
     def _compute_view(self, context):
+        """(R_WC (3, 3), p_WC (3,) m, m̄_i (4, 3) m, p̄ (8,) px)."""
+        if self._compiled:
+            X_WB = self._poses.Eval(context)[self.body_index].GetAsMatrix4()
+            return camera_kernel.body_view(X_WB, self._X_BC_matrix, self.points_W, self.A)
         X_WC = self.pose(context)
         P = self.points_in_camera(X_WC)
-        return CameraKinematics.pose_to_vector(X_WC), P, project_points_or_nan(self.A, P)
+        return X_WC.rotation().matrix(), X_WC.translation(), P, project_points_or_nan(self.A, P)
+
+    def _calc_pose(self, context, output):
+        R_WC, p_WC = self._view.Eval(context)[:2]
+        q = RotationMatrix(R_WC).ToQuaternion()  # camera_pose is logged per step: Drake's conversion
+        output.SetFromVector([q.w(), q.x(), q.y(), q.z(), p_WC[0], p_WC[1], p_WC[2]])
 
     def pose(self, context) -> RigidTransform:
         return self._poses.Eval(context)[self.body_index].multiply(self.X_BC)

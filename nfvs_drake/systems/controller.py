@@ -12,7 +12,7 @@ from ..core.camera_model import check_intrinsics
 from ..core.homography import visibility_margin
 from ..core.homography_estimator import HomographyEstimator
 from ..core.kernels import tracking_kernel
-from ..core.rotations import angle_deg
+from ..core.rotations import angle_deg, finite_vector, vector_norm
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
 from .branch_records import BranchLog, BranchSwitchEvent, LawOutputs
@@ -254,25 +254,25 @@ class AdaptiveHomographyController(LeafSystem):
         that branch and from the planner's n*, the two candidates are well apart and the
         translation determines n*."""
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        if not (np.isfinite(n_new).all() and np.isfinite(n_old).all()):
+        if not (finite_vector(n_new) and finite_vector(n_old)):
             return False
         if angle_deg(n_old, n_new) <= BRANCH_SWITCH_DEG:  # the usual step: no turn (the cheapest test first)
             return False
-        normals = [s.n_star for s in est.solutions if np.isfinite(s.n_star).all()]
+        normals = [s.n_star for s in est.solutions if finite_vector(s.n_star)]
         apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
         # A switch moves the decision away from the branch in use *and* away from the plan
         # (noise that brings a measured normal back towards the planned one is no switch).
         plan = context.get_discrete_state(self._plan_seen).value()  # n* the last decision saw
-        plan = plan if np.isfinite(plan).all() else self.planned_normal(context)
-        return bool(np.linalg.norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
+        plan = plan if finite_vector(plan) else self.planned_normal(context)
+        return bool(vector_norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
                     and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG and angle_deg(plan, n_new) > BRANCH_SWITCH_DEG)
 
     def _track_branch(self, context, discrete_state):
         est = self.anchored_choice(context)
         n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        known = np.isfinite(n_old).all()
-        undetermined = np.linalg.norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
-        if not np.isfinite(n_new).all() or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
+        known = finite_vector(n_old)
+        undetermined = vector_norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
+        if not finite_vector(n_new) or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
             return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
         if self._decision.Eval(context)[1]:
             context_log(self._log, context).switches.append(BranchSwitchEvent(

@@ -102,7 +102,9 @@ class CameraTwistToJointVelocity(LeafSystem):
         return x["q_k"] + tau * x["qdot_previous"] + 0.5 * tau * tau * a, x["qdot_previous"] + tau * a
 
     def _calc_desired_state(self, context, output):
-        q, qd = self._reference(self.state(context), context.get_time())
+        # Evaluated at every derivative evaluation (it depends on time): the four groups it needs, uncopied.
+        x = {name: self._group(context, name) for name in ("q_k", "qdot_previous", "qdot_k", "sample_time")}
+        q, qd = self._reference(x, context.get_time())
         output.SetFromVector(np.concatenate([q, qd]))
 
     def _update(self, context, discrete_state):

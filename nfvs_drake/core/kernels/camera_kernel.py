@@ -24,12 +24,32 @@ def quat_to_matrix(q):
 def view(x, points_W, A):
     """(m̄_i (N, 3) m, p̄ (2N,) px) for the state x = [q (w, x, y, z); p_WC]."""
     q = x[:4] / np.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2 + x[3] ** 2)
-    R = quat_to_matrix(q)
+    return _project(quat_to_matrix(q), x[4:7], points_W, A)
+
+
+@njit
+def body_view(X_WB, X_BC, points_W, A):
+    """(R_WC, p_WC, m̄_i (N, 3) m, p̄ (2N,) px) for a camera fixed at X_BC (4×4) on a body at
+    X_WB (4×4): X_WC = X_WB X_BC — :class:`~nfvs_drake.systems.ArmCamera` (the reference
+    multiplies Drake's RigidTransforms and projects with numpy)."""
+    R_WC = np.empty((3, 3))
+    p_WC = np.empty(3)
+    for i in range(3):
+        for j in range(3):
+            R_WC[i, j] = X_WB[i, 0] * X_BC[0, j] + X_WB[i, 1] * X_BC[1, j] + X_WB[i, 2] * X_BC[2, j]
+        p_WC[i] = X_WB[i, 3] + (X_WB[i, 0] * X_BC[0, 3] + X_WB[i, 1] * X_BC[1, 3] + X_WB[i, 2] * X_BC[2, 3])
+    P, feats = _project(R_WC, p_WC, points_W, A)
+    return R_WC, p_WC, P, feats
+
+
+@njit
+def _project(R, p, points_W, A):
+    """m̄_i = Rᵀ (p_Wi − p) and p̄_i = A m̄_i / z_i (NaN for z_i ≤ 0), R = R_WC, p = p_WC."""
     n = points_W.shape[0]
     P = np.empty((n, 3))
     feats = np.empty(2 * n)
     for i in range(n):
-        d0, d1, d2 = points_W[i, 0] - x[4], points_W[i, 1] - x[5], points_W[i, 2] - x[6]
+        d0, d1, d2 = points_W[i, 0] - p[0], points_W[i, 1] - p[1], points_W[i, 2] - p[2]
         for k in range(3):  # R_WCᵀ (p_Wi − p_WC)
             P[i, k] = R[0, k] * d0 + R[1, k] * d1 + R[2, k] * d2
         z = P[i, 2]
@@ -63,4 +83,4 @@ def derivative(x, twist):
     return out
 
 
-__all__ = ["derivative", "quat_to_matrix", "view"]
+__all__ = ["body_view", "derivative", "quat_to_matrix", "view"]

@@ -18,7 +18,7 @@ _WARM = False
 
 
 _KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate,
-            tracking_kernel.evaluate_branch, camera_kernel.view,
+            tracking_kernel.evaluate_branch, camera_kernel.view, camera_kernel.body_view,
             marker_kernel.coarse_boxes)
 
 
@@ -59,6 +59,7 @@ def _call_every_kernel() -> None:
     small_linalg.det3(np.eye(3))
     x = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.4])
     camera_kernel.view(x, np.zeros((4, 3)), A)
+    camera_kernel.body_view(np.eye(4), np.eye(4), np.zeros((4, 3)), A)
     camera_kernel.derivative(x, np.ones(6))
     planner_kernel.warm(A, goal, m)
     tracking_kernel.warm(A)
