@@ -25,10 +25,11 @@ FREE_FLYING = ["task1", "task2", "task3", "task4", "rot160", "general_large"]
 GROUPS = [
     ("planner", ("systems/planner.py", "planner_kernel", "navigation_function", "pose_image_map", "time_scaling")),
     ("controller", ("systems/controller.py", "tracking_law", "tracking_kernel", "homography", "rotation",
-                    "small_linalg", "twist_hold", "baseline")),
-    ("camera", ("camera_kinematics", "camera_model", "marker_detect", "frame_sample_hold", "rendering")),
+                    "small_linalg", "twist_hold", "baseline", "branch_records")),
+    ("camera", ("camera_kinematics", "camera_kernel", "camera_model", "marker_detect", "frame_sample_hold",
+                "rendering")),
     ("arm", ("twist_to_joint_velocity", "joint_velocity", "arm_camera", "iiwa")),
-    ("logging/monitor", ("runs/monitor", "context_log", "cached_value")),
+    ("logging/monitor", ("runs/monitor", "context_log", "cached_value", "log_record")),
 ]
 
 

@@ -23,8 +23,8 @@ from nfvs_drake.vision.marker_detection import MarkerDetector
 from nfvs_drake.vision.target_board import MARKER_COLORS
 
 
-def _cumulative(stats, function_name):
-    return sum(v[3] for k, v in stats.stats.items() if k[2] == function_name)
+def _cumulative(stats, function_name, file_suffix=""):
+    return sum(v[3] for k, v in stats.stats.items() if k[2] == function_name and k[0].endswith(file_suffix))
 
 
 def detector_speed(n=100):
@@ -68,7 +68,7 @@ def main():
         total = st.total_tt
         timing = r.detector_log
         planner = _cumulative(st, "evaluate_context")
-        control = _cumulative(st, "tracking_law")
+        control = _cumulative(st, "_compute", "systems/controller.py")  # the law, compiled or reference
         rest = total - timing.render_s - timing.detect_s - planner - control
         m = r2.metrics
 
