@@ -2,7 +2,9 @@
 terminal, tracks the smallest border margin and prints progress.
 
 It reads only the loop's exported ports (``camera.true_features``, ``camera.point_depths``,
-and for a frame-based camera ``camera.features_valid``, ``camera.marker_valid``,
+``camera.pose`` for a workspace bound, the planner's and controller's ``log_record`` for
+γ_d, φ, the stall measure, Υ_d and γ — one evaluation each per step, shared with the
+loggers —, and for a frame-based camera ``camera.features_valid``, ``camera.marker_valid``,
 ``camera.frame_time``) and the detector's per-context log; it never decides the run's
 status (see ``status.py``).
 """
