@@ -16,7 +16,7 @@ import numpy as np
 
 from .camera_model import a_e, a_e_inverse
 from .homography_estimator import HomographyEstimate, HomographyEstimator
-from .kernels import rotation_kernels, tracking_kernel
+from .kernels import tracking_kernel
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -84,12 +84,15 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
     if estimator.compiled:  # kernels_enabled() when the estimator was made (NFVS_DRAKE_KERNELS)
         est = estimator.estimate(features, n_reference)
-        if est.alphas[0] > 0 and rotation_kernels.is_rotation(est.R):
-            p = np.asarray(features, dtype=float).reshape(8)
-            upsilon, e_v, e_w, v_c, omega_c, z_dot = tracking_kernel.evaluate(
-                A, estimator.A_inv, p, float(est.alphas[0]), est.R, y_d, yd_dot, float(z1_hat),
-                gains.K_omega_array, gains.K_v_array, float(gains.k2))
-            return TrackingResult(v_c=v_c, omega_c=omega_c, z1_hat_dot=float(z_dot), e_v=e_v, e_omega=e_w,
+        # The controller's one-call kernel with the chosen branch alone and no saturation (it
+        # checks α_1 > 0 and that R is a rotation, as the reference does, else says so).
+        status, _, upsilon, e_v, e_w, twist, _, z_dot = tracking_kernel.evaluate_branch(
+            A, estimator.A_inv, np.asarray(features, dtype=float).reshape(8), est.alphas, 1,
+            np.ascontiguousarray(est.R, dtype=float).reshape(1, 3, 3),
+            np.ascontiguousarray(est.n_star, dtype=float).reshape(1, 3), est.n_star, y_d, yd_dot, float(z1_hat),
+            gains.K_omega_array, gains.K_v_array, float(gains.k2), math.inf, math.inf)
+        if status == tracking_kernel.OK:
+            return TrackingResult(v_c=twist[:3], omega_c=twist[3:], z1_hat_dot=float(z_dot), e_v=e_v, e_omega=e_w,
                                   upsilon=upsilon, alpha1=float(est.alphas[0]), gamma=est.gamma, homography=est)
     # The reference (also the one that raises, with the words, for degenerate input).
     upsilon, est = measured_pose(features, estimator, n_reference)

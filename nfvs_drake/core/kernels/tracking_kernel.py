@@ -70,9 +70,8 @@ def evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_h
 
 
 def warm(A):
-    """Compile / load :func:`evaluate` on a sample."""
+    """Compile / load :func:`evaluate_branch` (which holds :func:`evaluate`) on a sample."""
     p = np.array([130.0, 380.0, 390.0, 367.0, 400.0, 127.0, 143.0, 114.0])
-    evaluate(A, np.linalg.inv(A), p, 1.0, np.eye(3), np.zeros(6), np.zeros(6), 0.4, np.full(3, 0.3), np.ones(3), 0.04)
     Rs, ns = np.zeros((4, 3, 3)), np.zeros((4, 3))
     Rs[0], ns[0] = np.eye(3), np.array([0.0, 0.0, 1.0])
     evaluate_branch(A, np.linalg.inv(A), p, np.ones(4), 1, Rs, ns, np.array([0.0, 0.0, 1.0]), np.zeros(6), np.zeros(6),

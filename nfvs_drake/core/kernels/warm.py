@@ -17,9 +17,8 @@ from .jit import kernels_enabled
 _WARM = False
 
 
-_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate,
-            tracking_kernel.evaluate_branch, camera_kernel.view, camera_kernel.body_view,
-            marker_kernel.coarse_boxes)
+_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate_branch, camera_kernel.view,
+            camera_kernel.body_view, marker_kernel.coarse_boxes)
 
 
 def _cached_on_disk() -> bool:
