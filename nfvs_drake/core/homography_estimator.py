@@ -67,7 +67,7 @@ class HomographyEstimator:
         self._goal = _prepare("goal_pixels", goal_pixels)
         self.goal_normalized = np.ascontiguousarray(normalized_coordinates(self.A, self._goal[0]))  # C order
         self.A_inv = np.linalg.inv(self.A)
-        self._recent: dict[bytes, tuple] = {}
+        self._recent: dict[bytes, Decomposition] = {}  # the last few images
         self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)
         warm_up()  # compile (first run on a machine, with a note) or load the kernels, once per process
 
