@@ -18,7 +18,7 @@ from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
 from ..kinds import RobotKind
 from ..scenarios import Scenario, validate
-from ..systems.log_record import LOG_RECORD_PORT
+from ..systems.log_record import LOG_RECORD_PORT, record_slices
 from . import ports
 from .free_flying_station import Station, build_free_flying_station
 from .iiwa_station import IiwaStation, build_iiwa_station
@@ -136,10 +136,8 @@ def _add_loggers(builder, signals, owners, servo: ServoController, period: float
     their ``log_record`` ports: one sink per record, split into the signals' names."""
     loggers, records = {}, {}
     for prefix, system in (("planner", servo.planner), ("controller", servo.controller)):
-        offset = 0
-        for field, size in getattr(system, "log_record_layout", []):
-            records[f"{prefix}.{field}"] = (prefix, slice(offset, offset + size))
-            offset += size
+        for field, rows in record_slices(getattr(system, "log_record_layout", [])).items():
+            records[f"{prefix}.{field}"] = (prefix, rows)
     sinks = {}
     for name, owner, port in signals:
         if owner == "servo" and port in records:

@@ -20,6 +20,7 @@ from pydrake.systems.framework import EventStatus
 
 from ..builders import ports
 from ..builders.loop import ServoLoop
+from ..systems.log_record import record_slices
 from .interruption import StopRequest
 from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, InterruptedEvent, PlannerStallEvent, RunEvents,
                      SelfOcclusionEvent, WorkspaceExceededEvent)
@@ -59,12 +60,12 @@ class RunMonitor:
         # each per step, the one the loggers make anyway (see ``log_record.py``).
         self._planner_record = d.GetOutputPort("planner.log_record")
         self._controller_record = d.GetOutputPort("controller.log_record")
-        planner_fields = _record_slices(loop.planner.log_record_layout)
+        planner_fields = record_slices(loop.planner.log_record_layout)
         self._gamma_d_at = planner_fields["gamma_d"].start
         self._phi_at = planner_fields["navigation_function"].start
         self._stall_at = planner_fields["stall_measure"].start
         self._upsilon_d_at = planner_fields["upsilon_d"]
-        self._gamma_at = _record_slices(loop.controller.log_record_layout)["gamma"].start
+        self._gamma_at = record_slices(loop.controller.log_record_layout)["gamma"].start
         self._stall_since: float | None = None
         self._pose = d.GetOutputPort(ports.CAMERA_POSE)
         self._goal_position = s.X_WG().translation()
@@ -156,15 +157,6 @@ class RunMonitor:
         b = self.bounds
         with np.errstate(invalid="ignore"):
             return (p[:, 0] > b.u_min) & (p[:, 0] < b.u_max) & (p[:, 1] > b.v_min) & (p[:, 1] < b.v_max)
-
-
-def _record_slices(layout) -> dict[str, slice]:
-    """Field name -> its rows in a ``log_record`` of ``layout`` ((name, size) pairs)."""
-    slices, offset = {}, 0
-    for name, size in layout:
-        slices[name] = slice(offset, offset + size)
-        offset += size
-    return slices
 
 
 __all__ = ["RunMonitor"]

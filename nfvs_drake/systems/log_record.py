@@ -69,26 +69,34 @@ class LogRecord:
         for _, _, _, source in self.fields:
             if source is not None and all(source is not s for s in sources):
                 sources.append(source)
-        plan, offset = [], 0  # (start, stop, fn, index of its source or -1)
-        for _, size, fn, source in self.fields:
-            index = -1 if source is None else next(i for i, s in enumerate(sources) if s is source)
-            plan.append((offset, offset + size, fn, index))
-            offset += size
-        total = offset
+        rows = record_slices(self.layout)
+        plan = [(rows[name], fn, -1 if source is None else next(i for i, s in enumerate(sources) if s is source))
+                for name, _, fn, source in self.fields]  # (rows, fn, index of its source or -1)
+        total = sum(size for _, size, _, _ in self.fields)
 
         def calc(context, output):
             values = [s.Eval(context) for s in sources]
             record = np.empty(total)
-            for start, stop, fn, index in plan:
-                record[start:stop] = fn(context) if index < 0 else fn(values[index])
+            for at, fn, index in plan:
+                record[at] = fn(context) if index < 0 else fn(values[index])
             output.SetFromVector(record)
 
         system.DeclareVectorOutputPort(LOG_RECORD_PORT, total, calc, prerequisites_of_calc=set(prerequisites))
         system.log_record_layout = self.layout
 
 
+def record_slices(layout) -> dict[str, slice]:
+    """Field name -> its rows in a ``log_record`` of ``layout`` ((name, size) pairs, as
+    :attr:`LogRecord.layout` and a system's ``log_record_layout`` give them)."""
+    slices, offset = {}, 0
+    for name, size in layout:
+        slices[name] = slice(offset, offset + size)
+        offset += size
+    return slices
+
+
 def _continuous_state(context):
     return context.get_continuous_state_vector().CopyToVector()
 
 
-__all__ = ["LOG_RECORD_PORT", "LogRecord"]
+__all__ = ["LOG_RECORD_PORT", "LogRecord", "record_slices"]
