@@ -41,15 +41,8 @@ def mv(A, x):
 
 @njit
 def vm(x, A):
-    """xᵀ A for a vector x and a 2-D A."""
-    k, m = A.shape[0], A.shape[1]
-    y = np.zeros(m)
-    for j in range(m):
-        acc = 0.0
-        for r in range(k):
-            acc += x[r] * A[r, j]
-        y[j] = acc
-    return y
+    """xᵀ A for a vector x and a 2-D A: Aᵀ x (the same sums in the same order)."""
+    return mv(A.T, x)
 
 
 @njit
