@@ -150,7 +150,7 @@ class AdaptiveHomographyController(LeafSystem):
         """The normal the branch is chosen by within a step: the one decided at the start of
         the step (state), else the planner's n*."""
         n = context.get_discrete_state(self._branch).value()
-        return n if math.isfinite(n.sum()) else self.planned_normal(context)  # NaN until the first decision
+        return n if finite_vector(n) else self.planned_normal(context)  # NaN until the first decision
 
     def anchored_choice(self, context):
         """The decomposition whose n* is nearest to the planner's among those whose
@@ -235,7 +235,7 @@ class AdaptiveHomographyController(LeafSystem):
         # Only the image is needed (not the planner's inputs): the estimator's decomposition of
         # these pixels is usually cached from the step's evaluations.
         solutions = self._estimator.decomposition(p).solutions
-        valid = [s for s in solutions if math.isfinite(s.n_star.sum())]  # a NaN or inf entry makes the sum so
+        valid = [s for s in solutions if finite_vector(s.n_star)]
         if not valid:
             return 1.0  # pure rotation: n* undetermined, nothing to lose
         nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
