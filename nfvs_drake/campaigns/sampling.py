@@ -133,12 +133,10 @@ def _draw(rng, spec: CampaignSpec, base: Scenario, index: int, attempt: int) -> 
 
 def _rejection(s: Scenario, spec: CampaignSpec, arm_check) -> str | None:
     """The first reason (REJECTION_REASONS) the start of ``s`` is infeasible, else None."""
-    X_WT = s.target.pose.GetDeterministicValue()
-    n_T = X_WT.rotation().matrix()[:, 2]
-    height = float(n_T @ (s.X_WC_initial().translation() - X_WT.translation()))
+    height = s.height_above_board_m(s.X_WC_initial())
     if height <= 0:
         return "camera_behind_board"
-    if height <= s.self_occlusion_gamma * float(n_T @ (s.X_WG().translation() - X_WT.translation())):
+    if height <= s.self_occlusion_gamma * s.height_above_board_m(s.X_WG()):
         return "grazing_view"
     for X in (s.X_WC_initial(), s.X_WG()):
         if np.any(s.points_in_camera(X)[:, 2] <= 0):

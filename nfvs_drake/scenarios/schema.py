@@ -129,6 +129,11 @@ class Scenario:
         """Distance of the initial camera from the goal camera, m (what the workspace bound limits)."""
         return float(np.linalg.norm(self.initial_camera_in_goal.GetDeterministicValue().translation()))
 
+    def height_above_board_m(self, X_WC: RigidTransform) -> float:
+        """Height of the camera at X_WC above the board plane, on the printed (+z_T) side, m:
+        the z of its position in the target frame T (≤ 0: behind the board)."""
+        return float(self.target.pose.GetDeterministicValue().inverse().multiply(X_WC).translation()[2])
+
     def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
         return X_WC.inverse().multiply(self.target_points_world().T).T
 

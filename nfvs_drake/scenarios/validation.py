@@ -221,9 +221,9 @@ def _check_views(s: Scenario) -> str | None:
     bounds = s.image_bounds
     for label, field, X in (("goal", "goal_camera_pose", s.X_WG()),
                             ("initial", "initial_camera_in_goal", s.X_WC_initial())):
-        X_TC = s.target.pose.GetDeterministicValue().inverse().multiply(X)
-        if X_TC.translation()[2] <= 0:
-            return (f"{field}: the {label} camera is behind the board (z = {X_TC.translation()[2]:.3f} m in the "
+        height = s.height_above_board_m(X)
+        if height <= 0:
+            return (f"{field}: the {label} camera is behind the board (z = {height:.3f} m in the "
                     "target frame T): the markers are printed on the board's +z_T face, so it sees only the back; "
                     "move the camera to the +z_T side or turn the board (target.pose)")
         P = s.points_in_camera(X)
