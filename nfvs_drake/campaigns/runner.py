@@ -13,7 +13,7 @@ import traceback
 
 from ..runs.simulation import run
 from ..runs.status import RunStatus
-from ..scenarios import load_scenario, validate
+from ..scenarios import load_scenario
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +61,7 @@ def run_task(task: RunTask) -> dict:
     timing = {"sample": task.sample, "controller": task.controller, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
         s = load_scenario(task.scenario_yaml)
-        s.controller = task.controller
-        validate(s)
+        s.controller = task.controller  # checked with the rest by run(): an invalid one raises ScenarioError
         result = run(s, progress=False, catch_signals=False)
         m = result.metrics
         status, message = result.status.value, result.message
