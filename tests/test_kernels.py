@@ -203,6 +203,33 @@ def test_warm_up_loads_the_cached_kernels_quickly():
     assert project_points(A, np.array([[0.0, 0.0, 1.0]])).shape == (1, 2)
 
 
+def _kernel_signatures() -> dict:
+    from numba.core.registry import CPUDispatcher
+
+    from nfvs_drake.core import kernels
+    modules = [getattr(kernels, n) for n in ("camera_kernel", "homography_kernel", "marker_kernel", "planner_kernel",
+                                             "rotation_kernels", "small_linalg", "tracking_kernel")]
+    return {f"{m.__name__}.{n}": set(map(str, getattr(m, n).signatures)) for m in modules for n in dir(m)
+            if isinstance(getattr(m, n), CPUDispatcher)}
+
+
+def test_the_warm_up_compiles_every_specialisation_the_loops_use():
+    """The one announced compile (or cache load) covers the runs: a kernel called with other
+    array types (a read-only view, column-major) would compile again, silently, mid-run."""
+    import importlib
+    warm = importlib.import_module("nfvs_drake.core.kernels.warm")
+    warm._call_every_kernel()
+    before = _kernel_signatures()
+    rendered = get_scenario("iiwa_task4")
+    rendered.camera.kind = "rendered"
+    noisy = get_scenario("task4")
+    noisy.camera.pixel_noise_px = 0.3
+    for s, duration in ((get_scenario("task4"), 0.3), (get_scenario("iiwa_task1"), 0.1), (rendered, 0.1), (noisy, 0.3)):
+        run(s, progress=False, duration=duration)
+    added = {k: v - before.get(k, set()) for k, v in _kernel_signatures().items() if v - before.get(k, set())}
+    assert not added
+
+
 def test_camera_kernel_matches_the_reference():
     rng = np.random.default_rng(4)
     points = rng.normal(size=(4, 3)) * 0.05

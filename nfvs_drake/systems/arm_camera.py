@@ -52,7 +52,8 @@ class ArmCamera(LeafSystem):
     def _compute_view(self, context):
         """(R_WC (3, 3), p_WC (3,) m, m̄_i (4, 3) m, p̄ (8,) px)."""
         if self._compiled:
-            X_WB = self._poses.Eval(context)[self.body_index].GetAsMatrix4()
+            # C order, as the warm-up compiled it (Drake's 4×4 comes column-major: another specialisation)
+            X_WB = np.ascontiguousarray(self._poses.Eval(context)[self.body_index].GetAsMatrix4())
             return camera_kernel.body_view(X_WB, self._X_BC_matrix, self.points_W, self.A)
         X_WC = self.pose(context)
         P = self.points_in_camera(X_WC)

@@ -199,7 +199,9 @@ class AdaptiveHomographyController(LeafSystem):
     def _compiled_law(self, p, y_d, yd_dot, z1_hat, n_ref) -> LawOutputs | None:
         """Eqs. (36)–(42), the branch choice and the saturation in one compiled call
         (``tracking_kernel.evaluate_branch``) on the estimator's memoised decomposition;
-        None when the reference must answer (no kernel decomposition, or a case it words)."""
+        None when the reference must answer (no kernel decomposition, or a case it words).
+        ``n_ref`` is copied: the discrete state's value is a read-only view, which numba would
+        compile a second specialisation for, at the first evaluation rather than in the warm-up."""
         d = self._estimator.decomposition(p)
         if d.arrays is None:
             return None
@@ -207,7 +209,7 @@ class AdaptiveHomographyController(LeafSystem):
         alphas = d.alphas
         g = self.gains
         status, best, upsilon, e_v, e_w, twist, s, z_dot = tracking_kernel.evaluate_branch(
-            self.A, self._estimator.A_inv, p, alphas, count, Rs, ns, np.asarray(n_ref, dtype=float), y_d, yd_dot,
+            self.A, self._estimator.A_inv, p, alphas, count, Rs, ns, np.array(n_ref, dtype=float), y_d, yd_dot,
             z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit)
         if status != tracking_kernel.OK:
             return None

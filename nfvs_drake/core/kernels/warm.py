@@ -63,6 +63,7 @@ def _call_every_kernel() -> None:
     planner_kernel.warm(A, goal, m)
     tracking_kernel.warm(A)
     rgb = np.zeros((8, 8, 3), dtype=np.uint8)
+    rgb.setflags(write=False)  # as the rendered frames come (read-only views): the same specialisation
     chroma = np.full((4, 3), 1.0 / 3.0)
     marker_kernel.coarse_boxes(rgb, 4, chroma, 50, 40, 0.0144)
     marker_kernel.blob_moments(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144)
