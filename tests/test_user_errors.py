@@ -35,7 +35,9 @@ def _main(capsys, argv):
 
 
 @pytest.mark.parametrize("argv", [["run", "task2", "--quiet"], ["compare", "--scenarios", "task2", "--quiet"],
-                                  ["scenarios"], ["diagrams"]])
+                                  ["scenarios"], ["diagrams"],
+                                  ["montecarlo", str(Path(__file__).resolve().parents[1] / "examples" / "campaigns"
+                                                     / "rotation_sweep.yaml"), "--quiet"]])
 def test_unwritable_out_is_one_line_and_exit_2(capsys, argv):
     code, _, err = _main(capsys, argv + ["--out", UNWRITABLE])
     assert code == exit_codes.BAD_INPUT

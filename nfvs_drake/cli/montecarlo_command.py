@@ -9,6 +9,7 @@ from ..campaigns import CampaignEngineError, DaskEngine, LocalEngine, load_spec,
 from ..runs.interruption import stop_signals
 from . import exit_codes
 from .errors import UserError
+from .run_command import prepare_output_folder
 
 
 def montecarlo_command(args) -> int:
@@ -17,8 +18,7 @@ def montecarlo_command(args) -> int:
         raise UserError("--workers and --dask-scheduler exclude each other: the cluster's workers run the samples")
     engine = DaskEngine(args.dask_scheduler) if args.dask_scheduler else LocalEngine(args.workers)
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UserError(f"--out {out}: exists and is not a folder")
+    prepare_output_folder(out, "--out")  # as the other commands: created and writable, or one line naming --out
     with stop_signals(True) as stop:
         try:
             outcome = run_campaign(spec, out, engine, progress=not args.quiet, stop=stop)
