@@ -50,6 +50,16 @@ class ServoLoop:
         """The analytic (ground-truth) camera system of the station."""
         return self.station.camera
 
+    @property
+    def detector(self):
+        """The rendered camera's marker detector, else None."""
+        return self.station.detector
+
+    def branch_log(self, context):
+        """The NF controller's branch switches (BranchLog) in the root ``context``; None for a
+        baseline controller."""
+        return self.controller.FindLog(context) if hasattr(self.controller, "FindLog") else None
+
 
 def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) -> Station:
     """The station for ``scenario.robot.kind``. ``meshcat`` and ``record_every`` apply to the

@@ -51,23 +51,34 @@ class RunMonitor:
         self.events = RunEvents()
         self.next_report = 0.0
         self.t_wall = time.perf_counter()
-        self.detector = loop.station.detector
+        self.detector = loop.detector
         self.hold_s = s.camera.features_lost_hold_s
         d = loop.diagram
-        self._features = d.GetOutputPort(ports.TRUE_FEATURES)
-        self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
-        # The planner's and controller's values come from their log records: one evaluation of
-        # each per step, the one the loggers make anyway (see ``log_record.py``).
-        self._planner_record = d.GetOutputPort("planner.log_record")
-        self._controller_record = d.GetOutputPort("controller.log_record")
-        planner_fields = record_slices(loop.planner.log_record_layout)
+        layout = getattr(loop, "record_layout", None)  # one record of every logged signal (fused loop)
+        if layout is not None:
+            rows = record_slices(layout)
+            self._record = d.GetOutputPort(loop.record_port_name)
+            self._features_rows, self._depths_rows = rows["features"], rows["point_depths"]
+            self._pose_rows = rows["camera_pose"]
+            self._read = self._read_record
+            planner_fields = {k[len("planner."):]: v for k, v in rows.items() if k.startswith("planner.")}
+            self._gamma_at = rows["controller.gamma"].start
+        else:
+            self._features = d.GetOutputPort(ports.TRUE_FEATURES)
+            self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
+            # The planner's and controller's values come from their log records: one evaluation of
+            # each per step, the one the loggers make anyway (see ``log_record.py``).
+            self._planner_record = d.GetOutputPort("planner.log_record")
+            self._controller_record = d.GetOutputPort("controller.log_record")
+            self._pose = d.GetOutputPort(ports.CAMERA_POSE)
+            self._read = self._read_ports
+            planner_fields = record_slices(loop.planner.log_record_layout)
+            self._gamma_at = record_slices(loop.controller.log_record_layout)["gamma"].start
         self._gamma_d_at = planner_fields["gamma_d"].start
         self._phi_at = planner_fields["navigation_function"].start
         self._stall_at = planner_fields["stall_measure"].start
         self._upsilon_d_at = planner_fields["upsilon_d"]
-        self._gamma_at = record_slices(loop.controller.log_record_layout)["gamma"].start
         self._stall_since: float | None = None
-        self._pose = d.GetOutputPort(ports.CAMERA_POSE)
         self._goal_position = s.X_WG().translation()
         self._self_occlusion_gamma = s.self_occlusion_gamma
         if self.detector is not None:
@@ -80,8 +91,7 @@ class RunMonitor:
         if self.stop.requested:
             self.events.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
             return EventStatus.ReachedTermination(self.loop.diagram, self.events.interrupted.message())
-        features = self._features.Eval(root_context)
-        depths = self._depths.Eval(root_context).tolist()
+        features, depths, planner, gamma_of, pose = self._read(root_context)
         margin = self.bounds.border_margin(features)  # NaN when a feature is not finite
         margin = margin if margin == margin else -math.inf
         self.min_margin = min(self.min_margin, margin)
@@ -105,9 +115,7 @@ class RunMonitor:
                           file=sys.stderr, flush=True)
             if ev.features_lost is not None and t >= ev.features_lost.time_s + self.hold_s:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.features_lost.message())
-        planner = self._planner_record.Eval(root_context)
-        for camera, gamma in (("desired", float(planner[self._gamma_d_at])),
-                              ("actual", float(self._controller_record.Eval(root_context)[self._gamma_at]))):
+        for camera, gamma in (("desired", float(planner[self._gamma_d_at])), ("actual", gamma_of())):
             if gamma < self._self_occlusion_gamma:
                 ev.self_occlusion = SelfOcclusionEvent(time_s=t, camera=camera, gamma=gamma,
                                                        threshold=self._self_occlusion_gamma)
@@ -124,7 +132,7 @@ class RunMonitor:
         s = self.loop.scenario
         bound = s.workspace_max_distance_m
         if bound > 0:
-            distance = float(np.linalg.norm(self._pose.Eval(root_context)[4:7] - self._goal_position))
+            distance = float(np.linalg.norm(pose()[4:7] - self._goal_position))
             if distance > bound:
                 ev.workspace_exceeded = WorkspaceExceededEvent(time_s=t, distance_m=distance, bound_m=bound)
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.workspace_exceeded.message())
@@ -136,6 +144,19 @@ class RunMonitor:
             if self.stop_at_fov_exit or behind:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.fov_exit.message())
         return EventStatus.Succeeded()
+
+    def _read_ports(self, root_context):
+        """(true features, depths (list), the planner's record, γ (a call), the pose (a call))."""
+        return (self._features.Eval(root_context), self._depths.Eval(root_context).tolist(),
+                self._planner_record.Eval(root_context),
+                lambda: float(self._controller_record.Eval(root_context)[self._gamma_at]),
+                lambda: self._pose.Eval(root_context))
+
+    def _read_record(self, root_context):
+        """As :meth:`_read_ports`, from the fused loop's one record (the loggers' value)."""
+        rec = self._record.Eval(root_context)
+        return (rec[self._features_rows], rec[self._depths_rows].tolist(), rec, lambda: float(rec[self._gamma_at]),
+                lambda: rec[self._pose_rows])
 
     def _check_stall(self, planner_record, t):
         s = self.loop.scenario

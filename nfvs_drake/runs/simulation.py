@@ -10,7 +10,8 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ..builders.iiwa_station import IiwaStation
-from ..builders.loop import ServoLoop, build_loop
+from ..builders.fused_loop import build_run_loop
+from ..builders.loop import ServoLoop
 from ..scenarios import Scenario
 from ..systems import DetectorLog
 from .event_times import feature_interpolant, refined_fov_exit_time
@@ -47,7 +48,7 @@ def collect_logs(loop: ServoLoop, context) -> dict[str, np.ndarray]:
     return logs
 
 
-def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_loop,
+def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_run_loop,
         meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True, catch_signals: bool = True) -> RunResult:
     """Build the scenario's loop, simulate it for ``duration`` s (default: the scenario's)
     and compute its metrics.
@@ -94,7 +95,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         interp = feature_interpolant(scenario.A(), logs, realised_twist_key(logs))
         if interp is not None:
             events.fov_exit.time_s = refined_fov_exit_time(interp, scenario.image_bounds, events.fov_exit.time_s)
-    branch_log = loop.controller.FindLog(context) if hasattr(loop.controller, "FindLog") else None
+    branch_log = loop.branch_log(context)
     run_info = {
         "wall_time_s": wall,
         "sim_time_s": context.get_time(),
@@ -124,7 +125,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     metrics["status"] = status.value
     metrics["message"] = message
     metrics["converged"] = status == RunStatus.CONVERGED
-    detector = loop.station.detector
+    detector = loop.detector
     return RunResult(scenario=scenario, status=status, message=message, metrics=metrics, logs=logs, events=events,
                      loop=loop, detector_log=detector.FindLog(context) if detector is not None else None)
 

@@ -9,6 +9,7 @@ from .baseline_controller import BaselineController
 from .camera_kinematics import CameraKinematics
 from .controller import AdaptiveHomographyController
 from .frame_sample_hold import FrameSampleHold, frame_noise
+from .free_flying_servo_loop import FreeFlyingServoLoop
 from .goal_reference import GoalReference
 from .marker_feature_detector import DetectorLog, MarkerFeatureDetector, MarkerLossEvent
 from .planner import NavigationFunctionPlanner, PlannerEvaluation
@@ -16,6 +17,6 @@ from .twist_hold import TwistHold
 from .twist_to_joint_velocity import CameraTwistToJointVelocity
 
 __all__ = ["AdaptiveHomographyController", "ArmCamera", "BaselineController", "CameraKinematics",
-           "CameraTwistToJointVelocity", "DetectorLog", "FrameSampleHold", "GoalReference", "MarkerFeatureDetector",
+           "CameraTwistToJointVelocity", "DetectorLog", "FrameSampleHold", "FreeFlyingServoLoop", "GoalReference", "MarkerFeatureDetector",
            "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation", "TwistHold",
            "frame_noise"]

@@ -84,15 +84,17 @@ class CameraKinematics(LeafSystem):
         return x
 
     def _compute_view(self, context):
-        if self._compiled:
-            return camera_kernel.view(context.get_continuous_state_vector().CopyToVector(), self.points_W, self.A)
-        P = self._points_C(context)
-        return P, project_points_or_nan(self.A, P)
+        return self.view_of_state(context.get_continuous_state_vector().CopyToVector())
 
-    def _points_C(self, context) -> np.ndarray:
-        """m̄_i (4, 3), m: R_WCᵀ (p_Wi − p_WC), in numpy."""
-        x = self._state(context)
-        return (self.points_W - x[4:7]) @ _quat_to_matrix(x[:4])
+    def view_of_state(self, x):
+        """(m̄_i (4, 3) m, p̄ (8,) px) for the state ``x`` (7: quaternion, p_WC): the compiled
+        kernel, or numpy."""
+        if self._compiled:
+            return camera_kernel.view(x, self.points_W, self.A)
+        x = np.array(x, dtype=float)
+        x[:4] /= np.linalg.norm(x[:4])
+        P = (self.points_W - x[4:7]) @ _quat_to_matrix(x[:4])  # m̄_i = R_WCᵀ (p_Wi − p_WC)
+        return P, project_points_or_nan(self.A, P)
 
     def pose(self, context) -> RigidTransform:
         return self.vector_to_pose(context.get_continuous_state_vector().CopyToVector())
@@ -108,15 +110,17 @@ class CameraKinematics(LeafSystem):
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()
+        derivatives.get_mutable_vector().SetFromVector(self.state_derivative(x, self._twist.Eval(context)))
+
+    def state_derivative(self, x, twist) -> np.ndarray:
+        """ẋ (7) of eq. (14) for the state ``x`` (7) and the twist (6: v_c m/s, ω_c rad/s)."""
         if self._compiled:
-            derivatives.get_mutable_vector().SetFromVector(camera_kernel.derivative(x, self._twist.Eval(context)))
-            return
+            return camera_kernel.derivative(x, twist)
         q = x[:4]
-        twist = self._twist.Eval(context)
         v, w = twist[:3], twist[3:]
         R_WC = _quat_to_matrix(q / np.sqrt(q @ q))
         q_dot = 0.5 * _quat_multiply(q, np.concatenate([[0.0], w])) + 2.0 * (1.0 - q @ q) * q
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([q_dot, R_WC @ v]))
+        return np.concatenate([q_dot, R_WC @ v])
 
 
 __all__ = ["CameraKinematics"]

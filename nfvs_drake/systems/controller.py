@@ -9,27 +9,16 @@ from pydrake.systems.framework import (BasicVector, ContinuousStateIndex, EventS
                                        WitnessFunctionDirection)
 
 from ..core.camera_model import check_intrinsics
-from ..core.homography import visibility_margin
 from ..core.homography_estimator import HomographyEstimator
 from ..core.kernels import tracking_kernel
-from ..core.rotations import angle_deg, finite_vector, vector_norm
+from ..core.rotations import finite_vector
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
 from .branch_records import BranchLog, BranchSwitchEvent, LawOutputs
+from .branch_tracking import BRANCH_MARGIN, BRANCH_MIN_TRANSLATION, BRANCH_SWITCH_DEG, BranchTracker
 from .cached_value import declare_object_cache
 from .log_record import LogRecord
 from .context_log import context_log, declare_context_log
-
-# A step in which the chosen decomposition's normal turns by more than this, while the two
-# decompositions' normals are at least twice as far apart, is a branch switch.
-BRANCH_SWITCH_DEG = 5.0
-# Below this ‖x_f/d*‖ the normal is not determined by the data (it is undefined for a pure
-# rotation, and measured pixels make it noise there): no switch is counted.
-BRANCH_MIN_TRANSLATION = 0.02
-# A branch whose visibility margin (normalised coordinates) is below this counts as gone: the
-# witness function ends the step when the branch in use reaches it, while it is still valid.
-BRANCH_MARGIN = 1e-3
-
 
 class AdaptiveHomographyController(LeafSystem):
     """Camera twist (v_c, ω_c) from pixels and the planner's Υ_d, Υ̇_d (eqs. 40–41).
@@ -90,7 +79,7 @@ class AdaptiveHomographyController(LeafSystem):
         self.gains = gains
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_star_prior)
         self._memo: tuple | None = None  # (inputs, result) of the last law evaluation
-        self._margin_memo: tuple | None = None  # (image, branch, value) of the last witness evaluation
+        self.branches = BranchTracker(self._estimator)  # the branch decisions (footnote 2), on values
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._v_limit = math.inf if v_max_mps is None else float(v_max_mps)  # the kernel's "no limit"
         self._omega_limit = math.inf if omega_max_radps is None else float(omega_max_radps)
@@ -158,30 +147,15 @@ class AdaptiveHomographyController(LeafSystem):
         step (cached per context)."""
         return self._decision.Eval(context)[0]
 
-    def _anchored(self, context):
-        """The decomposition whose n* is nearest to the planner's among those whose
-        visibility margin exceeds BRANCH_MARGIN — the decision taken at the start of every
-        step."""
-        p = self._features.Eval(context)
-        est = self._estimator.estimate(p, self.planned_normal(context))
-        if len(est.solutions) > 1 and self._margin(est.solutions, est.n_star, p) <= BRANCH_MARGIN:
-            others = [s for s in est.solutions if float(s.n_star @ est.n_star) < 1.0 - 1e-12]
-            if others and self._margin(est.solutions, others[0].n_star, p) > BRANCH_MARGIN:
-                est = self._estimator.estimate(p, others[0].n_star)
-        return est
-
-    def _margin(self, candidates, n, p) -> float:
-        """Visibility margin of the candidate whose normal is nearest to ``n``."""
-        nearest = max(candidates, key=lambda c: float(c.n_star @ n))
-        if math.isfinite(nearest.margin):  # computed with the decomposition of these pixels
-            return nearest.margin
-        m = np.column_stack([np.asarray(p).reshape(4, 2), np.ones(4)]) @ self._estimator.A_inv.T
-        return visibility_margin(nearest, self._estimator.goal_normalized, m)
-
     def _compute(self, context) -> LawOutputs:
         z1_hat = float(context.get_continuous_state_vector()[0])
         p, y_d, yd_dot = self._features.Eval(context), self._yd.Eval(context), self._yd_dot.Eval(context)
-        n_ref = self.reference_normal(context)
+        return self.law(p, y_d, yd_dot, z1_hat, self.reference_normal(context))
+
+    def law(self, p, y_d, yd_dot, z1_hat: float, n_ref) -> LawOutputs:
+        """Eqs. (36)–(42) and the saturation for features ``p`` (8, px), the planner's Υ_d, Υ̇_d,
+        ẑ1* (m) and the branch normal ``n_ref`` (:meth:`reference_normal`): the compiled kernel,
+        or the reference (which raises, with the words, for degenerate input)."""
         # The law is a pure function of these values: the step-end evaluation the monitor and
         # loggers ask for is asked again at the next step's start (RK3 does not reuse it).
         key = (p.tobytes(), y_d.tobytes(), yd_dot.tobytes(), z1_hat, n_ref.tobytes())
@@ -219,69 +193,28 @@ class AdaptiveHomographyController(LeafSystem):
         return [self._validity_witness]
 
     def _branch_margin(self, context) -> float:
-        """Visibility margin (:func:`~nfvs_drake.core.homography.visibility_margin`) of the
-        branch decided at the start of the step, minus BRANCH_MARGIN: it crosses zero just
-        before that branch becomes invalid (−BRANCH_MARGIN once it is)."""
+        """The witness value (:meth:`BranchTracker.witness_value`) of the branch decided at the
+        start of the step."""
         n_s = context.get_discrete_state(self._branch).value()
-        if not np.isfinite(n_s).all():
-            return 1.0
-        # A pure function of the image and the branch: the witness is evaluated at the end of a
-        # step and again, at the same state, at the start of the next one.
-        p = self._features.Eval(context)
-        key = (p.tobytes(), n_s.tobytes())
-        if self._margin_memo is None or self._margin_memo[0] != key:
-            self._margin_memo = (key, self._witness_value(p, n_s))
-        return self._margin_memo[1]
-
-    def _witness_value(self, p, n_s) -> float:
-        # Only the image is needed (not the planner's inputs): the estimator's decomposition of
-        # these pixels is usually cached from the step's evaluations.
-        solutions = self._estimator.decomposition(p).solutions
-        valid = [s for s in solutions if finite_vector(s.n_star)]
-        if not valid:
-            return 1.0  # pure rotation: n* undetermined, nothing to lose
-        nearest = max(valid, key=lambda s: float(s.n_star @ n_s))
-        if angle_deg(nearest.n_star, n_s) > BRANCH_SWITCH_DEG:
-            return -BRANCH_MARGIN  # the branch in use is no longer among the valid ones
-        return self._margin([nearest], n_s, p) - BRANCH_MARGIN
+        return self.branches.witness_value(self._features.Eval(context), n_s) if finite_vector(n_s) else 1.0
 
     def _decide(self, context):
         """(anchored choice, whether it is a branch switch) for the cache entry."""
-        est = self._anchored(context)
-        return est, self._is_switch(context, est)
-
-    def _is_switch(self, context, est) -> bool:
-        """Whether the decision ``est`` (:meth:`anchored_choice`) differs from the branch decided
-        at the start of the last step: its normal turned by more than BRANCH_SWITCH_DEG from
-        that branch and from the planner's n*, the two candidates are well apart and the
-        translation determines n*."""
-        n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        if not (finite_vector(n_new) and finite_vector(n_old)):
-            return False
-        if angle_deg(n_old, n_new) <= BRANCH_SWITCH_DEG:  # the usual step: no turn (the cheapest test first)
-            return False
-        normals = [s.n_star for s in est.solutions if finite_vector(s.n_star)]
-        apart = len(normals) < 2 or angle_deg(normals[0], normals[1]) > 2 * BRANCH_SWITCH_DEG
-        # A switch moves the decision away from the branch in use *and* away from the plan
-        # (noise that brings a measured normal back towards the planned one is no switch).
-        plan = context.get_discrete_state(self._plan_seen).value()  # n* the last decision saw
-        plan = plan if finite_vector(plan) else self.planned_normal(context)
-        return bool(vector_norm(est.t) >= BRANCH_MIN_TRANSLATION and apart
-                    and angle_deg(n_old, n_new) > BRANCH_SWITCH_DEG and angle_deg(plan, n_new) > BRANCH_SWITCH_DEG)
+        planned = self.planned_normal(context)
+        est = self.branches.anchored(self._features.Eval(context), planned)
+        return est, self.branches.is_switch(est, context.get_discrete_state(self._branch).value(),
+                                            context.get_discrete_state(self._plan_seen).value(), planned)
 
     def _track_branch(self, context, discrete_state):
-        est = self.anchored_choice(context)
-        n_new, n_old = est.n_star, context.get_discrete_state(self._branch).value()
-        known = finite_vector(n_old)
-        undetermined = vector_norm(est.t) < BRANCH_MIN_TRANSLATION  # near the goal: n* is noise
-        if not finite_vector(n_new) or (known and (undetermined or angle_deg(n_old, n_new) < 1e-6)):
+        est, switch = self._decision.Eval(context)
+        n_old = context.get_discrete_state(self._branch).value()
+        count = context.get_discrete_state(self._switch_count).value()[0]
+        update = self.branches.update(est, switch, n_old, count, context.get_time(), lambda: context_log(self._log, context))
+        if update is None:
             return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
-        if self._decision.Eval(context)[1]:
-            context_log(self._log, context).switches.append(BranchSwitchEvent(
-                time_s=context.get_time(), angle_deg=angle_deg(n_old, n_new), n_previous=n_old.tolist(),
-                n_new=n_new.tolist(), reason="drift" if len(est.solutions) > 1 else "invalid"))
-            count = context.get_discrete_state(self._switch_count).value()[0]
-            discrete_state.get_mutable_vector(self._switch_count).SetFromVector([count + 1])
+        n_new, new_count = update
+        if new_count != count:
+            discrete_state.get_mutable_vector(self._switch_count).SetFromVector([new_count])
         discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
         discrete_state.get_mutable_vector(self._plan_seen).SetFromVector(self.planned_normal(context))
         return EventStatus.Succeeded()
@@ -290,5 +223,5 @@ class AdaptiveHomographyController(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector([self._law.Eval(context).z1_hat_dot])
 
 
-__all__ = ["AdaptiveHomographyController", "BRANCH_MIN_TRANSLATION", "BRANCH_SWITCH_DEG", "BranchLog",
+__all__ = ["AdaptiveHomographyController", "BRANCH_MARGIN", "BRANCH_MIN_TRANSLATION", "BRANCH_SWITCH_DEG", "BranchLog",
            "BranchSwitchEvent"]

@@ -83,6 +83,7 @@ class LogRecord:
 
         system.DeclareVectorOutputPort(LOG_RECORD_PORT, total, calc, prerequisites_of_calc=set(prerequisites))
         system.log_record_layout = self.layout
+        system.log_record_fields = list(self.fields)  # (name, size, fn, source or None: a state field)
 
 
 def record_slices(layout) -> dict[str, slice]:

@@ -143,7 +143,14 @@ class NavigationFunctionPlanner(LeafSystem):
     PRIOR_TOLERANCE_PX = 0.5
 
     def _initialize(self, context, state):
-        features = self._features_in.Eval(context)
+        upsilon, n_star = self.initial_plan(self._features_in.Eval(context))
+        state.get_mutable_continuous_state().SetFromVector(upsilon)
+        state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
+
+    def initial_plan(self, features) -> tuple[np.ndarray, np.ndarray]:
+        """(Υ_d(0), n*) for the first image ``features`` (8, px): Υ measured from it, and the
+        prior n* when Π(Υ(0)) computed with it reproduces the image within PRIOR_TOLERANCE_PX,
+        else the normal decomposed from the image's homography."""
         prior = self.n_star_prior / np.linalg.norm(self.n_star_prior)
         upsilon, est = measured_pose(features, self._estimator)
         n_star = est.n_star
@@ -153,8 +160,11 @@ class NavigationFunctionPlanner(LeafSystem):
             residual = np.inf
         if residual < self.PRIOR_TOLERANCE_PX:
             n_star = prior
-        state.get_mutable_continuous_state().SetFromVector(upsilon)
-        state.get_mutable_discrete_state(self._n_index).SetFromVector(n_star)
+        return upsilon, n_star
+
+    def replanned_pose(self, features, n_branch) -> np.ndarray:
+        """Υ_d of a re-plan: Υ measured from ``features`` with the branch of normal ``n_branch``."""
+        return measured_pose(features, self._estimator, n_branch)[0]
 
     def _follow_branch(self, context, state):
         # DidNothing leaves the state (and every cache that depends on it) untouched.
@@ -165,9 +175,7 @@ class NavigationFunctionPlanner(LeafSystem):
         if count <= context.get_discrete_state(self._seen_index).value()[0] or not self._branch_in.HasValue(context):
             return EventStatus.DidNothing()
         n_branch = self._branch_in.Eval(context)
-        features = self._features_in.Eval(context)
-        upsilon, _ = measured_pose(features, self._estimator, n_branch)
-        state.get_mutable_continuous_state().SetFromVector(upsilon)
+        state.get_mutable_continuous_state().SetFromVector(self.replanned_pose(self._features_in.Eval(context), n_branch))
         state.get_mutable_discrete_state(self._n_index).SetFromVector(n_branch)
         state.get_mutable_discrete_state(self._seen_index).SetFromVector([count])
         return EventStatus.Succeeded()
@@ -205,9 +213,13 @@ class NavigationFunctionPlanner(LeafSystem):
                                  stall=float(np.linalg.norm(reduced) / denom) if denom > 0 else 0.0)
 
     def evaluate_context(self, context) -> PlannerEvaluation:
-        y = context.get_continuous_state_vector().CopyToVector()
-        n = context.get_discrete_state(self._n_index).value()
-        key = (y.tobytes(), n.tobytes())  # a pure function of Υ_d and n*: see the controller's memo
+        return self.evaluate_memoised(context.get_continuous_state_vector().CopyToVector(),
+                                      context.get_discrete_state(self._n_index).value())
+
+    def evaluate_memoised(self, y, n) -> PlannerEvaluation:
+        """:meth:`evaluate`, answered from the last call when Υ_d and n* are the same (a pure
+        function of them: see the controller's memo)."""
+        key = (y.tobytes(), n.tobytes())
         if self._memo is None or self._memo[0] != key:
             self._memo = (key, self.evaluate(y, n))
         return self._memo[1]

@@ -1,0 +1,124 @@
+"""The fused free-flying loop: :class:`~nfvs_drake.systems.FreeFlyingServoLoop` (camera,
+planner and controller in one LeafSystem) with the ports and loggers of ``build_loop``.
+
+    FreeFlyingServoLoop ─► camera.*, planner.*, controller.*, servo.camera_twist
+    constant 1 ─► camera.features_valid            log_record ─► one VectorLogSink
+
+:func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: this loop
+for a scenario it stands for (:func:`fused_loop_applies`: free-flying, ideal camera that
+is not sampled, the NF controller), ``build_loop`` otherwise. Both give the same
+trajectories and logs (``tests/test_fused_loop.py`` compares them sample for sample); the
+fused one costs one Python call per derivative evaluation, the modular one about ten. Use
+``run(scenario, build=build_loop)`` for the modular diagram (its systems' own contexts,
+ports and events).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from ..kinds import CameraKind, ControllerKind, RobotKind
+from ..scenarios import Scenario, validate
+from ..systems import CameraKinematics, FreeFlyingServoLoop
+from ..systems.log_record import record_slices
+from . import ports
+from .loop import RecordFieldLogger, build_loop
+from .free_flying_station import build_free_flying_station
+from .servo_controller import make_controller, make_planner
+
+
+@dataclasses.dataclass
+class FusedServoLoop:
+    """A built fused loop: the Diagram, its one servo-loop system, the planner, controller and
+    camera whose methods it computes with (libraries, not in the Diagram) and the loggers
+    (``loggers[name].FindLog(context)`` as for :class:`~nfvs_drake.builders.ServoLoop`)."""
+
+    diagram: Diagram
+    system: FreeFlyingServoLoop
+    loggers: dict
+    scenario: Scenario
+    station = None  # no separate station: the camera is inside ``system``
+    detector = None  # an ideal camera
+    record_port_name = "loop.log_record"  # every logged signal in one vector (record_layout)
+
+    @property
+    def record_layout(self) -> list[tuple[str, int]]:
+        """(field, size) of ``loop.log_record``: the log names of the camera signals and the
+        applied twist, ``planner.<port>`` / ``controller.<port>`` for the two records."""
+        return self.system.log_layout
+
+    @property
+    def planner(self):
+        return self.system.planner
+
+    @property
+    def controller(self):
+        return self.system.controller
+
+    @property
+    def camera(self) -> CameraKinematics:
+        return self.system.camera
+
+    def branch_log(self, context):
+        """The controller's branch switches (BranchLog) in the root ``context``."""
+        return self.system.FindLog(context)
+
+
+def fused_loop_applies(scenario: Scenario) -> bool:
+    """Whether :class:`~nfvs_drake.systems.FreeFlyingServoLoop` stands for the scenario's
+    loop: a free-flying camera, ideal and measuring continuously, with the NF controller."""
+    s = scenario
+    return (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
+            and not s.measures_at_frame_rate() and s.controller == ControllerKind.NF)
+
+
+def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
+    """The fused loop of the module docstring (``log``: add the sink, every step when
+    ``scenario.log_period_s`` is 0). Raises ValueError for a scenario it does not stand for."""
+    s = validate(scenario)
+    if not fused_loop_applies(s):
+        raise ValueError(f"scenario '{s.name}': the fused loop stands only for a free-flying, ideal, continuously "
+                         "measuring camera with controller nf; build it with build_loop")
+    camera = build_free_flying_station(s).camera  # the station's own camera, as a library
+    builder = DiagramBuilder()
+    system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s)))
+    system.set_name("free_flying_servo_loop")
+    valid = builder.AddSystem(ConstantVectorSource([1.0]))
+    valid.set_name("features_valid")
+    builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
+    for i in range(system.num_output_ports()):
+        port = system.get_output_port(i)
+        builder.ExportOutput(port, FusedServoLoop.record_port_name if port.get_name() == "log_record"
+                             else port.get_name())
+    loggers = {}
+    if log:
+        sink = LogVectorOutput(system.GetOutputPort("log_record"), builder, s.log_period_s)
+        sink.set_name("log_loop_record")
+        rows = record_slices(system.log_layout)
+        for name, owner, port in logged_signals_of_fused():
+            loggers[name] = RecordFieldLogger(sink, rows[port])
+    diagram = builder.Build()
+    diagram.set_name(f"{s.robot.kind}_{s.name}_fused")
+    return FusedServoLoop(diagram=diagram, system=system, loggers=loggers, scenario=s)
+
+
+def logged_signals_of_fused():
+    """The modular loop's ``logged_signals`` for this camera (``ports.LOGGED_SIGNALS``), each
+    with its field of the fused record."""
+    fields = {ports.TRUE_FEATURES: "features", ports.CAMERA_POSE: "camera_pose", ports.POINT_DEPTHS: "point_depths",
+              ports.SERVO_CAMERA_TWIST: "applied_camera_twist"}
+    return [(name, owner, fields.get(port, port)) for name, owner, port in ports.LOGGED_SIGNALS]
+
+
+def build_run_loop(scenario: Scenario, **kwargs):
+    """The loop :func:`~nfvs_drake.runs.run` simulates: the fused loop when it applies (and no
+    Meshcat view or frame recording is asked for), else :func:`build_loop`."""
+    if not kwargs and fused_loop_applies(validate(scenario)):
+        return build_fused_loop(scenario)
+    return build_loop(scenario, **kwargs)
+
+
+__all__ = ["FusedServoLoop", "build_fused_loop", "build_run_loop", "fused_loop_applies"]

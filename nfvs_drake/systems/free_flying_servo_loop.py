@@ -1,0 +1,224 @@
+"""FreeFlyingServoLoop: the free-flying navigation-function loop — camera (eq. 14), planner
+(eq. 28) and adaptive controller (eqs. 36–42) — as one LeafSystem, for speed."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
+
+from ..core.rotations import finite_vector
+from .branch_records import BranchLog
+from .camera_kinematics import CameraKinematics
+from .context_log import context_log, declare_context_log
+from .controller import AdaptiveHomographyController
+from .log_record import record_slices
+from .planner import NavigationFunctionPlanner
+
+CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
+
+
+class FreeFlyingServoLoop(LeafSystem):
+    """The closed loop ``build_loop`` makes of a free-flying station and the NF servo
+    controller (CameraKinematics → NavigationFunctionPlanner → AdaptiveHomographyController
+    → TwistHold → CameraKinematics), in one system: the same equations, computed by the
+    same methods of those three systems (given here, used as libraries, never simulated),
+    with the same events in the same order — so a run gives the same trajectory, sample for
+    sample. One Python call per derivative evaluation instead of about ten across five
+    systems (the modular loop's evaluation is mostly the framework's calls between them).
+
+    The features are the ideal camera's (true features, always valid: the TwistHold passes
+    the twist through), so it stands for loops whose camera is ideal and not sampled.
+
+    State: continuous [camera pose (7: quaternion w, x, y, z of R_WC; p_WC m), Υ_d (6),
+    ẑ1* (1, m)]; discrete the planner's n* (3) and switches seen (1), the controller's
+    branch normal (3), switch count (1) and the planner's n* at its last decision (3).
+    Events, as the modular systems declare them: at initialisation the planner's Υ_d(0) and
+    n* from the first image; at every step start the planner's re-plan (unrestricted
+    update), then the controller's branch decision (discrete update); the witness of the
+    branch in use.
+
+    Output ports carry the names the modular loop exports: ``camera.features`` and
+    ``camera.true_features`` (8, px), ``camera.pose`` (7), ``camera.point_depths`` (4, m),
+    ``servo.camera_twist`` (6: v_c m/s, ω_c rad/s), ``planner.upsilon_d`` (6),
+    ``planner.gamma_d``, ``planner.navigation_function``, ``planner.stall_measure``,
+    ``controller.gamma`` (1 each), ``planner.log_record`` and ``controller.log_record``
+    (the planner's and controller's records, same layouts), and ``log_record``: every
+    logged signal of the loop in one vector (:attr:`log_layout`), for one sink per step.
+    """
+
+    def __init__(self, camera: CameraKinematics, planner: NavigationFunctionPlanner,
+                 controller: AdaptiveHomographyController):
+        super().__init__()
+        self.camera, self.planner, self.controller = camera, planner, controller
+        x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial),
+                             planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector(), [controller.z1_hat_initial_m]])
+        self.DeclareContinuousState(BasicVector(x0))
+        self._n_star = self.DeclareDiscreteState(planner.n_star_prior / np.linalg.norm(planner.n_star_prior))
+        self._seen = self.DeclareDiscreteState(BasicVector([0.0]))
+        self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
+        self._plan_seen = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._step_start)
+        self._witness = self.MakeWitnessFunction(
+            "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._branch_margin)
+        self._log = declare_context_log(self, "branch log", BranchLog)
+        self._decision_memo: tuple | None = None
+        self._memo: tuple | None = None  # (state, evaluation) of the last evaluate()
+        self._planner_plan = _record_plan(planner.log_record_fields)
+        self._controller_plan = _record_plan(controller.log_record_fields)
+        state = {self.all_state_ticket()}
+
+        def port(name, size, fn):
+            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(fn(self.evaluate(c))),
+                                         prerequisites_of_calc=state)
+
+        port("camera.features", 8, lambda e: e.features)
+        port("camera.true_features", 8, lambda e: e.features)
+        port("camera.pose", 7, lambda e: e.pose())
+        port("camera.point_depths", 4, lambda e: e.points_C[:, 2])
+        port("servo.camera_twist", 6, lambda e: e.law.twist)
+        port("planner.upsilon_d", 6, lambda e: e.x[UPSILON_D])
+        port("planner.gamma_d", 1, lambda e: [e.plan.gamma_d])
+        port("planner.navigation_function", 1, lambda e: [e.plan.phi])
+        port("planner.stall_measure", 1, lambda e: [e.plan.stall])
+        port("controller.gamma", 1, lambda e: [e.law.gamma])
+        self._planner_size = sum(size for _, size in planner.log_record_layout)
+        self._controller_size = sum(size for _, size in controller.log_record_layout)
+        port("planner.log_record", self._planner_size, self._planner_record)
+        port("controller.log_record", self._controller_size, self._controller_record)
+        # Everything the loop logs, in one record (see log_layout).
+        self.log_layout = ([("features", 8), ("camera_pose", 7), ("point_depths", 4)]
+                           + [(f"planner.{n}", k) for n, k in planner.log_record_layout]
+                           + [(f"controller.{n}", k) for n, k in controller.log_record_layout]
+                           + [("applied_camera_twist", 6)])
+        port("log_record", sum(size for _, size in self.log_layout),
+             lambda e: np.concatenate([e.features, e.pose(), e.points_C[:, 2], self._planner_record(e),
+                                       self._controller_record(e), e.law.twist]))
+
+    def FindLog(self, context) -> BranchLog:
+        """The branch switches recorded in ``context`` (this system's or the root Context)."""
+        return context_log(self._log, self.GetMyContextFromRoot(context))
+
+    # --- one evaluation of the loop ---------------------------------------------------------
+    def evaluate(self, context) -> "LoopEvaluation":
+        """Camera view, planner (eq. 28) and law (eqs. 36–42) at ``context``; the planner and
+        the law answer repeated values from their memos."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        n_star = context.get_discrete_state(self._n_star).value()
+        branch = context.get_discrete_state(self._branch).value()
+        # A pure function of these: the loggers and the monitor ask at the step's end, and the
+        # integrator again at the next step's start.
+        key = (x.tobytes(), n_star.tobytes(), branch.tobytes())
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        points_C, features = self.camera.view_of_state(x[CAMERA])
+        plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
+        n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
+        law = self.controller.law(features, x[UPSILON_D], plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star.copy()))
+        return self._memo[1]
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        e = self.evaluate(context)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([
+            self.camera.state_derivative(e.x[CAMERA], e.law.twist), e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
+
+    def _planner_record(self, e) -> np.ndarray:
+        return _fill(self._planner_plan, self._planner_size, e.plan,
+                     {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star})
+
+    def _controller_record(self, e) -> np.ndarray:
+        return _fill(self._controller_plan, self._controller_size, e.law, {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1]})
+
+    # --- events: the planner's re-plan, then the controller's decision, as in the modular loop
+    def _decision(self, p, planned, n_old, plan_seen):
+        """The controller's step-start decision (anchored choice, whether it is a switch) for
+        features ``p``, the planner's n*, the branch in use and the n* its decision saw."""
+        key = (p.tobytes(), planned.tobytes(), n_old.tobytes(), plan_seen.tobytes())
+        if self._decision_memo is None or self._decision_memo[0] != key:
+            branches = self.controller.branches
+            est = branches.anchored(p, planned)
+            self._decision_memo = (key, (est, branches.is_switch(est, n_old, plan_seen, planned)))
+        return self._decision_memo[1]
+
+    def _initialize(self, context, state):
+        x = context.get_continuous_state_vector().CopyToVector()
+        upsilon, n_star = self.planner.initial_plan(self.camera.view_of_state(x[CAMERA])[1])
+        x[UPSILON_D] = upsilon
+        state.get_mutable_continuous_state().SetFromVector(x)
+        state.get_mutable_discrete_state(self._n_star).SetFromVector(n_star)
+
+    def _step_start(self, context, state):
+        """The modular loop's two step-start events in their order: the planner's re-plan
+        (an unrestricted update: when the controller's switch count, including a switch seen
+        now, grew) and then, on the state it leaves, the controller's branch decision."""
+        p = self.evaluate(context).features  # the step-end evaluation, from the memo
+        n_star = context.get_discrete_state(self._n_star).value()
+        n_old = context.get_discrete_state(self._branch).value()
+        plan_seen = context.get_discrete_state(self._plan_seen).value()
+        count = context.get_discrete_state(self._switch_count).value()[0]
+        est, switch = self._decision(p, n_star, n_old, plan_seen)
+        changed = False
+        if count + switch > context.get_discrete_state(self._seen).value()[0]:  # the planner re-plans
+            x = context.get_continuous_state_vector().CopyToVector()
+            x[UPSILON_D] = self.planner.replanned_pose(p, est.n_star)
+            n_star = est.n_star.copy()
+            state.get_mutable_continuous_state().SetFromVector(x)
+            state.get_mutable_discrete_state(self._n_star).SetFromVector(n_star)
+            state.get_mutable_discrete_state(self._seen).SetFromVector([count + switch])
+            est, switch = self._decision(p, n_star, n_old, plan_seen)  # what the controller sees then
+            changed = True
+        update = self.controller.branches.update(est, switch, n_old, count, context.get_time(),
+                                                 lambda: context_log(self._log, context))
+        if update is not None:
+            n_new, new_count = update
+            state.get_mutable_discrete_state(self._switch_count).SetFromVector([new_count])
+            state.get_mutable_discrete_state(self._branch).SetFromVector(n_new)
+            state.get_mutable_discrete_state(self._plan_seen).SetFromVector(n_star)
+            changed = True
+        return EventStatus.Succeeded() if changed else EventStatus.DidNothing()
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._witness]
+
+    def _branch_margin(self, context) -> float:
+        """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
+        n_s = context.get_discrete_state(self._branch).value()
+        # The evaluation at the step's end is the one the loggers and the next step's first stage use.
+        return self.controller.branches.witness_value(self.evaluate(context).features, n_s) if finite_vector(n_s) else 1.0
+
+
+class LoopEvaluation:
+    """One evaluation of :class:`FreeFlyingServoLoop`: state ``x``, the camera's m̄_i
+    (``points_C``, m) and p̄ (``features``, px), the PlannerEvaluation, the LawOutputs and
+    the planner's n*."""
+
+    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star")
+
+    def __init__(self, x, points_C, features, plan, law, n_star):
+        self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
+        self.n_star = n_star  # the planner's plane normal (goal frame)
+
+    def pose(self) -> np.ndarray:
+        """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
+        x = self.x[CAMERA].copy()
+        x[:4] /= np.linalg.norm(x[:4])
+        return x
+
+
+def _record_plan(fields):
+    """(rows, fn, state field name or None) of each field of a system's log record."""
+    rows = record_slices([(name, size) for name, size, _, _ in fields])
+    return [(rows[name], fn, name if source is None else None) for name, size, fn, source in fields]
+
+
+def _fill(plan, size, evaluation, states) -> np.ndarray:
+    record = np.empty(size)
+    for at, fn, state_name in plan:
+        record[at] = states[state_name] if state_name is not None else fn(evaluation)
+    return record
+
+
+__all__ = ["FreeFlyingServoLoop", "LoopEvaluation"]
