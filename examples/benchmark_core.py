@@ -2,7 +2,8 @@
 
 Per task: simulated and wall time, real-time factor, integrator steps, derivative
 evaluations, µs per evaluation (min of ``--repeat`` runs; the kernels are warmed first),
-and where the time goes — cProfile's own time grouped into planner, controller, camera,
+and where the time goes — cProfile's own time grouped into the fused loop's glue (the
+free-flying NF runs, see ``builders/fused_loop.py``), planner, controller, camera,
 arm, logging/monitor, other Python, and Drake (C++: the integrator, the framework, the
 plant; what ``AdvanceTo`` spends outside Python).
 
@@ -23,6 +24,7 @@ from nfvs_drake.scenarios import builtin_scenarios
 FREE_FLYING = ["task1", "task2", "task3", "task4", "rot160", "general_large"]
 # (group, substrings of a profiled function's file) — first match wins.
 GROUPS = [
+    ("fused loop", ("free_flying_servo_loop",)),  # its own glue; the math it calls is counted below
     ("planner", ("systems/planner.py", "planner_kernel", "navigation_function", "pose_image_map", "time_scaling")),
     ("controller", ("systems/controller.py", "tracking_law", "tracking_kernel", "homography", "rotation",
                     "small_linalg", "twist_hold", "baseline", "branch_records")),

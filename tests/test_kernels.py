@@ -7,6 +7,7 @@ import pytest
 from pydrake.math import RigidTransform, RotationMatrix
 from conftest import random_rotation, random_views
 
+from nfvs_drake.builders import build_loop, build_run_loop
 from nfvs_drake.builders.servo_controller import make_planner
 from nfvs_drake.core import rotations
 from nfvs_drake.core.camera_model import intrinsic_matrix, project_points, project_points_or_nan
@@ -224,8 +225,10 @@ def test_the_warm_up_compiles_every_specialisation_the_loops_use():
     rendered.camera.kind = "rendered"
     noisy = get_scenario("task4")
     noisy.camera.pixel_noise_px = 0.3
-    for s, duration in ((get_scenario("task4"), 0.3), (get_scenario("iiwa_task1"), 0.1), (rendered, 0.1), (noisy, 0.3)):
-        run(s, progress=False, duration=duration)
+    for s, duration, build in ((get_scenario("task4"), 0.3, build_run_loop), (get_scenario("task4"), 0.3, build_loop),
+                               (get_scenario("iiwa_task1"), 0.1, build_loop), (rendered, 0.1, build_loop),
+                               (noisy, 0.3, build_loop)):
+        run(s, progress=False, duration=duration, build=build)
     added = {k: v - before.get(k, set()) for k, v in _kernel_signatures().items() if v - before.get(k, set())}
     assert not added
 
@@ -313,7 +316,8 @@ def test_marker_kernel_detects_exactly_what_the_reference_does(monkeypatch):
     assert {"", "touches the image border", "not a single elliptical blob"} <= kinds
 
 
-def test_logging_costs_no_second_law_evaluation(monkeypatch):
+@pytest.mark.parametrize("build", [build_run_loop, build_loop], ids=["fused", "modular"])
+def test_logging_costs_no_second_law_evaluation(monkeypatch, build):
     """The monitor and the loggers read the step-end values, which RK3 asks for again at the
     next step's start; the planner's and controller's memos answer that second request, so a
     run evaluates the law at most once per derivative evaluation (a count, not a timing)."""
@@ -329,7 +333,7 @@ def test_logging_costs_no_second_law_evaluation(monkeypatch):
     monkeypatch.setattr(controller_module, "tracking_law", counting(controller_module.tracking_law))
     monkeypatch.setattr(controller_module.tracking_kernel, "evaluate_branch",
                         counting(controller_module.tracking_kernel.evaluate_branch))
-    r = run(get_scenario("task4"), progress=False, duration=2.0)
+    r = run(get_scenario("task4"), progress=False, duration=2.0, build=build)
     evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
     assert r.status.value in ("converged", "timeout")
     assert evals - 2 <= calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps

@@ -109,6 +109,9 @@ def _add_run(sub) -> None:
                    help="also write the rendered camera's view with detected and desired features (camera rendered)")
     p.add_argument("--video-fps", type=positive_finite("--video-fps"), default=10.0, metavar="FPS",
                    help="frames per second of --video (default: 10)")
+    p.add_argument("--modular", action="store_true",
+                   help="simulate the modular diagram (station + servo controller) even where the fused free-flying "
+                        "loop stands for it (same results, about 1.6x slower)")
     p.set_defaults(command_name="run")
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat, MeshcatParams
 
+from ..builders import build_loop, build_run_loop
 from ..kinds import CameraKind, ControllerKind, RobotKind
 from ..report.figures import save_figures
 from ..report.meshcat_view import set_default_view
@@ -140,7 +141,8 @@ def run_command(args) -> int:
             meshcat = Meshcat(MeshcatParams(host="localhost"))
             meshcat.StartRecording(frames_per_second=30.0)
         record_every = max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps))) if args.video else 0
-        result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every)
+        result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every,
+                     build=build_loop if getattr(args, "modular", False) else build_run_loop)
     except BaseException:  # nothing was simulated: leave no empty folder behind
         remove_if_empty(out, created)
         raise

@@ -10,7 +10,7 @@ import shutil
 import subprocess
 from pathlib import Path
 
-from ..builders import build_loop
+from ..builders import build_fused_loop, build_loop
 from ..kinds import CameraKind
 from ..scenarios import builtin_scenarios
 
@@ -48,6 +48,7 @@ def diagram_builders() -> dict:
     """name → function returning a freshly built Diagram (without loggers)."""
     scenarios = builtin_scenarios()
     return {"free_flying": lambda: build_loop(scenarios["task1"], log=False).diagram,
+            "free_flying_fused": lambda: build_fused_loop(scenarios["task1"], log=False).diagram,
             "iiwa": lambda: build_loop(scenarios["iiwa_task1"], log=False).diagram,
             "iiwa_rendered": lambda: build_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram}
 

@@ -1,0 +1,145 @@
+"""The fused free-flying loop (FreeFlyingServoLoop) against the modular diagram it stands
+for (free-flying station + servo controller joined by port name): the same runs, sample for
+sample — trajectories, every logged signal, branch switches, statuses and metrics."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+
+from nfvs_drake.builders import FusedServoLoop, ServoLoop, build_fused_loop, build_loop, fused_loop_applies
+from nfvs_drake.builders import ports
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import apply_overlay, get_scenario
+
+# A board tilted 35° on which the first image's nearest-to-prior decomposition is the wrong
+# one: one branch switch and a re-plan (the tilt35_wrong case of test_branch_and_statuses).
+TILTED_WRONG_FIRST = """{name: tilt35_wrong, duration_s: 3.0,
+  target: {pose: {rotation: !Rpy {deg: [29.1937165357866, 19.30613671421965, 0.0]}}},
+  initial_camera_in_goal: {translation: [-0.013592331219376613, -0.019296612866379174, 0.044932944173096775],
+                           rotation: !Rpy {deg: [-4.613709846615127, 0.17688766428700567, -6.0915235366881575]}}}"""
+CALIBRATED_LIMITED = """{duration_s: 3.0, calibration: {focal_length_error: [0.03, -0.02],
+  principal_point_offset_px: [3.0, -2.0]}, speed_limits: {planner_v_max_mps: 0.25, planner_omega_max_radps: 0.5,
+  twist_v_max_mps: 0.1, twist_omega_max_radps: 0.3}}"""
+CASES = {
+    "task4": lambda: get_scenario("task4"),
+    "branch switch and re-plan": lambda: apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST),
+    "calibration error, time scaling, saturation": lambda: apply_overlay(get_scenario("task4"), CALIBRATED_LIMITED),
+    "self-occlusion ending": lambda: get_scenario("rot180"),
+    "no phi hold, short": lambda: apply_overlay(get_scenario("task3"), "{duration_s: 0.5, planner_phi_hold: 0.0}"),
+}
+TIMING = {"wall_time_s", "realtime_factor"}
+
+
+@pytest.fixture(scope="module", params=sorted(CASES))
+def both(request):
+    s = CASES[request.param]()
+    return run(s, progress=False), run(s, progress=False, build=build_loop)
+
+
+def test_run_simulates_the_fused_loop_where_it_applies(both):
+    fused, modular = both
+    assert isinstance(fused.loop, FusedServoLoop) and isinstance(modular.loop, ServoLoop)
+
+
+def test_the_fused_loop_logs_exactly_what_the_modular_loop_logs(both):
+    fused, modular = both
+    assert fused.logs.keys() == modular.logs.keys()
+    for name, values in modular.logs.items():
+        assert fused.logs[name].shape == values.shape, name
+        assert np.array_equal(fused.logs[name], values, equal_nan=True), name
+
+
+def test_the_fused_loop_ends_and_scores_as_the_modular_loop(both):
+    fused, modular = both
+    assert (fused.status, fused.message) == (modular.status, modular.message)
+    assert fused.metrics.keys() == modular.metrics.keys()
+    for key, value in modular.metrics.items():
+        if key not in TIMING:
+            assert fused.metrics[key] == value or (value != value and fused.metrics[key] != fused.metrics[key]), key
+
+
+def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
+    fused, _ = both
+    name = fused.scenario.name
+    if name == "tilt35_wrong":
+        assert len(fused.metrics["branch_switches"]) == 1 and fused.status == "converged"
+    if name == "rot180":
+        assert fused.status == "self_occlusion"
+    limits = fused.scenario.speed_limits
+    if limits.twist_v_max_mps > 0:  # the planner is time-scaled and the twist saturated at times
+        assert np.min(fused.logs["time_scaling"]) < 1.0
+        v = np.linalg.norm(fused.logs["applied_camera_twist"][:, :3], axis=1)
+        assert limits.twist_v_max_mps * (1 - 1e-9) < np.max(v) <= limits.twist_v_max_mps * (1 + 1e-9)
+
+
+def test_the_fused_loop_exports_the_modular_loop_s_port_names():
+    s = get_scenario("task4")
+    fused, modular = build_fused_loop(s, log=False), build_loop(s, log=False)
+    names = {fused.diagram.get_output_port(i).get_name() for i in range(fused.diagram.num_output_ports())}
+    expected = {modular.diagram.get_output_port(i).get_name() for i in range(modular.diagram.num_output_ports())}
+    assert expected <= names and names - expected == {FusedServoLoop.record_port_name}
+    for name in expected:
+        assert fused.diagram.GetOutputPort(name).size() == modular.diagram.GetOutputPort(name).size(), name
+    # At initialisation both give the same values on every port (the planner's plan of the first image).
+    contexts = []
+    for loop in (fused, modular):
+        sim = Simulator(loop.diagram)
+        sim.Initialize()
+        contexts.append((loop.diagram, sim.get_context()))
+    for name in expected:
+        values = [d.GetOutputPort(name).Eval(c) for d, c in contexts]
+        assert np.array_equal(values[0], values[1], equal_nan=True), name
+
+
+@pytest.mark.parametrize("overlay, reason", [
+    ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs}", "baseline"),
+    ("{camera: {pixel_noise_px: 0.2}}", "noisy"), ("{camera: {sampled: true}}", "sampled"),
+])
+def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
+    s = apply_overlay(get_scenario("task4"), overlay)
+    assert not fused_loop_applies(s)
+    with pytest.raises(ValueError, match="build it with build_loop"):
+        build_fused_loop(s)
+
+
+def test_a_fused_run_keeps_its_branch_log_and_handles():
+    s = apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST)
+    loop = build_fused_loop(s)
+    sim = Simulator(loop.diagram)
+    sim.Initialize()
+    sim.AdvanceTo(0.05)
+    log = loop.branch_log(sim.get_context())
+    assert len(log.switches) == 1 and log.switches[0].reason == "drift"
+    assert loop.planner.log_record_layout and loop.controller.log_record_layout and loop.detector is None
+    assert loop.diagram.GetOutputPort(ports.FEATURES_VALID).Eval(sim.get_context())[0] == 1.0
+
+
+def _state(context):
+    """Every state variable of a root Context: continuous, then each discrete group, in order."""
+    discrete = context.get_discrete_state()
+    return np.concatenate([context.get_continuous_state_vector().CopyToVector()]
+                          + [discrete.get_vector(i).value() for i in range(discrete.num_groups())])
+
+
+def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan():
+    """Beyond the logged signals: the discrete states the events keep (the normal the planner
+    plans with, switches seen, the branch in use, the switch count, the planner's n* at the
+    last decision) — each step's two events in the modular order."""
+    s = apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST)
+    sims, loops = [], (build_fused_loop(s, log=False), build_loop(s, log=False))
+    for loop in loops:
+        sim = Simulator(loop.diagram)
+        sim.get_mutable_context().SetAccuracy(s.simulator.accuracy)
+        sim.get_mutable_integrator().set_target_accuracy(s.simulator.accuracy)
+        sim.Initialize()
+        sims.append(sim)
+    for t in (0.0, 0.005, 0.0155, 0.0156, 0.0157, 0.02, 0.1, 1.0):
+        for sim in sims:
+            sim.AdvanceTo(t)
+        fused, modular = (_state(sim.get_context()) for sim in sims)
+        assert fused.shape == modular.shape == (14 + 11,)
+        assert np.array_equal(fused, modular, equal_nan=True), t
+        # and the witness that ends a step when the branch in use becomes invalid
+        witness = [loops[0].system._branch_margin(loops[0].system.GetMyContextFromRoot(sims[0].get_context())),
+                   loops[1].controller._branch_margin(loops[1].controller.GetMyContextFromRoot(sims[1].get_context()))]
+        assert witness[0] == witness[1] and (t == 0.0 or witness[0] != 1.0), t
