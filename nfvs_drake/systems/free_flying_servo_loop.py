@@ -15,6 +15,9 @@ from .log_record import record_slices
 from .planner import NavigationFunctionPlanner
 
 CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
+# Rows of the one discrete state vector: the planner's n* and switches seen, the controller's
+# branch normal, switch count and the planner's n* at its last decision.
+N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
 
 
 class FreeFlyingServoLoop(LeafSystem):
@@ -30,8 +33,9 @@ class FreeFlyingServoLoop(LeafSystem):
     the twist through), so it stands for loops whose camera is ideal and not sampled.
 
     State: continuous [camera pose (7: quaternion w, x, y, z of R_WC; p_WC m), Υ_d (6),
-    ẑ1* (1, m)]; discrete the planner's n* (3) and switches seen (1), the controller's
-    branch normal (3), switch count (1) and the planner's n* at its last decision (3).
+    ẑ1* (1, m)]; discrete, one vector (11): the planner's n* (3) and switches seen (1), the
+    controller's branch normal (3), switch count (1) and the planner's n* at its last
+    decision (3) — the modular systems' discrete groups, in their order.
     Events, as the modular systems declare them: at initialisation the planner's Υ_d(0) and
     n* from the first image; at every step start the planner's re-plan (unrestricted
     update), then the controller's branch decision (discrete update); the witness of the
@@ -53,11 +57,9 @@ class FreeFlyingServoLoop(LeafSystem):
         x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial),
                              planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector(), [controller.z1_hat_initial_m]])
         self.DeclareContinuousState(BasicVector(x0))
-        self._n_star = self.DeclareDiscreteState(planner.n_star_prior / np.linalg.norm(planner.n_star_prior))
-        self._seen = self.DeclareDiscreteState(BasicVector([0.0]))
-        self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
-        self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
-        self._plan_seen = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self.DeclareDiscreteState(BasicVector(np.concatenate([
+            planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
+            np.full(3, np.nan)])))
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._step_start)
         self._witness = self.MakeWitnessFunction(
@@ -106,24 +108,27 @@ class FreeFlyingServoLoop(LeafSystem):
         """Camera view, planner (eq. 28) and law (eqs. 36–42) at ``context``; the planner and
         the law answer repeated values from their memos."""
         x = context.get_continuous_state_vector().CopyToVector()
-        n_star = context.get_discrete_state(self._n_star).value()
-        branch = context.get_discrete_state(self._branch).value()
+        d = context.get_discrete_state(0).value()
         # A pure function of these: the loggers and the monitor ask at the step's end, and the
         # integrator again at the next step's start.
-        key = (x.tobytes(), n_star.tobytes(), branch.tobytes())
+        key = (x.tobytes(), d.tobytes())
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
+        n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         points_C, features = self.camera.view_of_state(x[CAMERA])
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
         law = self.controller.law(features, x[UPSILON_D], plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
-        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star.copy()))
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star))
         return self._memo[1]
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         e = self.evaluate(context)
-        derivatives.get_mutable_vector().SetFromVector(np.concatenate([
-            self.camera.state_derivative(e.x[CAMERA], e.law.twist), e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
+        x_dot = np.empty(14)
+        x_dot[CAMERA] = self.camera.state_derivative(e.x[CAMERA], e.law.twist)
+        x_dot[UPSILON_D] = e.plan.upsilon_d_dot
+        x_dot[Z1_HAT] = e.law.z1_hat_dot
+        derivatives.get_mutable_vector().SetFromVector(x_dot)
 
     def _planner_record(self, e) -> np.ndarray:
         return _fill(self._planner_plan, self._planner_size, e.plan,
@@ -145,47 +150,44 @@ class FreeFlyingServoLoop(LeafSystem):
 
     def _initialize(self, context, state):
         x = context.get_continuous_state_vector().CopyToVector()
-        upsilon, n_star = self.planner.initial_plan(self.camera.view_of_state(x[CAMERA])[1])
-        x[UPSILON_D] = upsilon
+        d = context.get_discrete_state(0).value().copy()
+        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(self.camera.view_of_state(x[CAMERA])[1])
         state.get_mutable_continuous_state().SetFromVector(x)
-        state.get_mutable_discrete_state(self._n_star).SetFromVector(n_star)
+        state.get_mutable_discrete_state(0).SetFromVector(d)
 
     def _step_start(self, context, state):
         """The modular loop's two step-start events in their order: the planner's re-plan
         (an unrestricted update: when the controller's switch count, including a switch seen
         now, grew) and then, on the state it leaves, the controller's branch decision."""
         p = self.evaluate(context).features  # the step-end evaluation, from the memo
-        n_star = context.get_discrete_state(self._n_star).value()
-        n_old = context.get_discrete_state(self._branch).value()
-        plan_seen = context.get_discrete_state(self._plan_seen).value()
-        count = context.get_discrete_state(self._switch_count).value()[0]
-        est, switch = self._decision(p, n_star, n_old, plan_seen)
+        d = context.get_discrete_state(0).value().copy()
+        n_old, plan_seen, count = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES]
+        est, switch = self._decision(p, d[N_STAR].copy(), n_old, plan_seen)
         changed = False
-        if count + switch > context.get_discrete_state(self._seen).value()[0]:  # the planner re-plans
+        if count + switch > d[SEEN]:  # the planner re-plans from this image with that branch
             x = context.get_continuous_state_vector().CopyToVector()
             x[UPSILON_D] = self.planner.replanned_pose(p, est.n_star)
-            n_star = est.n_star.copy()
             state.get_mutable_continuous_state().SetFromVector(x)
-            state.get_mutable_discrete_state(self._n_star).SetFromVector(n_star)
-            state.get_mutable_discrete_state(self._seen).SetFromVector([count + switch])
-            est, switch = self._decision(p, n_star, n_old, plan_seen)  # what the controller sees then
+            d[N_STAR], d[SEEN] = est.n_star, count + switch
+            est, switch = self._decision(p, d[N_STAR].copy(), n_old, plan_seen)  # what the controller sees then
             changed = True
         update = self.controller.branches.update(est, switch, n_old, count, context.get_time(),
                                                  lambda: context_log(self._log, context))
         if update is not None:
-            n_new, new_count = update
-            state.get_mutable_discrete_state(self._switch_count).SetFromVector([new_count])
-            state.get_mutable_discrete_state(self._branch).SetFromVector(n_new)
-            state.get_mutable_discrete_state(self._plan_seen).SetFromVector(n_star)
+            d[BRANCH], d[SWITCHES] = update
+            d[PLAN_SEEN] = d[N_STAR]
             changed = True
-        return EventStatus.Succeeded() if changed else EventStatus.DidNothing()
+        if not changed:
+            return EventStatus.DidNothing()
+        state.get_mutable_discrete_state(0).SetFromVector(d)
+        return EventStatus.Succeeded()
 
     def DoGetWitnessFunctions(self, context):
         return [self._witness]
 
     def _branch_margin(self, context) -> float:
         """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
-        n_s = context.get_discrete_state(self._branch).value()
+        n_s = context.get_discrete_state(0).value()[BRANCH]
         # The evaluation at the step's end is the one the loggers and the next step's first stage use.
         return self.controller.branches.witness_value(self.evaluate(context).features, n_s) if finite_vector(n_s) else 1.0
 

@@ -18,8 +18,10 @@ from .cached_value import declare_object_cache
 from .log_record import LogRecord
 
 
-@dataclasses.dataclass(frozen=True)
+@dataclasses.dataclass(slots=True)  # not frozen: a frozen dataclass costs ≈ 2 µs more per evaluation
 class PlannerEvaluation:
+    """One evaluation of eq. (28) at Υ_d (read-only by convention: evaluations are memoised)."""
+
     upsilon_d: np.ndarray
     upsilon_d_dot: np.ndarray
     features: np.ndarray
