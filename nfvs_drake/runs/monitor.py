@@ -5,8 +5,9 @@ It reads only the loop's exported ports (``camera.true_features``, ``camera.poin
 ``camera.pose`` for a workspace bound, the planner's and controller's ``log_record`` for
 γ_d, φ, the stall measure, Υ_d and γ — one evaluation each per step, shared with the
 loggers —, and for a frame-based camera ``camera.features_valid``, ``camera.marker_valid``,
-``camera.frame_time``) and the detector's per-context log; it never decides the run's
-status (see ``status.py``).
+``camera.frame_time``; from the fused free-flying loop all of them in its one
+``loop.log_record``, the value its sink logs) and the detector's per-context log; it never
+decides the run's status (see ``status.py``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus
 
 from ..builders import ports
+from ..builders.fused_loop import FusedServoLoop
 from ..builders.loop import ServoLoop
 from ..systems.log_record import record_slices
 from .interruption import StopRequest
@@ -39,7 +41,7 @@ class RunMonitor:
     Prints a progress line every 10 % of ``duration`` when ``progress``.
     """
 
-    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True,
+    def __init__(self, loop: ServoLoop | FusedServoLoop, duration: float, progress: bool, stop_at_fov_exit: bool = True,
                  stop: StopRequest | None = None):
         self.loop, self.duration, self.progress = loop, duration, progress
         self.stop = stop if stop is not None else StopRequest()

@@ -10,7 +10,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
 from ..builders.iiwa_station import IiwaStation
-from ..builders.fused_loop import build_run_loop
+from ..builders.fused_loop import FusedServoLoop, build_run_loop
 from ..builders.loop import ServoLoop
 from ..scenarios import Scenario
 from ..systems import DetectorLog
@@ -32,13 +32,13 @@ class RunResult:
     metrics: dict
     logs: dict[str, np.ndarray]
     events: RunEvents
-    loop: ServoLoop | None = None
+    loop: ServoLoop | FusedServoLoop | None = None  # FusedServoLoop for the free-flying NF loop (run's default)
     # The rendered camera's detector log at the end of the run (loss events, timing,
     # recorded frames), else None.
     detector_log: DetectorLog | None = None
 
 
-def collect_logs(loop: ServoLoop, context) -> dict[str, np.ndarray]:
+def collect_logs(loop: ServoLoop | FusedServoLoop, context) -> dict[str, np.ndarray]:
     """Logged signals as arrays: ``t`` (N,) and one (N, n) array per signal."""
     logs = {}
     for name, sink in loop.loggers.items():
