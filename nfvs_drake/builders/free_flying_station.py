@@ -49,11 +49,16 @@ def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features)
     return sampler.GetOutputPort("y")
 
 
+def make_free_camera(s: Scenario) -> CameraKinematics:
+    """The free-flying camera of a validated scenario, at its initial pose (true intrinsics)."""
+    return CameraKinematics(s.A(), s.target_points_world(), s.X_WC_initial())
+
+
 def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
     """The station of the module docstring; the camera starts at the scenario's initial pose."""
     s = validate(scenario)
     builder = DiagramBuilder()
-    camera = builder.AddSystem(CameraKinematics(s.A(), s.target_points_world(), s.X_WC_initial()))
+    camera = builder.AddSystem(make_free_camera(s))
     camera.set_name("camera")
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")
@@ -69,4 +74,4 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
                              frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None)
 
 
-__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_measured_features"]
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_measured_features", "make_free_camera"]

@@ -25,8 +25,8 @@ from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
 from . import ports
+from .free_flying_station import make_free_camera
 from .loop import RecordFieldLogger, build_loop
-from .free_flying_station import build_free_flying_station
 from .servo_controller import make_controller, make_planner
 
 
@@ -82,7 +82,12 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     if not fused_loop_applies(s):
         raise ValueError(f"scenario '{s.name}': the fused loop stands only for a free-flying, ideal, continuously "
                          "measuring camera with controller nf; build it with build_loop")
-    camera = build_free_flying_station(s).camera  # the station's own camera, as a library
+    return _fused_loop(s, log)
+
+
+def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
+    """build_fused_loop for a validated scenario it stands for."""
+    camera = make_free_camera(s)  # the free-flying station's camera, used as a library
     builder = DiagramBuilder()
     system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s)))
     system.set_name("free_flying_servo_loop")
@@ -116,9 +121,10 @@ def logged_signals_of_fused():
 def build_run_loop(scenario: Scenario, **kwargs):
     """The loop :func:`~nfvs_drake.runs.run` simulates: the fused loop when it applies (and no
     Meshcat view or frame recording is asked for), else :func:`build_loop`."""
-    if not kwargs and fused_loop_applies(validate(scenario)):
-        return build_fused_loop(scenario)
-    return build_loop(scenario, **kwargs)
+    s = validate(scenario)  # once for the fused loop (2 ms); build_loop validates again
+    if not kwargs and fused_loop_applies(s):
+        return _fused_loop(s, log=True)
+    return build_loop(s, **kwargs)
 
 
 __all__ = ["FusedServoLoop", "build_fused_loop", "build_run_loop", "fused_loop_applies"]

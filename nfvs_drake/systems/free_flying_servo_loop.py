@@ -36,10 +36,10 @@ class FreeFlyingServoLoop(LeafSystem):
     ẑ1* (1, m)]; discrete, one vector (11): the planner's n* (3) and switches seen (1), the
     controller's branch normal (3), switch count (1) and the planner's n* at its last
     decision (3) — the modular systems' discrete groups, in their order.
-    Events, as the modular systems declare them: at initialisation the planner's Υ_d(0) and
-    n* from the first image; at every step start the planner's re-plan (unrestricted
-    update), then the controller's branch decision (discrete update); the witness of the
-    branch in use.
+    Events: at initialisation the planner's Υ_d(0) and n* from the first image; at every step
+    start one unrestricted update doing what the modular systems' two do, in Drake's order —
+    the planner's re-plan (its unrestricted update), then, on the state that leaves, the
+    controller's branch decision (its discrete update); the witness of the branch in use.
 
     Output ports carry the names the modular loop exports: ``camera.features`` and
     ``camera.true_features`` (8, px), ``camera.pose`` (7), ``camera.point_depths`` (4, m),
