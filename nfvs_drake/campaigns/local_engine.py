@@ -16,7 +16,7 @@ import signal
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 
-from ..core.kernels import warm_up
+from ..core.kernels import ensure_compiled, warm_up
 from ..runs.interruption import StopRequest
 from .engine_error import CampaignEngineError
 from .runner import RunTask, error_result, run_task
@@ -59,6 +59,7 @@ class LocalEngine:
                     return
                 on_result(run_task(task))
             return
+        ensure_compiled()  # a cold cache is filled once here, not by every worker at once
         todo, deaths = list(tasks), {}
         while todo and not stop.requested:
             todo = self._pool_round(todo, on_result, stop, deaths)

@@ -1,9 +1,21 @@
 """One call of every kernel on a sample input: compiles them on the first run on a machine
-(and says so, once), loads them from the disk cache afterwards."""
+(and says so, once), loads them from the disk cache afterwards.
+
+A cold compile is split over two processes when the machine has two cores or more: the
+homography decomposition (about half the compile time on its own) in one, every other
+kernel in the other, both writing numba's disk cache; this process then loads the cache.
+If that fails (no second core, an unwritable cache, no ``sys.executable``), it compiles
+here, as before."""
 
 from __future__ import annotations
 
+import contextlib
+import importlib
+import importlib.util
+import os
+import subprocess
 import sys
+import tempfile
 import time
 import warnings
 from pathlib import Path
@@ -11,10 +23,14 @@ from pathlib import Path
 import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
+# POSIX file locks for the compile lock (None elsewhere: the lock is then skipped).
+fcntl = importlib.import_module("fcntl") if importlib.util.find_spec("fcntl") else None
+
 from . import camera_kernel, homography_kernel, marker_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
 from .jit import kernels_enabled
 
 _WARM = False
+NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 
 _KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate_branch, camera_kernel.view,
@@ -37,9 +53,13 @@ def warm_up(verbose: bool = True) -> float:
     global _WARM
     if _WARM or not kernels_enabled():
         return 0.0
-    if verbose and not _cached_on_disk():
-        print("nfvs-drake: compiling kernels, first run only ...", file=sys.stderr, flush=True)
     t0 = time.perf_counter()
+    if not _cached_on_disk():
+        with _compile_lock():  # another process may be compiling them now (pytest-xdist, a pool)
+            if not _cached_on_disk():
+                if verbose:
+                    print(NOTE, file=sys.stderr, flush=True)
+                _compile_in_two_processes()
     with warnings.catch_warnings():  # numba's advice on array layouts is for us, not for users
         warnings.simplefilter("ignore", NumbaPerformanceWarning)
         _call_every_kernel()
@@ -47,12 +67,72 @@ def warm_up(verbose: bool = True) -> float:
     return time.perf_counter() - t0
 
 
-def _call_every_kernel() -> None:
+def _compile_in_two_processes() -> bool:
+    """Fill numba's disk cache from two processes at once (groups 0 and 1 of
+    :func:`_call_every_kernel`); whether the cache holds every kernel afterwards."""
+    if (os.cpu_count() or 1) < 2 or not sys.executable:
+        return False
+    code = "import sys; from nfvs_drake.core.kernels.warm import _compile_group; _compile_group(int(sys.argv[1]))"
+    # The children import this very package (a checkout on sys.path as well as an installed one).
+    package_root = str(Path(__file__).resolve().parents[3])
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in (package_root, os.environ.get("PYTHONPATH")) if p)}
+    try:
+        procs = [subprocess.Popen([sys.executable, "-c", code, str(group)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL, env=env) for group in (0, 1)]
+        finished = [p.wait() == 0 for p in procs]
+    except OSError:
+        return False
+    return all(finished) and _cached_on_disk()
+
+
+def ensure_compiled(verbose: bool = True) -> None:
+    """Make numba's disk cache hold every kernel (compiling them, with the note, when it does
+    not) without loading them here: for a process about to start workers that load them."""
+    if not kernels_enabled() or _cached_on_disk():
+        return
+    with _compile_lock():
+        if _cached_on_disk():
+            return
+        if verbose:
+            print(NOTE, file=sys.stderr, flush=True)
+        done = _compile_in_two_processes()
+    if not done:
+        warm_up(verbose=False)
+
+
+@contextlib.contextmanager
+def _compile_lock():
+    """An exclusive lock (POSIX ``flock`` on a file in the temp folder) held while compiling,
+    so processes starting cold together compile once and then load; no lock without fcntl."""
+    if fcntl is None:  # not POSIX: each process compiles on its own, as numba allows
+        yield
+        return
+    with open(Path(tempfile.gettempdir()) / "nfvs_drake_kernels.lock", "a") as handle:
+        fcntl.flock(handle, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+
+
+def _compile_group(group: int) -> None:
+    """Entry point of a compiling process: one group of :func:`_call_every_kernel`."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPerformanceWarning)
+        _call_every_kernel(group)
+
+
+def _call_every_kernel(group: int | None = None) -> None:
+    """Call every kernel once with the argument types the loops use; ``group`` 0: only the
+    homography decomposition, 1: only the others (None: all)."""
     A = np.array([[1267.5, 0.0, 257.0], [0.0, 1267.5, 253.0], [0.0, 0.0, 1.0]])
     goal = np.array([[130.0, 380.0], [390.0, 367.0], [400.0, 127.0], [143.0, 114.0]])
     T, x, _ = homography_kernel.normalise(goal)
     m = np.column_stack([goal, np.ones(4)]) @ np.linalg.inv(A).T  # numpy here, outside the kernels
-    homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
+    if group != 1:
+        homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
+    if group == 0:
+        return
     rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
     rotation_kernels.is_rotation(np.eye(3))
     small_linalg.det3(np.eye(3))
@@ -70,4 +150,4 @@ def _call_every_kernel() -> None:
     marker_kernel.max_mahalanobis2(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144, 1.0, 1.0, np.eye(2))
 
 
-__all__ = ["warm_up"]
+__all__ = ["ensure_compiled", "warm_up"]
