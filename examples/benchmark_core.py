@@ -10,6 +10,12 @@ plant; what ``AdvanceTo`` spends outside Python).
     python examples/benchmark_core.py                       # the free-flying built-ins
     python examples/benchmark_core.py --tasks iiwa_task1 iiwa_task2 iiwa_task3 iiwa_task4
     python examples/benchmark_core.py --tasks task3 --profile task3.pstats
+    python examples/benchmark_core.py --tasks                 # only the law's µs per call
+
+It also prints the cost of one NF control-law evaluation, features → twist, uncached (the
+image differs at every call): the public ``tracking_law`` (homography from pixels,
+decomposition, branch choice, eqs. 40–42) and the controller's compiled ``law`` (what a
+loop's derivative evaluation calls), min of 5 × 2000 calls.
 """
 
 import argparse
@@ -17,7 +23,12 @@ import cProfile
 import pstats
 import time
 
+import numpy as np
+
+from nfvs_drake.builders import make_controller
+from nfvs_drake.core.homography_estimator import HomographyEstimator
 from nfvs_drake.core.kernels import warm_up
+from nfvs_drake.core.tracking_law import TrackingGains, measured_pose, tracking_law
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import builtin_scenarios
 
@@ -52,6 +63,32 @@ def profile_shares(stats: pstats.Stats) -> dict[str, float]:
     return {k: v / whole for k, v in sorted(totals.items(), key=lambda kv: -kv[1])}
 
 
+def law_microseconds(calls: int = 2000, rounds: int = 5) -> tuple[float, float]:
+    """µs per uncached NF law evaluation (features → twist) of task 4's loop at its start:
+    (public tracking_law, the controller's compiled law). Each call sees another image (a
+    0.1 px perturbation), so no memo answers it."""
+    s = builtin_scenarios()["task4"]
+    p0, A, goal = s.initial_features(), s.A_estimated(), s.goal_features()
+    estimator = HomographyEstimator(goal.reshape(4, 2), A, s.n_star_prior)
+    gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2)
+    y_d, _ = measured_pose(goal + 5.0, estimator)
+    yd_dot = np.full(6, 1e-3)
+    images = [p0 + 0.1 * np.random.default_rng(k).normal(size=8) for k in range(calls)]
+    controller = make_controller(s)
+    n = np.asarray(s.n_star_prior, dtype=float)
+    best = [np.inf, np.inf]
+    for _ in range(rounds):
+        for i, law in enumerate((lambda p: tracking_law(estimator, p, y_d, yd_dot, 0.4, gains, n),
+                                 lambda p: controller.law(p, y_d, yd_dot, 0.4, n))):
+            estimator._recent.clear()
+            controller._estimator._recent.clear()
+            t0 = time.perf_counter()
+            for p in images:
+                law(p)
+            best[i] = min(best[i], 1e6 * (time.perf_counter() - t0) / calls)
+    return best[0], best[1]
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=3, help="runs per task; the fastest is reported")
@@ -61,6 +98,9 @@ def main():
     parser.add_argument("--profile", metavar="FILE.pstats", help="write the profile of the last task's run")
     args = parser.parse_args()
     print(f"kernels ready in {warm_up():.2f} s")
+    public, compiled = law_microseconds()
+    print(f"one NF law evaluation, uncached: tracking_law {public:.1f} us, the controller's compiled law "
+          f"{compiled:.1f} us (min of 5 x 2000 calls)")
     print(f"{'task':14s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>6s} {'steps':>7s} {'f evals':>8s} "
           f"{'us/eval':>8s}  status      profile shares (own time)")
     for name in args.tasks:
