@@ -1,6 +1,7 @@
 """The fused free-flying loop (FreeFlyingServoLoop) against the modular diagram it stands
-for (free-flying station + servo controller joined by port name): the same runs, sample for
-sample — trajectories, every logged signal, branch switches, statuses and metrics."""
+for (free-flying station + servo controller joined by port name), with the continuous and
+the sampled (noisy) ideal camera: the same runs, sample for sample — trajectories, every
+logged signal, branch switches, statuses and metrics."""
 
 import numpy as np
 import pytest
@@ -10,6 +11,7 @@ from nfvs_drake.builders import FusedServoLoop, ServoLoop, build_fused_loop, bui
 from nfvs_drake.builders import ports
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario
+from nfvs_drake.systems import frame_noise
 
 # A board tilted 35° on which the first image's nearest-to-prior decomposition is the wrong
 # one: one branch switch and a re-plan (the tilt35_wrong case of test_branch_and_statuses).
@@ -20,12 +22,25 @@ TILTED_WRONG_FIRST = """{name: tilt35_wrong, duration_s: 3.0,
 CALIBRATED_LIMITED = """{duration_s: 3.0, calibration: {focal_length_error: [0.03, -0.02],
   principal_point_offset_px: [3.0, -2.0]}, speed_limits: {planner_v_max_mps: 0.25, planner_omega_max_radps: 0.5,
   twist_v_max_mps: 0.1, twist_omega_max_radps: 0.3}}"""
+# What the noisy campaigns use around a sampled camera (the paper's gains do not suit 30 Hz frames).
+ROBOT_LIMITS = """{gains: {k2: 4.0e-05}, speed_limits: {planner_v_max_mps: 0.15, planner_omega_max_radps: 0.4,
+  z1_star_max_m: 0.6, twist_v_max_mps: 0.3, twist_omega_max_radps: 0.8}}"""
+
+
+def _noisy_tilted():
+    s = apply_overlay(apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST), ROBOT_LIMITS)
+    return apply_overlay(s, "{duration_s: 1.5, camera: {pixel_noise_px: 0.2, noise_seed: 3}}")
+
+
 CASES = {
     "task4": lambda: get_scenario("task4"),
     "branch switch and re-plan": lambda: apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST),
     "calibration error, time scaling, saturation": lambda: apply_overlay(get_scenario("task4"), CALIBRATED_LIMITED),
     "self-occlusion ending": lambda: get_scenario("rot180"),
     "no phi hold, short": lambda: apply_overlay(get_scenario("task3"), "{duration_s: 0.5, planner_phi_hold: 0.0}"),
+    "sampled noisy camera, branch switches": _noisy_tilted,
+    "sampled camera, no noise": lambda: apply_overlay(apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
+                                                      "{duration_s: 3.0, camera: {sampled: true}}"),
 }
 TIMING = {"wall_time_s", "realtime_factor"}
 
@@ -61,12 +76,26 @@ def test_the_fused_loop_ends_and_scores_as_the_modular_loop(both):
 def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
     fused, _ = both
     name = fused.scenario.name
-    if name == "tilt35_wrong":
+    if name == "tilt35_wrong" and fused.scenario.camera.pixel_noise_px == 0:
         assert len(fused.metrics["branch_switches"]) == 1 and fused.status == "converged"
+    camera = fused.scenario.camera
+    if fused.scenario.measures_at_frame_rate():  # held frames at 30 Hz, frame k with noise(k)
+        measured, true, t = fused.logs["measured_features"], fused.logs["features"], fused.logs["t"]
+        np.testing.assert_array_equal(measured[0], true[0] + frame_noise(camera.noise_seed, 0, camera.pixel_noise_px))
+        checked = 0
+        for i in range(1, len(t)):  # after t_k (steps end at the frame times) the camera holds frame k
+            k = int(np.ceil(t[i] * camera.frame_rate_hz - 1e-9)) - 1
+            at_t_k = np.flatnonzero(np.isclose(t, k / camera.frame_rate_hz, rtol=0.0, atol=1e-9))
+            expected = true[at_t_k[-1]] + frame_noise(camera.noise_seed, k, camera.pixel_noise_px)
+            assert np.array_equal(measured[i], expected), (i, t[i], k)
+            checked += 1
+        assert checked > 20
+        if camera.pixel_noise_px > 0:
+            assert len(fused.metrics["branch_switches"]) > 1
     if name == "rot180":
         assert fused.status == "self_occlusion"
     limits = fused.scenario.speed_limits
-    if limits.twist_v_max_mps > 0:  # the planner is time-scaled and the twist saturated at times
+    if limits.twist_v_max_mps == 0.1:  # CALIBRATED_LIMITED: time-scaled, the twist saturated at times
         assert np.min(fused.logs["time_scaling"]) < 1.0
         v = np.linalg.norm(fused.logs["applied_camera_twist"][:, :3], axis=1)
         assert limits.twist_v_max_mps * (1 - 1e-9) < np.max(v) <= limits.twist_v_max_mps * (1 + 1e-9)
@@ -92,8 +121,7 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names():
 
 
 @pytest.mark.parametrize("overlay, reason", [
-    ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs}", "baseline"),
-    ("{camera: {pixel_noise_px: 0.2}}", "noisy"), ("{camera: {sampled: true}}", "sampled"),
+    ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs}", "baseline"), ("{controller: pbvs}", "baseline"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
     s = apply_overlay(get_scenario("task4"), overlay)
@@ -121,11 +149,13 @@ def _state(context):
                           + [discrete.get_vector(i).value() for i in range(discrete.num_groups())])
 
 
-def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan():
+@pytest.mark.parametrize("sampled", [False, True], ids=["continuous", "sampled noisy"])
+def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan(sampled):
     """Beyond the logged signals: the discrete states the events keep (the normal the planner
     plans with, switches seen, the branch in use, the switch count, the planner's n* at the
-    last decision) — each step's two events in the modular order."""
-    s = apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST)
+    last decision; the held frame and Υ_d when sampled) — each step's two events and the
+    frame updates in the modular order."""
+    s = _noisy_tilted() if sampled else apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST)
     sims, loops = [], (build_fused_loop(s, log=False), build_loop(s, log=False))
     for loop in loops:
         sim = Simulator(loop.diagram)
@@ -133,13 +163,15 @@ def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan():
         sim.get_mutable_integrator().set_target_accuracy(s.simulator.accuracy)
         sim.Initialize()
         sims.append(sim)
-    for t in (0.0, 0.005, 0.0155, 0.0156, 0.0157, 0.02, 0.1, 1.0):
+    for t in (0.0, 0.005, 0.0155, 0.0156, 0.0157, 0.02, 1 / 30, 0.1, 1.0):
         for sim in sims:
             sim.AdvanceTo(t)
         fused, modular = (_state(sim.get_context()) for sim in sims)
-        assert fused.shape == modular.shape == (14 + 11,)
+        if sampled:  # the modular groups: the station's frame hold, planner, controller, the Υ_d hold
+            fused = np.concatenate([fused[:14], fused[14 + 11:14 + 20], fused[14:14 + 11], fused[14 + 20:]])
+        assert fused.shape == modular.shape == (14 + 11 + (16 if sampled else 0),)
         assert np.array_equal(fused, modular, equal_nan=True), t
         # and the witness that ends a step when the branch in use becomes invalid
         witness = [loops[0].system._branch_margin(loops[0].system.GetMyContextFromRoot(sims[0].get_context())),
                    loops[1].controller._branch_margin(loops[1].controller.GetMyContextFromRoot(sims[1].get_context()))]
-        assert witness[0] == witness[1] and (t == 0.0 or witness[0] != 1.0), t
+        assert witness[0] == witness[1] and (t == 0.0 or sampled or witness[0] != 1.0), t

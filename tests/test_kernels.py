@@ -227,7 +227,7 @@ def test_the_warm_up_compiles_every_specialisation_the_loops_use():
     noisy.camera.pixel_noise_px = 0.3
     for s, duration, build in ((get_scenario("task4"), 0.3, build_run_loop), (get_scenario("task4"), 0.3, build_loop),
                                (get_scenario("iiwa_task1"), 0.1, build_loop), (rendered, 0.1, build_loop),
-                               (noisy, 0.3, build_loop)):
+                               (noisy, 0.3, build_loop), (noisy, 0.3, build_run_loop)):
         run(s, progress=False, duration=duration, build=build)
     added = {k: v - before.get(k, set()) for k, v in _kernel_signatures().items() if v - before.get(k, set())}
     assert not added

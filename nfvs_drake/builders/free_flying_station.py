@@ -41,12 +41,17 @@ def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features)
     FrameSampleHold's frames at ``camera.frame_rate_hz`` with the scenario's noise."""
     if not s.measures_at_frame_rate():
         return true_features
-    c = s.camera
-    sigma, seed = float(c.pixel_noise_px), int(c.noise_seed)
-    sampler = builder.AddSystem(FrameSampleHold(8, c.frame_rate_hz, noise=lambda k: frame_noise(seed, k, sigma)))
+    sampler = builder.AddSystem(FrameSampleHold(8, s.camera.frame_rate_hz, noise=ideal_camera_noise(s)))
     sampler.set_name("sampled_camera")
     builder.Connect(true_features, sampler.GetInputPort("u"))
     return sampler.GetOutputPort("y")
+
+
+def ideal_camera_noise(s: Scenario):
+    """The sampled ideal camera's noise: frame k → its pixel noise (8, px), :func:`frame_noise`
+    with the scenario's ``camera.noise_seed`` and ``camera.pixel_noise_px``."""
+    sigma, seed = float(s.camera.pixel_noise_px), int(s.camera.noise_seed)
+    return lambda k: frame_noise(seed, k, sigma)
 
 
 def make_free_camera(s: Scenario) -> CameraKinematics:
@@ -74,4 +79,4 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
                              frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None)
 
 
-__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_measured_features", "make_free_camera"]
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_camera_noise", "ideal_measured_features", "make_free_camera"]

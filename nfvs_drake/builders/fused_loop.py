@@ -5,8 +5,9 @@ planner and controller in one LeafSystem) with the ports and loggers of ``build_
     constant 1 ─► camera.features_valid            log_record ─► one VectorLogSink
 
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: this loop
-for a scenario it stands for (:func:`fused_loop_applies`: free-flying, ideal camera that
-is not sampled, the NF controller), ``build_loop`` otherwise. Both give the same
+for a scenario it stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
+continuous, or sampled at its frame rate with pixel noise —, the NF controller),
+``build_loop`` otherwise. Both give the same
 trajectories and logs (``tests/test_fused_loop.py`` compares them sample for sample); the
 fused one costs one Python call per derivative evaluation, the modular one about ten. Use
 ``run(scenario, build=build_loop)`` for the modular diagram (its systems' own contexts,
@@ -25,9 +26,9 @@ from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
 from . import ports
-from .free_flying_station import make_free_camera
+from .free_flying_station import ideal_camera_noise, make_free_camera
 from .loop import RecordFieldLogger, build_loop
-from .servo_controller import make_controller, make_planner
+from .servo_controller import frame_rate_of, make_controller, make_planner
 
 
 @dataclasses.dataclass
@@ -69,10 +70,9 @@ class FusedServoLoop:
 
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether :class:`~nfvs_drake.systems.FreeFlyingServoLoop` stands for the scenario's
-    loop: a free-flying camera, ideal and measuring continuously, with the NF controller."""
+    loop: a free-flying ideal camera (continuous, or sampled with noise), with the NF controller."""
     s = scenario
-    return (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
-            and not s.measures_at_frame_rate() and s.controller == ControllerKind.NF)
+    return s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL and s.controller == ControllerKind.NF
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -80,8 +80,8 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     ``scenario.log_period_s`` is 0). Raises ValueError for a scenario it does not stand for."""
     s = validate(scenario)
     if not fused_loop_applies(s):
-        raise ValueError(f"scenario '{s.name}': the fused loop stands only for a free-flying, ideal, continuously "
-                         "measuring camera with controller nf; build it with build_loop")
+        raise ValueError(f"scenario '{s.name}': the fused loop stands only for a free-flying ideal camera with "
+                         "controller nf; build it with build_loop")
     return _fused_loop(s, log)
 
 
@@ -89,7 +89,9 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
     """build_fused_loop for a validated scenario it stands for."""
     camera = make_free_camera(s)  # the free-flying station's camera, used as a library
     builder = DiagramBuilder()
-    system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s)))
+    rate = frame_rate_of(s)  # a sampled camera (frames, noise), else None
+    system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate,
+                                                   ideal_camera_noise(s) if rate else None))
     system.set_name("free_flying_servo_loop")
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")
@@ -103,19 +105,20 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
         sink = LogVectorOutput(system.GetOutputPort("log_record"), builder, s.log_period_s)
         sink.set_name("log_loop_record")
         rows = record_slices(system.log_layout)
-        for name, owner, port in logged_signals_of_fused():
+        for name, owner, port in logged_signals_of_fused(sampled=rate is not None):
             loggers[name] = RecordFieldLogger(sink, rows[port])
     diagram = builder.Build()
     diagram.set_name(f"{s.robot.kind}_{s.name}_fused")
     return FusedServoLoop(diagram=diagram, system=system, loggers=loggers, scenario=s)
 
 
-def logged_signals_of_fused():
-    """The modular loop's ``logged_signals`` for this camera (``ports.LOGGED_SIGNALS``), each
-    with its field of the fused record."""
+def logged_signals_of_fused(sampled: bool):
+    """The modular loop's ``logged_signals`` for this camera (``ports.LOGGED_SIGNALS``, and
+    ``ports.SAMPLED_LOGGED_SIGNALS`` when sampled), each with its field of the fused record."""
     fields = {ports.TRUE_FEATURES: "features", ports.CAMERA_POSE: "camera_pose", ports.POINT_DEPTHS: "point_depths",
-              ports.SERVO_CAMERA_TWIST: "applied_camera_twist"}
-    return [(name, owner, fields.get(port, port)) for name, owner, port in ports.LOGGED_SIGNALS]
+              ports.SERVO_CAMERA_TWIST: "applied_camera_twist", ports.FEATURES: "measured_features"}
+    signals = ports.LOGGED_SIGNALS + (ports.SAMPLED_LOGGED_SIGNALS if sampled else [])
+    return [(name, owner, fields.get(port, port)) for name, owner, port in signals]
 
 
 def build_run_loop(scenario: Scenario, **kwargs):

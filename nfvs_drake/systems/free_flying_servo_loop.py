@@ -18,6 +18,9 @@ CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continu
 # Rows of the one discrete state vector: the planner's n* and switches seen, the controller's
 # branch normal, switch count and the planner's n* at its last decision.
 N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
+# With a sampled camera, then: the held frame (8, px) and frames taken, the held Υ_d (6) and
+# samples taken — the two FrameSampleHolds of the modular loop.
+FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(11, 19), 19, slice(20, 26), 26
 
 
 class FreeFlyingServoLoop(LeafSystem):
@@ -29,20 +32,24 @@ class FreeFlyingServoLoop(LeafSystem):
     sample. One Python call per derivative evaluation instead of about ten across five
     systems (the modular loop's evaluation is mostly the framework's calls between them).
 
-    The features are the ideal camera's (true features, always valid: the TwistHold passes
-    the twist through), so it stands for loops whose camera is ideal and not sampled.
+    The camera is the ideal one (always valid: the TwistHold passes the twist through),
+    measuring continuously or — with ``frame_rate_hz`` — sampled at the frame times k/f_c
+    with ``noise(k)`` added to frame k, Υ_d then sampled at the same instants for the
+    controller (the modular loop's two FrameSampleHolds, whose periodic update this system
+    repeats; before the first frame, frame 0's value).
 
     State: continuous [camera pose (7: quaternion w, x, y, z of R_WC; p_WC m), Υ_d (6),
     ẑ1* (1, m)]; discrete, one vector (11): the planner's n* (3) and switches seen (1), the
     controller's branch normal (3), switch count (1) and the planner's n* at its last
-    decision (3) — the modular systems' discrete groups, in their order.
+    decision (3) — the modular systems' discrete groups, in their order; with a sampled
+    camera then the held frame (8), frames taken (1), the held Υ_d (6), samples taken (1).
     Events: at initialisation the planner's Υ_d(0) and n* from the first image; at every step
     start one unrestricted update doing what the modular systems' two do, in Drake's order —
     the planner's re-plan (its unrestricted update), then, on the state that leaves, the
     controller's branch decision (its discrete update); the witness of the branch in use.
 
     Output ports carry the names the modular loop exports: ``camera.features`` and
-    ``camera.true_features`` (8, px), ``camera.pose`` (7), ``camera.point_depths`` (4, m),
+    ``camera.true_features`` (8, px; ``camera.features`` is the measured frame when sampled), ``camera.pose`` (7), ``camera.point_depths`` (4, m),
     ``servo.camera_twist`` (6: v_c m/s, ω_c rad/s), ``planner.upsilon_d`` (6),
     ``planner.gamma_d``, ``planner.navigation_function``, ``planner.stall_measure``,
     ``controller.gamma`` (1 each), ``planner.log_record`` and ``controller.log_record``
@@ -51,15 +58,18 @@ class FreeFlyingServoLoop(LeafSystem):
     """
 
     def __init__(self, camera: CameraKinematics, planner: NavigationFunctionPlanner,
-                 controller: AdaptiveHomographyController):
+                 controller: AdaptiveHomographyController, frame_rate_hz: float | None = None, noise=None):
         super().__init__()
         self.camera, self.planner, self.controller = camera, planner, controller
+        self.frame_rate_hz, self._noise = frame_rate_hz, noise
         x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial),
                              planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector(), [controller.z1_hat_initial_m]])
         self.DeclareContinuousState(BasicVector(x0))
         self.DeclareDiscreteState(BasicVector(np.concatenate([
             planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
-            np.full(3, np.nan)])))
+            np.full(3, np.nan)] + ([np.zeros(8), [0.0], np.zeros(6), [0.0]] if frame_rate_hz else []))))
+        if frame_rate_hz:
+            self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._step_start)
         self._witness = self.MakeWitnessFunction(
@@ -76,7 +86,7 @@ class FreeFlyingServoLoop(LeafSystem):
             self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(fn(self.evaluate(c))),
                                          prerequisites_of_calc=state)
 
-        port("camera.features", 8, lambda e: e.features)
+        port("camera.features", 8, lambda e: e.measured)
         port("camera.true_features", 8, lambda e: e.features)
         port("camera.pose", 7, lambda e: e.pose())
         port("camera.point_depths", 4, lambda e: e.points_C[:, 2])
@@ -94,10 +104,11 @@ class FreeFlyingServoLoop(LeafSystem):
         self.log_layout = ([("features", 8), ("camera_pose", 7), ("point_depths", 4)]
                            + [(f"planner.{n}", k) for n, k in planner.log_record_layout]
                            + [(f"controller.{n}", k) for n, k in controller.log_record_layout]
-                           + [("applied_camera_twist", 6)])
+                           + [("applied_camera_twist", 6)] + ([("measured_features", 8)] if frame_rate_hz else []))
         port("log_record", sum(size for _, size in self.log_layout),
              lambda e: np.concatenate([e.features, e.pose(), e.points_C[:, 2], self._planner_record(e),
-                                       self._controller_record(e), e.law.twist]))
+                                       self._controller_record(e), e.law.twist]
+                                      + ([e.measured] if self.frame_rate_hz else [])))
 
     def FindLog(self, context) -> BranchLog:
         """The branch switches recorded in ``context`` (this system's or the root Context)."""
@@ -116,11 +127,28 @@ class FreeFlyingServoLoop(LeafSystem):
             return self._memo[1]
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         points_C, features = self.camera.view_of_state(x[CAMERA])
+        measured, y_d = features, x[UPSILON_D]
+        if self.frame_rate_hz:  # what the holds give: the last frame and Υ_d then (frame 0 before it)
+            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else self._measure(features, 0)
+            y_d = d[UPSILON_D_HELD].copy() if d[UPSILON_D_SAMPLES] > 0 else y_d
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
-        law = self.controller.law(features, x[UPSILON_D], plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
-        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star))
+        law = self.controller.law(measured, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured))
         return self._memo[1]
+
+    def _measure(self, features, k: int) -> np.ndarray:
+        """Frame k of the sampled camera: the true features plus ``noise(k)``."""
+        return features if self._noise is None else features + self._noise(k)
+
+    def _take_frame(self, context, discrete_state):
+        """The holds' periodic update at t_k = k/f_c: frame k, and Υ_d at t_k."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        d = context.get_discrete_state(0).value().copy()
+        k = int(d[FRAMES])
+        d[FEATURES_HELD], d[FRAMES] = self._measure(self.camera.view_of_state(x[CAMERA])[1], k), k + 1
+        d[UPSILON_D_HELD], d[UPSILON_D_SAMPLES] = x[UPSILON_D], d[UPSILON_D_SAMPLES] + 1
+        discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         e = self.evaluate(context)
@@ -151,7 +179,8 @@ class FreeFlyingServoLoop(LeafSystem):
     def _initialize(self, context, state):
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
-        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(self.camera.view_of_state(x[CAMERA])[1])
+        features = self.camera.view_of_state(x[CAMERA])[1]
+        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(self._measure(features, 0) if self.frame_rate_hz else features)
         state.get_mutable_continuous_state().SetFromVector(x)
         state.get_mutable_discrete_state(0).SetFromVector(d)
 
@@ -159,7 +188,7 @@ class FreeFlyingServoLoop(LeafSystem):
         """The modular loop's two step-start events in their order: the planner's re-plan
         (an unrestricted update: when the controller's switch count, including a switch seen
         now, grew) and then, on the state it leaves, the controller's branch decision."""
-        p = self.evaluate(context).features  # the step-end evaluation, from the memo
+        p = self.evaluate(context).measured  # the step-end evaluation, from the memo
         d = context.get_discrete_state(0).value().copy()
         n_old, plan_seen, count = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES]
         est, switch = self._decision(p, d[N_STAR].copy(), n_old, plan_seen)
@@ -189,19 +218,19 @@ class FreeFlyingServoLoop(LeafSystem):
         """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
         n_s = context.get_discrete_state(0).value()[BRANCH]
         # The evaluation at the step's end is the one the loggers and the next step's first stage use.
-        return self.controller.branches.witness_value(self.evaluate(context).features, n_s) if finite_vector(n_s) else 1.0
+        return self.controller.branches.witness_value(self.evaluate(context).measured, n_s) if finite_vector(n_s) else 1.0
 
 
 class LoopEvaluation:
     """One evaluation of :class:`FreeFlyingServoLoop`: state ``x``, the camera's m̄_i
-    (``points_C``, m) and p̄ (``features``, px), the PlannerEvaluation, the LawOutputs and
-    the planner's n*."""
+    (``points_C``, m) and p̄ (``features``, px, true), the PlannerEvaluation, the LawOutputs,
+    the planner's n* and what the camera measures (``measured``: the held frame when sampled)."""
 
-    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star")
+    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured")
 
-    def __init__(self, x, points_C, features, plan, law, n_star):
+    def __init__(self, x, points_C, features, plan, law, n_star, measured):
         self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
-        self.n_star = n_star  # the planner's plane normal (goal frame)
+        self.n_star, self.measured = n_star, measured  # the planner's plane normal (goal frame)
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
