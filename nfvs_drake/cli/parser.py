@@ -111,7 +111,7 @@ def _add_run(sub) -> None:
                    help="frames per second of --video (default: 10)")
     p.add_argument("--modular", action="store_true",
                    help="simulate the modular diagram (station + servo controller) even where the fused free-flying "
-                        "loop stands for it (same results, about 1.6x slower)")
+                        "loop stands for it (same results, about 1.8x slower)")
     p.set_defaults(command_name="run")
 
 
