@@ -39,6 +39,8 @@ CASES = {
     "self-occlusion ending": lambda: get_scenario("rot180"),
     "no phi hold, short": lambda: apply_overlay(get_scenario("task3"), "{duration_s: 0.5, planner_phi_hold: 0.0}"),
     "sampled noisy camera, branch switches": _noisy_tilted,
+    "workspace bound ending, periodic log": lambda: apply_overlay(
+        get_scenario("rot160"), "{workspace_max_distance_m: 0.45, log_period_s: 0.02}"),
     "sampled camera, no noise": lambda: apply_overlay(apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
                                                       "{duration_s: 3.0, camera: {sampled: true}}"),
 }
@@ -94,6 +96,8 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
             assert len(fused.metrics["branch_switches"]) > 1
     if name == "rot180":
         assert fused.status == "self_occlusion"
+    if fused.scenario.workspace_max_distance_m > 0:
+        assert fused.status == "workspace_exceeded" and np.allclose(np.diff(fused.logs["t"])[:-1], 0.02)
     limits = fused.scenario.speed_limits
     if limits.twist_v_max_mps == 0.1:  # CALIBRATED_LIMITED: time-scaled, the twist saturated at times
         assert np.min(fused.logs["time_scaling"]) < 1.0

@@ -7,11 +7,10 @@ planner and controller in one LeafSystem) with the ports and loggers of ``build_
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: this loop
 for a scenario it stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
 continuous, or sampled at its frame rate with pixel noise —, the NF controller),
-``build_loop`` otherwise. Both give the same
-trajectories and logs (``tests/test_fused_loop.py`` compares them sample for sample); the
-fused one costs one Python call per derivative evaluation, the modular one about ten. Use
-``run(scenario, build=build_loop)`` for the modular diagram (its systems' own contexts,
-ports and events).
+``build_loop`` otherwise. Both give the same trajectories and logs
+(``tests/test_fused_loop.py`` compares them sample for sample); the fused one costs one
+Python call per derivative evaluation, the modular one about ten. Use ``run(scenario,
+build=build_loop)`` for the modular diagram (its systems' own contexts, ports and events).
 """
 
 from __future__ import annotations
