@@ -142,7 +142,7 @@ def run_command(args) -> int:
             meshcat.StartRecording(frames_per_second=30.0)
         record_every = max(1, int(round(scenario.camera.frame_rate_hz / args.video_fps))) if args.video else 0
         result = run(scenario, progress=not args.quiet, meshcat=meshcat, record_every=record_every,
-                     build=build_loop if getattr(args, "modular", False) else build_run_loop)
+                     build=build_loop if args.modular else build_run_loop)
     except BaseException:  # nothing was simulated: leave no empty folder behind
         remove_if_empty(out, created)
         raise

@@ -54,17 +54,32 @@ def warm_up(verbose: bool = True) -> float:
     if _WARM or not kernels_enabled():
         return 0.0
     t0 = time.perf_counter()
-    if not _cached_on_disk():
-        with _compile_lock():  # another process may be compiling them now (pytest-xdist, a pool)
-            if not _cached_on_disk():
-                if verbose:
-                    print(NOTE, file=sys.stderr, flush=True)
-                _compile_in_two_processes()
-    with warnings.catch_warnings():  # numba's advice on array layouts is for us, not for users
-        warnings.simplefilter("ignore", NumbaPerformanceWarning)
-        _call_every_kernel()
+    with _quiet_numba():
+        if not _cached_on_disk():
+            _fill_cache(verbose)
+        _call_every_kernel()  # loads them (or finds them compiled in this process)
     _WARM = True
     return time.perf_counter() - t0
+
+
+def _fill_cache(verbose: bool) -> None:
+    """Compile the kernels into the disk cache — in two processes, else here — unless another
+    process did while this one waited for the lock (pytest-xdist workers, a pool)."""
+    with _compile_lock():
+        if _cached_on_disk():
+            return
+        if verbose:
+            print(NOTE, file=sys.stderr, flush=True)
+        if not _compile_in_two_processes():
+            _call_every_kernel()  # here, still under the lock: the others then load the cache
+
+
+@contextlib.contextmanager
+def _quiet_numba():
+    """numba's advice on array layouts is for us, not for users."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", NumbaPerformanceWarning)
+        yield
 
 
 def _compile_in_two_processes() -> bool:
@@ -87,17 +102,9 @@ def _compile_in_two_processes() -> bool:
 
 def ensure_compiled(verbose: bool = True) -> None:
     """Make numba's disk cache hold every kernel (compiling them, with the note, when it does
-    not) without loading them here: for a process about to start workers that load them."""
-    if not kernels_enabled() or _cached_on_disk():
-        return
-    with _compile_lock():
-        if _cached_on_disk():
-            return
-        if verbose:
-            print(NOTE, file=sys.stderr, flush=True)
-        done = _compile_in_two_processes()
-    if not done:
-        warm_up(verbose=False)
+    not): for a process about to start workers that load them. Nothing when the cache is warm."""
+    if kernels_enabled() and not _cached_on_disk():
+        warm_up(verbose)  # the cold path compiles into the cache; loading them here then costs ≈ 0.5 s
 
 
 @contextlib.contextmanager
@@ -117,8 +124,7 @@ def _compile_lock():
 
 def _compile_group(group: int) -> None:
     """Entry point of a compiling process: one group of :func:`_call_every_kernel`."""
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", NumbaPerformanceWarning)
+    with _quiet_numba():
         _call_every_kernel(group)
 
 
