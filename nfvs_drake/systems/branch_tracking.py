@@ -33,6 +33,18 @@ class BranchTracker:
     def __init__(self, estimator: HomographyEstimator):
         self.estimator = estimator
         self._margin_memo: tuple | None = None  # (image, branch, value) of the last witness value
+        self._decision_memo: tuple | None = None  # (inputs, decision) of the last decide()
+
+    def decide(self, p, planned_n, n_old, plan_seen):
+        """The step-start decision: (:meth:`anchored` choice, whether it is a switch
+        (:meth:`is_switch`)) — answered from the last call for the same values (the fused
+        loop's two step-start stages and a Context's cache ask for the same one)."""
+        key = (np.asarray(p).tobytes(), np.asarray(planned_n).tobytes(), np.asarray(n_old).tobytes(),
+               np.asarray(plan_seen).tobytes())
+        if self._decision_memo is None or self._decision_memo[0] != key:
+            est = self.anchored(p, planned_n)
+            self._decision_memo = (key, (est, self.is_switch(est, n_old, plan_seen, planned_n)))
+        return self._decision_memo[1]
 
     def anchored(self, p, planned_n):
         """The decomposition whose n* is nearest to ``planned_n`` among those whose visibility

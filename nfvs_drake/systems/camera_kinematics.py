@@ -78,10 +78,15 @@ class CameraKinematics(LeafSystem):
         q = x[:4] / np.linalg.norm(x[:4])
         return RigidTransform(RotationMatrix(Quaternion(q)), x[4:7])
 
-    def _state(self, context):
-        x = context.get_continuous_state_vector().CopyToVector()
+    @staticmethod
+    def unit_pose(x) -> np.ndarray:
+        """A copy of the state ``x`` (7) with its quaternion normalised: the ``camera_pose`` output."""
+        x = np.array(x, dtype=float)
         x[:4] /= np.linalg.norm(x[:4])
         return x
+
+    def _state(self, context):
+        return self.unit_pose(context.get_continuous_state_vector().CopyToVector())
 
     def _compute_view(self, context):
         return self.view_of_state(context.get_continuous_state_vector().CopyToVector())
@@ -91,8 +96,7 @@ class CameraKinematics(LeafSystem):
         kernel, or numpy."""
         if self._compiled:
             return camera_kernel.view(x, self.points_W, self.A)
-        x = np.array(x, dtype=float)
-        x[:4] /= np.linalg.norm(x[:4])
+        x = self.unit_pose(x)
         P = (self.points_W - x[4:7]) @ _quat_to_matrix(x[:4])  # m̄_i = R_WCᵀ (p_Wi − p_WC)
         return P, project_points_or_nan(self.A, P)
 

@@ -200,10 +200,9 @@ class AdaptiveHomographyController(LeafSystem):
 
     def _decide(self, context):
         """(anchored choice, whether it is a branch switch) for the cache entry."""
-        planned = self.planned_normal(context)
-        est = self.branches.anchored(self._features.Eval(context), planned)
-        return est, self.branches.is_switch(est, context.get_discrete_state(self._branch).value(),
-                                            context.get_discrete_state(self._plan_seen).value(), planned)
+        return self.branches.decide(self._features.Eval(context), self.planned_normal(context),
+                                    context.get_discrete_state(self._branch).value(),
+                                    context.get_discrete_state(self._plan_seen).value())
 
     def _track_branch(self, context, discrete_state):
         est, switch = self._decision.Eval(context)

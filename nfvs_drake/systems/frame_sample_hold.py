@@ -16,6 +16,12 @@ def frame_noise(seed: int, frame: int, sigma_px: float) -> np.ndarray:
     return sigma_px * np.random.default_rng([int(seed), int(frame)]).standard_normal(8)
 
 
+def frame_value(u, k: int, noise=None) -> np.ndarray:
+    """Sample k of the input ``u``: ``u`` plus ``noise(k)`` when there is a noise (what a
+    FrameSampleHold holds from t_k on, and outputs for k = 0 before its first sample)."""
+    return u if noise is None else u + noise(k)
+
+
 class FrameSampleHold(LeafSystem):
     """Samples a vector signal at the camera's frame times k/f_c and holds it (zero-order
     hold synchronised with :class:`~nfvs_drake.systems.MarkerFeatureDetector`; same period,
@@ -47,20 +53,16 @@ class FrameSampleHold(LeafSystem):
         self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(),
                                                                                      self._u.ticket()})
 
-    def _measure(self, context, k: int) -> np.ndarray:
-        u = self._u.Eval(context)
-        return u if self._noise is None else u + self._noise(k)
-
     def _calc(self, context, output):
         if context.get_discrete_state(self._samples).value()[0] == 0:
-            output.SetFromVector(self._measure(context, 0))
+            output.SetFromVector(frame_value(self._u.Eval(context), 0, self._noise))
         else:
             output.SetFromVector(context.get_discrete_state(self._held).value())
 
     def _update(self, context, discrete_state):
         k = int(context.get_discrete_state(self._samples).value()[0])
-        discrete_state.get_mutable_vector(self._held).SetFromVector(self._measure(context, k))
+        discrete_state.get_mutable_vector(self._held).SetFromVector(frame_value(self._u.Eval(context), k, self._noise))
         discrete_state.get_mutable_vector(self._samples).SetFromVector([k + 1])
 
 
-__all__ = ["FrameSampleHold", "frame_noise"]
+__all__ = ["FrameSampleHold", "frame_noise", "frame_value"]

@@ -10,8 +10,8 @@ from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .camera_kinematics import CameraKinematics
 from .context_log import context_log, declare_context_log
+from .frame_sample_hold import frame_value
 from .controller import AdaptiveHomographyController
-from .log_record import record_slices
 from .planner import NavigationFunctionPlanner
 
 CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
@@ -49,7 +49,8 @@ class FreeFlyingServoLoop(LeafSystem):
     controller's branch decision (its discrete update); the witness of the branch in use.
 
     Output ports carry the names the modular loop exports: ``camera.features`` and
-    ``camera.true_features`` (8, px; ``camera.features`` is the measured frame when sampled), ``camera.pose`` (7), ``camera.point_depths`` (4, m),
+    ``camera.true_features`` (8, px; ``camera.features`` is the measured frame when sampled),
+    ``camera.pose`` (7), ``camera.point_depths`` (4, m),
     ``servo.camera_twist`` (6: v_c m/s, ω_c rad/s), ``planner.upsilon_d`` (6),
     ``planner.gamma_d``, ``planner.navigation_function``, ``planner.stall_measure``,
     ``controller.gamma`` (1 each), ``planner.log_record`` and ``controller.log_record``
@@ -62,8 +63,9 @@ class FreeFlyingServoLoop(LeafSystem):
         super().__init__()
         self.camera, self.planner, self.controller = camera, planner, controller
         self.frame_rate_hz, self._noise = frame_rate_hz, noise
-        x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial),
-                             planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector(), [controller.z1_hat_initial_m]])
+        upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+        x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial), upsilon_d0,
+                             [controller.z1_hat_initial_m]])
         self.DeclareContinuousState(BasicVector(x0))
         self.DeclareDiscreteState(BasicVector(np.concatenate([
             planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
@@ -76,10 +78,10 @@ class FreeFlyingServoLoop(LeafSystem):
             "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
-        self._decision_memo: tuple | None = None
         self._memo: tuple | None = None  # (state, evaluation) of the last evaluate()
-        self._planner_plan = _record_plan(planner.log_record_fields)
-        self._controller_plan = _record_plan(controller.log_record_fields)
+        if len(planner.log_record.sources) != 1 or len(controller.log_record.sources) != 1:
+            raise ValueError("FreeFlyingServoLoop fills the planner's and the controller's log records from one "
+                             "evaluation each (PlannerEvaluation, LawOutputs); a record with more sources needs them here")
         state = {self.all_state_ticket()}
 
         def port(name, size, fn):
@@ -96,19 +98,19 @@ class FreeFlyingServoLoop(LeafSystem):
         port("planner.navigation_function", 1, lambda e: [e.plan.phi])
         port("planner.stall_measure", 1, lambda e: [e.plan.stall])
         port("controller.gamma", 1, lambda e: [e.law.gamma])
-        self._planner_size = sum(size for _, size in planner.log_record_layout)
-        self._controller_size = sum(size for _, size in controller.log_record_layout)
-        port("planner.log_record", self._planner_size, self._planner_record)
-        port("controller.log_record", self._controller_size, self._controller_record)
-        # Everything the loop logs, in one record (see log_layout).
-        self.log_layout = ([("features", 8), ("camera_pose", 7), ("point_depths", 4)]
-                           + [(f"planner.{n}", k) for n, k in planner.log_record_layout]
-                           + [(f"controller.{n}", k) for n, k in controller.log_record_layout]
-                           + [("applied_camera_twist", 6)] + ([("measured_features", 8)] if frame_rate_hz else []))
+        port("planner.log_record", planner.log_record.size, self._planner_record)
+        port("controller.log_record", controller.log_record.size, self._controller_record)
+        # Everything the loop logs, in one record: (fields, value) blocks; log_layout names the fields.
+        blocks = [([("features", 8)], lambda e: e.features), ([("camera_pose", 7)], LoopEvaluation.pose),
+                  ([("point_depths", 4)], lambda e: e.points_C[:, 2]),
+                  ([(f"planner.{n}", k) for n, k in planner.log_record_layout], self._planner_record),
+                  ([(f"controller.{n}", k) for n, k in controller.log_record_layout], self._controller_record),
+                  ([("applied_camera_twist", 6)], lambda e: e.law.twist)]
+        if frame_rate_hz:
+            blocks.append(([("measured_features", 8)], lambda e: e.measured))
+        self.log_layout = [field for fields, _ in blocks for field in fields]
         port("log_record", sum(size for _, size in self.log_layout),
-             lambda e: np.concatenate([e.features, e.pose(), e.points_C[:, 2], self._planner_record(e),
-                                       self._controller_record(e), e.law.twist]
-                                      + ([e.measured] if self.frame_rate_hz else [])))
+             lambda e: np.concatenate([value(e) for _, value in blocks]))
 
     def FindLog(self, context) -> BranchLog:
         """The branch switches recorded in ``context`` (this system's or the root Context)."""
@@ -129,7 +131,7 @@ class FreeFlyingServoLoop(LeafSystem):
         points_C, features = self.camera.view_of_state(x[CAMERA])
         measured, y_d = features, x[UPSILON_D]
         if self.frame_rate_hz:  # what the holds give: the last frame and Υ_d then (frame 0 before it)
-            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else self._measure(features, 0)
+            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._noise)
             y_d = d[UPSILON_D_HELD].copy() if d[UPSILON_D_SAMPLES] > 0 else y_d
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
@@ -137,16 +139,12 @@ class FreeFlyingServoLoop(LeafSystem):
         self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured))
         return self._memo[1]
 
-    def _measure(self, features, k: int) -> np.ndarray:
-        """Frame k of the sampled camera: the true features plus ``noise(k)``."""
-        return features if self._noise is None else features + self._noise(k)
-
     def _take_frame(self, context, discrete_state):
         """The holds' periodic update at t_k = k/f_c: frame k, and Υ_d at t_k."""
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
-        d[FEATURES_HELD], d[FRAMES] = self._measure(self.camera.view_of_state(x[CAMERA])[1], k), k + 1
+        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x[CAMERA])[1], k, self._noise), k + 1
         d[UPSILON_D_HELD], d[UPSILON_D_SAMPLES] = x[UPSILON_D], d[UPSILON_D_SAMPLES] + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
@@ -159,28 +157,19 @@ class FreeFlyingServoLoop(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(x_dot)
 
     def _planner_record(self, e) -> np.ndarray:
-        return _fill(self._planner_plan, self._planner_size, e.plan,
-                     {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star})
+        states = {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star}
+        return self.planner.log_record.fill([e.plan], lambda name, fn: states[name])
 
     def _controller_record(self, e) -> np.ndarray:
-        return _fill(self._controller_plan, self._controller_size, e.law, {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1]})
+        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1]}
+        return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
 
     # --- events: the planner's re-plan, then the controller's decision, as in the modular loop
-    def _decision(self, p, planned, n_old, plan_seen):
-        """The controller's step-start decision (anchored choice, whether it is a switch) for
-        features ``p``, the planner's n*, the branch in use and the n* its decision saw."""
-        key = (p.tobytes(), planned.tobytes(), n_old.tobytes(), plan_seen.tobytes())
-        if self._decision_memo is None or self._decision_memo[0] != key:
-            branches = self.controller.branches
-            est = branches.anchored(p, planned)
-            self._decision_memo = (key, (est, branches.is_switch(est, n_old, plan_seen, planned)))
-        return self._decision_memo[1]
-
     def _initialize(self, context, state):
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         features = self.camera.view_of_state(x[CAMERA])[1]
-        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(self._measure(features, 0) if self.frame_rate_hz else features)
+        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(frame_value(features, 0, self._noise))  # what it measures
         state.get_mutable_continuous_state().SetFromVector(x)
         state.get_mutable_discrete_state(0).SetFromVector(d)
 
@@ -191,14 +180,14 @@ class FreeFlyingServoLoop(LeafSystem):
         p = self.evaluate(context).measured  # the step-end evaluation, from the memo
         d = context.get_discrete_state(0).value().copy()
         n_old, plan_seen, count = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES]
-        est, switch = self._decision(p, d[N_STAR].copy(), n_old, plan_seen)
+        est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)
         changed = False
         if count + switch > d[SEEN]:  # the planner re-plans from this image with that branch
             x = context.get_continuous_state_vector().CopyToVector()
             x[UPSILON_D] = self.planner.replanned_pose(p, est.n_star)
             state.get_mutable_continuous_state().SetFromVector(x)
             d[N_STAR], d[SEEN] = est.n_star, count + switch
-            est, switch = self._decision(p, d[N_STAR].copy(), n_old, plan_seen)  # what the controller sees then
+            est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)  # what the controller sees then
             changed = True
         update = self.controller.branches.update(est, switch, n_old, count, context.get_time(),
                                                  lambda: context_log(self._log, context))
@@ -234,22 +223,7 @@ class LoopEvaluation:
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
-        x = self.x[CAMERA].copy()
-        x[:4] /= np.linalg.norm(x[:4])
-        return x
-
-
-def _record_plan(fields):
-    """(rows, fn, state field name or None) of each field of a system's log record."""
-    rows = record_slices([(name, size) for name, size, _, _ in fields])
-    return [(rows[name], fn, name if source is None else None) for name, size, fn, source in fields]
-
-
-def _fill(plan, size, evaluation, states) -> np.ndarray:
-    record = np.empty(size)
-    for at, fn, state_name in plan:
-        record[at] = states[state_name] if state_name is not None else fn(evaluation)
-    return record
+        return CameraKinematics.unit_pose(self.x[CAMERA])
 
 
 __all__ = ["FreeFlyingServoLoop", "LoopEvaluation"]

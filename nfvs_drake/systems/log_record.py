@@ -63,27 +63,34 @@ class LogRecord:
         return [(name, size) for name, size, _, _ in self.fields]
 
     def declare(self, prerequisites) -> None:
-        """Declare ``log_record``, the concatenation of the recorded outputs."""
-        system = self.system
-        sources = []  # distinct sources, each evaluated once per record
+        """Declare ``log_record``, the concatenation of the recorded outputs (every field is
+        declared by then). The system keeps this record as ``log_record`` (see :meth:`fill`)."""
+        self.sources = []  # distinct sources, in order of first use: each evaluated once per record
         for _, _, _, source in self.fields:
-            if source is not None and all(source is not s for s in sources):
-                sources.append(source)
+            if source is not None and all(source is not s for s in self.sources):
+                self.sources.append(source)
         rows = record_slices(self.layout)
-        plan = [(rows[name], fn, -1 if source is None else next(i for i, s in enumerate(sources) if s is source))
-                for name, _, fn, source in self.fields]  # (rows, fn, index of its source or -1)
-        total = sum(size for _, size, _, _ in self.fields)
+        self._plan = [(rows[name], name, fn, -1 if source is None else next(i for i, s in enumerate(self.sources)
+                                                                             if s is source))
+                      for name, _, fn, source in self.fields]  # (rows, name, fn, index of its source or -1)
+        self.size = sum(size for _, size, _, _ in self.fields)
+        sources = self.sources
 
         def calc(context, output):
-            values = [s.Eval(context) for s in sources]
-            record = np.empty(total)
-            for at, fn, index in plan:
-                record[at] = fn(context) if index < 0 else fn(values[index])
-            output.SetFromVector(record)
+            output.SetFromVector(self.fill([s.Eval(context) for s in sources], lambda name, fn: fn(context)))
 
-        system.DeclareVectorOutputPort(LOG_RECORD_PORT, total, calc, prerequisites_of_calc=set(prerequisites))
-        system.log_record_layout = self.layout
-        system.log_record_fields = list(self.fields)  # (name, size, fn, source or None: a state field)
+        self.system.DeclareVectorOutputPort(LOG_RECORD_PORT, self.size, calc, prerequisites_of_calc=set(prerequisites))
+        self.system.log_record_layout = self.layout
+        self.system.log_record = self
+
+    def fill(self, source_values, state_value) -> np.ndarray:
+        """The record from the values of ``sources`` (in their order) and, for a state field,
+        ``state_value(name, fn)`` (``fn`` reads it from a Context) — what ``log_record`` gives,
+        for a caller that holds these values without a Context of the system (the fused loop)."""
+        record = np.empty(self.size)
+        for at, name, fn, index in self._plan:
+            record[at] = state_value(name, fn) if index < 0 else fn(source_values[index])
+        return record
 
 
 def record_slices(layout) -> dict[str, slice]:
