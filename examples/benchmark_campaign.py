@@ -31,8 +31,9 @@ def _engine_run(name: str, spec, workers: int):
     if name == "dask":
         import dask  # optional extra: imported only for this engine
         import distributed
-        with dask.config.set(QUIET_WORKER_CONFIG), distributed.LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as cluster:
+        cluster_options = dict(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                               dashboard_address=None)
+        with dask.config.set(QUIET_WORKER_CONFIG), distributed.LocalCluster(**cluster_options) as cluster:
             run_campaign(spec, out, DaskEngine(cluster.scheduler_address), progress=False)
     else:
         run_campaign(spec, out, LocalEngine(1 if name == "local1" else workers), progress=False)

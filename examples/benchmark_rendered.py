@@ -72,7 +72,7 @@ def main():
         rest = total - timing.render_s - timing.detect_s - planner - control
         m = r2.metrics
 
-        def pct(x):
+        def pct(x, total=total):
             return f"{100 * x / total:6.1f}%"
 
         print(f"{name:10s} {m['sim_time_s']:6.1f} {m['wall_time_s']:6.1f} {m['realtime_factor']:5.2f} "

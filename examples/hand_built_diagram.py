@@ -20,9 +20,9 @@ from pydrake.systems.framework import DiagramBuilder  # noqa: E402
 from pydrake.systems.primitives import LogVectorOutput  # noqa: E402
 
 from nfvs_drake.core.navigation_function import NavigationFunction  # noqa: E402
+from nfvs_drake.core.tracking_law import TrackingGains  # noqa: E402
 from nfvs_drake.scenarios import builtin_scenarios  # noqa: E402
 from nfvs_drake.systems import AdaptiveHomographyController, CameraKinematics, NavigationFunctionPlanner  # noqa: E402
-from nfvs_drake.core.tracking_law import TrackingGains  # noqa: E402
 
 
 def main():

@@ -6,8 +6,4 @@ Layers (imports point down only): ``core`` (the paper's math) → ``vision``, ``
 → ``runs`` (simulation, status, metrics) → ``report`` → ``cli``. See ARCHITECTURE.md.
 """
 
-from . import moved_modules
-
 __version__ = "0.2.0"
-
-moved_modules.install()

@@ -2,14 +2,14 @@
 the IBVS options. Scenario files, the command line, the builders and the comparison all
 read these enums; nothing else spells the strings.
 
-Each enum's values are the YAML / command-line spellings. Old spellings that still load
-are in ``_DEPRECATED``: :func:`parse_kind` maps them to the new value and says so.
+Each enum's values are the YAML / command-line spellings; :func:`parse_kind` rejects any
+other spelling with a message naming the field and, where it can tell, the spelling meant.
 """
 
 from __future__ import annotations
 
+import difflib
 import enum
-import warnings
 
 
 class StrKind(str, enum.Enum):
@@ -62,8 +62,9 @@ class IbvsDepth(StrKind):
     TRUE = "true"  # ground truth (an extra input; for closed-form checks only)
 
 
-# (enum, old spelling) -> new value. ``hbvs`` was this project's name for 2.5D until 0.2.
-_DEPRECATED = {(ControllerKind, "hbvs"): ControllerKind.HYBRID}
+# Spellings that are not accepted but whose meaning is known: (enum, spelling) -> the value
+# to suggest. ``hbvs`` was this project's name for 2.5D before the first release.
+_SUGGEST = {(ControllerKind, "hbvs"): ControllerKind.HYBRID}
 
 
 class KindError(ValueError):
@@ -73,9 +74,8 @@ class KindError(ValueError):
 def parse_kind(kind_type: type[enum.Enum], value, field: str):
     """``value`` (an enum member or its spelling) as a member of ``kind_type``.
 
-    Raises :class:`KindError` naming ``field`` and the valid spellings. A deprecated
-    spelling is accepted with a ``FutureWarning`` (Python's category for deprecations
-    meant for end users, shown by default) that names the new one.
+    Raises :class:`KindError` naming ``field``, the valid spellings and, for a near miss or
+    a known former name (``hbvs``), the spelling meant ("did you mean '2.5d'?").
     """
     if isinstance(value, kind_type):
         return value
@@ -84,11 +84,11 @@ def parse_kind(kind_type: type[enum.Enum], value, field: str):
         return kind_type(text)
     except ValueError:
         pass
-    new = _DEPRECATED.get((kind_type, text))
-    if new is not None:
-        warnings.warn(f"{field}: {text!r} is deprecated, write '{new.value}'", FutureWarning, stacklevel=2)
-        return new
-    raise KindError(f"{field} must be one of {', '.join(spellings(kind_type))}; got {text!r}")
+    valid = spellings(kind_type)
+    meant = _SUGGEST.get((kind_type, text))
+    close = [meant.value] if meant is not None else difflib.get_close_matches(text, valid, n=1, cutoff=0.6)
+    hint = f"; did you mean '{close[0]}'?" if close else ""
+    raise KindError(f"{field} must be one of {', '.join(valid)}; got {text!r}{hint}")
 
 
 def spellings(kind_type: type[enum.Enum]) -> list[str]:

@@ -1,59 +1,31 @@
-import numpy as np
-import pytest
+"""Fixtures shared by the whole suite, the hypothesis profiles and the check that the suite
+writes nothing into the checkout. Plain helpers are in helpers.py."""
 
-from nfvs_drake.core.camera_model import intrinsic_matrix, project_points
-from nfvs_drake.core.rotations import rotation_from_axis_angle
+import os
+
+import pytest
+from hypothesis import settings
+
+from helpers import IIWA_TASKS, REPO
+from nfvs_drake.core.camera_model import intrinsic_matrix
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import get_scenario
+
+# Hypothesis: no example database in the checkout. By default ("ci", what `pytest` and CI run)
+# the search is derandomised — the same examples on every machine and every run, so a
+# submission never fails on a case found by chance. NFVS_HYPOTHESIS_EXAMPLES=N runs a random
+# hunt of N examples per property (profile "hunt"); what it finds becomes an explicit
+# @example(...) of the property test it failed, so that the derandomised run keeps it.
+settings.register_profile("ci", database=None, deadline=None, derandomize=True, max_examples=500,
+                          print_blob=True)
+settings.register_profile("hunt", database=None, deadline=None, derandomize=False, print_blob=True,
+                          max_examples=int(os.environ.get("NFVS_HYPOTHESIS_EXAMPLES") or 500))
+settings.load_profile("hunt" if os.environ.get("NFVS_HYPOTHESIS_EXAMPLES") else "ci")
 
 
 @pytest.fixture
 def A():
     return intrinsic_matrix()
-
-
-def random_rotation(rng, scale=1.0):
-    return rotation_from_axis_angle(rng.normal(size=3) * scale)
-
-
-class PlanarTarget:
-    """Ground-truth geometry: a 4-point planar target seen from a goal camera."""
-
-    def __init__(self, rng, A, tilt=0.3):
-        self.A = A
-        pts = np.array([[-0.05, -0.045, 0], [0.055, -0.04, 0], [0.05, 0.05, 0], [-0.04, 0.055, 0]])
-        pts[:, :2] += rng.normal(size=(4, 2)) * 0.005
-        self.R_goal = rotation_from_axis_angle(rng.normal(size=3) * tilt)
-        self.points_goal = pts @ self.R_goal.T + np.array([0.0, 0.0, 0.5])  # m̄_i* (goal frame)
-        n = self.R_goal @ np.array([0.0, 0.0, 1.0])
-        if n @ self.points_goal[0] < 0:
-            n = -n
-        self.n_star = n
-        self.d_star = float(n @ self.points_goal[0])
-        self.goal_pixels = project_points(A, self.points_goal)
-
-    def view(self, R, x_f):
-        """Current-frame points m̄_i = x_f + R m̄_i* (eq. 1) and their pixels."""
-        P = self.points_goal @ R.T + x_f
-        return P, (project_points(self.A, P) if np.all(P[:, 2] > 0) else None)
-
-
-def random_views(A, n, seed, rotation_scale=0.25):
-    """n random (target, R, x_f, m̄_i, pixels) with every point at least 0.1 m in front."""
-    rng = np.random.default_rng(seed)
-    out = []
-    while len(out) < n:
-        tgt = PlanarTarget(rng, A)
-        R = random_rotation(rng, rotation_scale)
-        x_f = rng.normal(size=3) * np.array([0.05, 0.05, 0.15])
-        P, p = tgt.view(R, x_f)
-        if p is None or np.any(P[:, 2] < 0.1):
-            continue
-        out.append((tgt, R, x_f, P, p))
-    return out
-
-
-IIWA_TASKS = ["iiwa_task1", "iiwa_task2", "iiwa_task3", "iiwa_task4"]
 
 
 @pytest.fixture(scope="session")
@@ -62,22 +34,9 @@ def iiwa_ideal_results():
     return {name: run(get_scenario(name), progress=False) for name in IIWA_TASKS}
 
 
-# ---------------------------------------------------------------------------------------
-# The suite writes only under pytest's tmp_path: hypothesis keeps no example database in
-# the checkout, and a session check fails if any test left a file in the repository.
-# ---------------------------------------------------------------------------------------
-import os  # noqa: E402
-from pathlib import Path  # noqa: E402
-
-from hypothesis import settings  # noqa: E402
-
-# 500 examples per property test by default; NFVS_HYPOTHESIS_EXAMPLES=5000 for a longer hunt.
-settings.register_profile("nfvs", database=None, deadline=None,
-                          max_examples=int(os.environ.get("NFVS_HYPOTHESIS_EXAMPLES", "500")))
-settings.load_profile("nfvs")
-
-REPO = Path(__file__).resolve().parents[1]
-_SKIP_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis"}
+# The suite writes only under pytest's tmp_path: a session check fails if any test left a
+# file in the repository.
+_SKIP_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".hypothesis", "site", ".ruff_cache"}
 
 
 def _repo_files() -> dict[str, float]:

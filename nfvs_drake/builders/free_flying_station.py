@@ -79,4 +79,5 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
                              frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None)
 
 
-__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_camera_noise", "ideal_measured_features", "make_free_camera"]
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_camera_noise", "ideal_measured_features",
+           "make_free_camera"]

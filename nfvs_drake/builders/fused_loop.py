@@ -27,6 +27,7 @@ from ..systems.log_record import record_slices
 from . import ports
 from .free_flying_station import ideal_camera_noise, make_free_camera
 from .loop import RecordFieldLogger, build_loop
+from .monitored_signals import MonitoredSample, MonitoredSignals
 from .servo_controller import frame_rate_of, make_controller, make_planner
 
 
@@ -66,6 +67,21 @@ class FusedServoLoop:
         """The controller's branch switches (BranchLog) in the root ``context``."""
         return self.system.FindLog(context)
 
+    def monitored_signals(self) -> MonitoredSignals:
+        """What the run monitor reads, from the one record (the value its sink logs)."""
+        rows = record_slices(self.record_layout)
+        record = self.diagram.GetOutputPort(self.record_port_name)
+        features, depths, pose = rows["features"], rows["point_depths"], rows["camera_pose"]
+        gamma_at = rows["controller.gamma"].start
+
+        def read(root_context) -> MonitoredSample:
+            rec = record.Eval(root_context)
+            return MonitoredSample(rec[features], rec[depths].tolist(), rec, lambda: float(rec[gamma_at]),
+                                   lambda: rec[pose])
+
+        planner_fields = {k[len("planner."):]: v for k, v in rows.items() if k.startswith("planner.")}
+        return MonitoredSignals(read, planner_fields)
+
 
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether :class:`~nfvs_drake.systems.FreeFlyingServoLoop` stands for the scenario's
@@ -104,7 +120,7 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
         sink = LogVectorOutput(system.GetOutputPort("log_record"), builder, s.log_period_s)
         sink.set_name("log_loop_record")
         rows = record_slices(system.log_layout)
-        for name, owner, port in logged_signals_of_fused(sampled=rate is not None):
+        for name, _owner, port in logged_signals_of_fused(sampled=rate is not None):
             loggers[name] = RecordFieldLogger(sink, rows[port])
     diagram = builder.Build()
     diagram.set_name(f"{s.robot.kind}_{s.name}_fused")

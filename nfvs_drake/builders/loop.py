@@ -22,6 +22,7 @@ from ..systems.log_record import LOG_RECORD_PORT, record_slices
 from . import ports
 from .free_flying_station import Station, build_free_flying_station
 from .iiwa_station import IiwaStation, build_iiwa_station
+from .monitored_signals import MonitoredSample, MonitoredSignals
 from .servo_controller import ServoController, build_servo_controller, frame_rate_of
 
 
@@ -59,6 +60,23 @@ class ServoLoop:
         """The NF controller's branch switches (BranchLog) in the root ``context``; None for a
         baseline controller."""
         return self.controller.FindLog(context) if hasattr(self.controller, "FindLog") else None
+
+    def monitored_signals(self) -> MonitoredSignals:
+        """What the run monitor reads, from the exported ports: the planner's and controller's
+        values from their log records (one evaluation of each per step, the loggers')."""
+        d = self.diagram
+        features, depths, pose = (d.GetOutputPort(n) for n in (ports.TRUE_FEATURES, ports.POINT_DEPTHS,
+                                                                ports.CAMERA_POSE))
+        planner, controller = d.GetOutputPort("planner.log_record"), d.GetOutputPort("controller.log_record")
+        gamma_at = record_slices(self.controller.log_record_layout)["gamma"].start
+
+        def read(root_context) -> MonitoredSample:
+            return MonitoredSample(features.Eval(root_context), depths.Eval(root_context).tolist(),
+                                   planner.Eval(root_context),
+                                   lambda: float(controller.Eval(root_context)[gamma_at]),
+                                   lambda: pose.Eval(root_context))
+
+        return MonitoredSignals(read, record_slices(self.planner.log_record_layout))
 
 
 def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) -> Station:

@@ -25,8 +25,14 @@ from ..core.time_scaling import SpeedLimits
 from ..core.tracking_law import TrackingGains
 from ..kinds import ControllerKind
 from ..scenarios import Scenario, validate
-from ..systems import (AdaptiveHomographyController, BaselineController, FrameSampleHold, GoalReference,
-                       NavigationFunctionPlanner, TwistHold)
+from ..systems import (
+    AdaptiveHomographyController,
+    BaselineController,
+    FrameSampleHold,
+    GoalReference,
+    NavigationFunctionPlanner,
+    TwistHold,
+)
 from . import ports
 
 

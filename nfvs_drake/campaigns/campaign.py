@@ -20,8 +20,15 @@ from pydrake.common.yaml import yaml_load_typed
 
 from ..report.campaign_figures import save_campaign_figures
 from ..runs.interruption import StopRequest
-from .results_table import (RESULT_COLUMNS, SAMPLE_COLUMNS, TIMING_COLUMNS, AppendOnlyTable, parameter_cells,
-                            sample_cells, write_table)
+from .results_table import (
+    RESULT_COLUMNS,
+    SAMPLE_COLUMNS,
+    TIMING_COLUMNS,
+    AppendOnlyTable,
+    parameter_cells,
+    sample_cells,
+    write_table,
+)
 from .runner import RunTask
 from .sampling import Sample, arm_check_for, draw_sample
 from .spec import CampaignSpec

@@ -11,6 +11,7 @@ import socket
 import time
 import traceback
 
+from ..core.kernels import warm_up
 from ..runs.simulation import run
 from ..runs.status import RunStatus
 from ..scenarios import load_scenario
@@ -57,6 +58,7 @@ def error_result(task: RunTask, message: str, worker: str) -> dict:
 
 def run_task(task: RunTask) -> dict:
     """Run ``task``: {"sample", "controller", "outcome": {...}, "timing": {...}}."""
+    warm_up()  # a worker's first task loads (or compiles) the kernels before its clock starts
     t0 = time.perf_counter()
     timing = {"sample": task.sample, "controller": task.controller, "worker": f"{socket.gethostname()}:{os.getpid()}"}
     try:
@@ -65,10 +67,7 @@ def run_task(task: RunTask) -> dict:
         result = run(s, progress=False, catch_signals=False)
         m = result.metrics
         status, message = result.status.value, result.message
-        outcome = outcome_cells(m, status, message)
-        if status == RunStatus.CONVERGED and outcome["final_error_px"] is None:  # never a silent NaN
-            outcome.update(status=RunStatus.ERROR.value, success=False,
-                           message="the final feature error is not finite")
+        outcome = outcome_cells(m, status, message)  # the status is run()'s (runs/status.py), never re-labelled
         timing.update(sim_time_s=m.get("sim_time_s"), integrator_steps=m.get("integrator_steps"),
                       derivative_evaluations=m.get("derivative_evaluations"))
     except Exception as err:  # a failing sample never stops the campaign

@@ -6,6 +6,7 @@ from __future__ import annotations
 import sys
 import warnings
 
+from ..core.kernels import warm_up
 from ..robot.iiwa_model import RobotModelError
 from ..scenarios import ScenarioError
 from . import exit_codes
@@ -15,6 +16,9 @@ from .other_commands import compare_command, diagrams_command, list_command, sce
 from .parser import build_parser
 from .run_command import run_command
 
+# The commands that simulate: their kernels are compiled (first run on a machine, with a note)
+# or loaded before anything else, so the first run's timings and progress are the run's.
+SIMULATING = {"run", "montecarlo", "compare"}
 COMMANDS = {"run": run_command, "montecarlo": montecarlo_command, "compare": compare_command, "diagrams": diagrams_command,
             "scenarios": scenarios_command, "list": list_command}
 
@@ -32,6 +36,8 @@ def main(argv=None) -> int:
         if not debug:
             warnings.showwarning = _note  # deprecations as one line, not a file:line report
         try:
+            if args.command_name in SIMULATING and not getattr(args, "dry_run", False):
+                warm_up()
             return COMMANDS[args.command_name](args)
         except (ScenarioError, RobotModelError, UserError) as err:
             if debug:

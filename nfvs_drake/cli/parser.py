@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 import math
-import sys
-import warnings
 
 from ..kinds import CameraKind, ControllerKind, KindError, RobotKind, parse_kind, spellings
 from ..report.comparison import DEFAULT_SCENARIOS
@@ -48,17 +46,12 @@ def int_at_least(flag: str, minimum: int):
 
 
 def controller_choice(text: str) -> str:
-    """argparse type for controller names: a ControllerKind spelling; a deprecated one (see
-    ``kinds.parse_kind``) is mapped, with a note on stderr."""
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always", FutureWarning)
-        try:
-            kind = parse_kind(ControllerKind, text, "--controller")
-        except KindError as err:
-            raise argparse.ArgumentTypeError(str(err)) from None
-    for w in caught:
-        print(f"note: {w.message}", file=sys.stderr)
-    return kind.value
+    """argparse type for controller names: a ControllerKind spelling (else the message of
+    ``kinds.parse_kind``, with its "did you mean")."""
+    try:
+        return parse_kind(ControllerKind, text, "--controller").value
+    except KindError as err:
+        raise argparse.ArgumentTypeError(str(err)) from None
 
 
 class _Parser(argparse.ArgumentParser):
@@ -98,7 +91,7 @@ def _add_run(sub) -> None:
                    help="folder of a package the robot model uses (repeatable), e.g. drake_models=/path/drake_models")
     p.add_argument("--camera", choices=spellings(CameraKind), help="analytic features or RgbdSensor + marker detector")
     p.add_argument("--controller", type=controller_choice, choices=spellings(ControllerKind),
-                   help="servo law (overlay controller); 2.5d was called hbvs before 0.2")
+                   help="servo law (overlay controller)")
     p.add_argument("--set-file", metavar="FILE.yaml", action="append",
                    help="YAML overlay applied on top of the scenario (repeatable)")
     p.add_argument("--set", metavar="'FIELD: VALUE'", action="append",

@@ -20,8 +20,15 @@ from ..report.meshcat_view import set_default_view
 from ..report.video import write_camera_video
 from ..robot.iiwa_model import model_url_from
 from ..runs import RunStatus, run
-from ..scenarios import (ScenarioError, apply_overlay, apply_overlay_file, builtin_scenarios, dump_scenario,
-                         get_scenario, overlay_from_assignment)
+from ..scenarios import (
+    ScenarioError,
+    apply_overlay,
+    apply_overlay_file,
+    builtin_scenarios,
+    dump_scenario,
+    get_scenario,
+    overlay_from_assignment,
+)
 from . import exit_codes
 from .errors import UserError
 

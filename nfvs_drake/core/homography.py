@@ -226,16 +226,5 @@ def _nearest_rotation_solution(H) -> HomographySolution:
     return HomographySolution(R=R, t=np.zeros(3), n_star=np.full(3, np.nan))
 
 
-_MOVED = {"HomographyEstimator", "HomographyEstimate", "homography_from_pixels", "select_solution"}
-
-
-def __getattr__(name):
-    """Names that moved to :mod:`nfvs_drake.core.homography_estimator` in 0.3 say so."""
-    if name in _MOVED:  # ImportError (not AttributeError): `from … import` keeps this message
-        raise ImportError(f"nfvs_drake.core.homography.{name} moved to nfvs_drake.core.homography_estimator "
-                             f"(from nfvs_drake.core.homography_estimator import {name})")
-    raise AttributeError(f"module 'nfvs_drake.core.homography' has no attribute {name!r}")
-
-
 __all__ = ["HomographySolution", "algebraic_solutions", "decompose_euclidean_homography",
            "estimate_projective_homography", "euclidean_homography", "visibility_margin"]

@@ -14,8 +14,9 @@ import dataclasses
 import numpy as np
 
 from .camera_model import check_intrinsics, normalized_coordinates
-from .homography import (HomographySolution, _dlt, _prepare, decompose_euclidean_homography, euclidean_homography)
-from .kernels import homography_kernel, kernels_enabled, small_linalg, warm_up
+from .homography import HomographySolution, _dlt, _prepare, decompose_euclidean_homography, euclidean_homography
+from .kernels import homography_kernel, kernels_enabled, small_linalg
+from .kernels.status_codes import OK
 
 
 @dataclasses.dataclass(frozen=True)
@@ -68,8 +69,9 @@ class HomographyEstimator:
         self.goal_normalized = np.ascontiguousarray(normalized_coordinates(self.A, self._goal[0]))  # C order
         self.A_inv = np.linalg.inv(self.A)
         self._recent: dict[bytes, Decomposition] = {}  # the last few images
+        # (The kernels compile or load at the first call; the entry points — the CLI, run(),
+        # campaign workers — warm them up first: nfvs_drake.core.kernels.warm_up.)
         self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)
-        warm_up()  # compile (first run on a machine, with a note) or load the kernels, once per process
 
     @property
     def compiled(self) -> bool:
@@ -86,7 +88,7 @@ class HomographyEstimator:
         return HomographyEstimate(G=d.G, H=d.H, alphas=d.alphas, R=best.R, t=best.t, n_star=best.n_star,
                                   gamma=d.gamma, solutions=sols)
 
-    def decomposition(self, pixels) -> "Decomposition":
+    def decomposition(self, pixels) -> Decomposition:
         """The :class:`Decomposition` of ``pixels``, memoised over the last few images. Read-only."""
         key = np.asarray(pixels, dtype=float).tobytes()
         d = self._recent.get(key)
@@ -97,15 +99,14 @@ class HomographyEstimator:
             self._recent[key] = d
         return d
 
-    def _decompose(self, pixels) -> "Decomposition":
+    def _decompose(self, pixels) -> Decomposition:
         p = np.asarray(pixels, dtype=float)
         if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
             p = np.ascontiguousarray(p.reshape(4, 2))
             Ts, xs = self._goal[1], self._goal[2]
-            status, G, H, alphas, count, Rs, ts, ns, margins = homography_kernel.decompose(
-                Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
-            if status == homography_kernel.OK:
-                return Decomposition(G, H, alphas, None, (count, Rs, ts, ns, margins))
+            k = homography_kernel.decompose(Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
+            if k.status == OK:
+                return Decomposition(k.G, k.H, k.alphas, None, k)
             # Degenerate input (the reference raises with the words for it) or a case left to it.
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)
@@ -116,8 +117,10 @@ class HomographyEstimator:
 
 class Decomposition:
     """One image's homography G, H, α_i, γ = det H and its physically valid solutions —
-    as the kernel's stacked ``arrays`` (count, Rs, ts, ns, margins; None when the reference
-    decomposed), and as :class:`HomographySolution` objects (``solutions``, made on first use)."""
+    as the kernel's stacked result ``arrays`` (a
+    :class:`~nfvs_drake.core.kernels.homography_kernel.HomographyDecomposition`: count, Rs, ts,
+    ns, margins; None when the reference decomposed), and as :class:`HomographySolution`
+    objects (``solutions``, made on first use)."""
 
     __slots__ = ("G", "H", "alphas", "gamma", "arrays", "_solutions")
 
@@ -129,9 +132,9 @@ class Decomposition:
     @property
     def solutions(self) -> tuple[HomographySolution, ...]:
         if self._solutions is None:
-            count, Rs, ts, ns, margins = self.arrays
-            self._solutions = tuple(HomographySolution(R=Rs[k], t=ts[k], n_star=ns[k], margin=float(margins[k]))
-                                    for k in range(count))
+            a = self.arrays
+            self._solutions = tuple(HomographySolution(R=a.Rs[k], t=a.ts[k], n_star=a.ns[k], margin=float(a.margins[k]))
+                                    for k in range(a.count))
         return self._solutions
 
 

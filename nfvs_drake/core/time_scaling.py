@@ -9,6 +9,7 @@ A positive scalar factor s(Υ_d) on Υ̇_d re-parametrises time along the same i
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -51,24 +52,31 @@ def desired_camera_twist(pose_image_map, upsilon_d, upsilon_d_dot, image=None, z
     return v_cd, w_cd
 
 
-def time_scaling_factor(v_cd, omega_cd, limits: SpeedLimits | None) -> float:
-    """s = min(1, v_max/‖v_cd‖, ω_max/‖ω_cd‖) ∈ (0, 1]; 1 when ``limits`` is None."""
-    if limits is None:
-        return 1.0
+def limit_factor(v_norm: float, omega_norm: float, v_max: float, omega_max: float) -> float:
+    """s = min(1, v_max/‖v‖, ω_max/‖ω‖) ∈ (0, 1] for speeds ‖v‖ (m/s), ‖ω‖ (rad/s) and their
+    bounds (``math.inf``: no bound). The one factor of the planner's time scaling and of every
+    twist saturation: :func:`time_scaling_factor`, :func:`saturate_twist` and the compiled
+    kernels (``core/kernels``, which compile this very function) all call it."""
     s = 1.0
-    nv, nw = float(np.linalg.norm(v_cd)), float(np.linalg.norm(omega_cd))
-    if nv > limits.v_max_mps:
-        s = min(s, limits.v_max_mps / nv)
-    if nw > limits.omega_max_radps:
-        s = min(s, limits.omega_max_radps / nw)
+    if v_norm > v_max:
+        s = min(s, v_max / v_norm)
+    if omega_norm > omega_max:
+        s = min(s, omega_max / omega_norm)
     return s
 
 
+def time_scaling_factor(v_cd, omega_cd, limits: SpeedLimits | None) -> float:
+    """s = min(1, v_max/‖v_cd‖, ω_max/‖ω_cd‖) ∈ (0, 1] (:func:`limit_factor`); 1 when
+    ``limits`` is None."""
+    if limits is None:
+        return 1.0
+    return limit_factor(float(np.linalg.norm(v_cd)), float(np.linalg.norm(omega_cd)), limits.v_max_mps,
+                        limits.omega_max_radps)
+
+
 def saturate_twist(v_c, omega_c, v_max: float | None, omega_max: float | None):
-    """Scale the whole twist by one factor so ‖v‖ ≤ v_max and ‖ω‖ ≤ ω_max (direction kept)."""
-    s = 1.0
-    if v_max is not None and np.linalg.norm(v_c) > v_max:
-        s = min(s, v_max / np.linalg.norm(v_c))
-    if omega_max is not None and np.linalg.norm(omega_c) > omega_max:
-        s = min(s, omega_max / np.linalg.norm(omega_c))
+    """Scale the whole twist by one factor (:func:`limit_factor`) so ‖v‖ ≤ v_max (m/s) and
+    ‖ω‖ ≤ ω_max (rad/s), direction kept; None: no bound. Returns (v, ω, factor)."""
+    s = limit_factor(float(np.linalg.norm(v_c)), float(np.linalg.norm(omega_c)),
+                     math.inf if v_max is None else v_max, math.inf if omega_max is None else omega_max)
     return s * np.asarray(v_c), s * np.asarray(omega_c), s

@@ -16,7 +16,6 @@ import numpy as np
 
 from .camera_model import a_e, a_e_inverse
 from .homography_estimator import HomographyEstimate, HomographyEstimator
-from .kernels import tracking_kernel
 from .pose_image_map import PoseImageMap
 from .rotations import axis_angle_from_rotation, l_omega_inverse, skew
 
@@ -63,7 +62,10 @@ def measured_pose(features, estimator: HomographyEstimator, n_reference=None) ->
 
 def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_dot, z1_hat: float,
                  gains: TrackingGains, n_reference=None) -> TrackingResult:
-    """Evaluate ω_c (40), v_c (41) and ż1* (42) for the current ``features`` (8, px).
+    """Evaluate ω_c (40), v_c (41) and ż1* (42) for the current ``features`` (8, px): the
+    numpy reference of section 4 (``core/kernels/tracking_kernel.py`` restates it compiled;
+    :meth:`AdaptiveHomographyController.law <nfvs_drake.systems.AdaptiveHomographyController.law>`
+    chooses between the two). Raises ``ValueError``, with the words, for degenerate input.
 
     ``estimator`` holds the goal image p̄*, the intrinsics A and the prior n* used to pick
     the decomposition (footnote 2); Υ_d, Υ̇_d come from the planner, ẑ1* (m) is the
@@ -82,19 +84,6 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     if not math.isfinite(float(y_d.sum() + yd_dot.sum()) + float(z1_hat)) and not (
             np.isfinite(y_d).all() and np.isfinite(yd_dot).all() and np.isfinite(z1_hat)):
         raise ValueError("tracking_law: Υ_d, Υ̇_d and ẑ1* must be finite")
-    if estimator.compiled:  # kernels_enabled() when the estimator was made (NFVS_DRAKE_KERNELS)
-        est = estimator.estimate(features, n_reference)
-        # The controller's one-call kernel with the chosen branch alone and no saturation (it
-        # checks α_1 > 0 and that R is a rotation, as the reference does, else says so).
-        status, _, upsilon, e_v, e_w, twist, _, z_dot = tracking_kernel.evaluate_branch(
-            A, estimator.A_inv, np.asarray(features, dtype=float).reshape(8), est.alphas, 1,
-            np.ascontiguousarray(est.R, dtype=float).reshape(1, 3, 3),
-            np.ascontiguousarray(est.n_star, dtype=float).reshape(1, 3), est.n_star, y_d, yd_dot, float(z1_hat),
-            gains.K_omega_array, gains.K_v_array, float(gains.k2), math.inf, math.inf)
-        if status == tracking_kernel.OK:
-            return TrackingResult(v_c=twist[:3], omega_c=twist[3:], z1_hat_dot=float(z_dot), e_v=e_v, e_omega=e_w,
-                                  upsilon=upsilon, alpha1=float(est.alphas[0]), gamma=est.gamma, homography=est)
-    # The reference (also the one that raises, with the words, for degenerate input).
     upsilon, est = measured_pose(features, estimator, n_reference)
     p = np.asarray(features, dtype=float).reshape(-1)
     e_v = upsilon[:3] - y_d[:3]  # (37)

@@ -142,5 +142,6 @@ def joint_limits(plant: MultibodyPlant, model: ModelInstanceIndex) -> JointLimit
     return lim
 
 
-__all__ = ["CAMERA_MOUNT_RPY_DEG", "CAMERA_MOUNT_XYZ_M", "DEFAULT_IIWA_URL", "DEFAULT_X_L7C", "JOINT_NAMES", "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa", "model_url_from",
-           "joint_limits", "register_models"]
+__all__ = ["CAMERA_MOUNT_RPY_DEG", "CAMERA_MOUNT_XYZ_M", "DEFAULT_IIWA_URL", "DEFAULT_X_L7C", "JOINT_NAMES",
+           "ArmHandles", "JointLimits", "RobotModelError", "add_iiwa", "model_url_from", "joint_limits",
+           "register_models"]

@@ -8,12 +8,13 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 
+from ..core.camera_pose import vector_to_pose
 from ..core.rotations import angle_deg, axis_angle_from_rotation
 from ..core.tracking_law import lyapunov_v2
 from ..kinds import ControllerKind
 from ..scenarios import Scenario
-from ..systems import CameraKinematics
 from .event_times import depth_interpolant, feature_interpolant, refined_max, refined_time_to_converge
+from .run_record import RunRecord
 
 
 def _finite_or_none(x):
@@ -49,8 +50,8 @@ def pose_errors(X_WC: RigidTransform, X_WG: RigidTransform) -> tuple[float, floa
             float(np.linalg.norm(X_GC.translation())))
 
 
-def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
-    """The metrics of a run from its logs (on the true features) and ``run_info`` (what the
+def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
+    """The metrics of a run from its logs (on the true features) and ``record`` (what the
     simulator and monitor recorded). The status, its message and ``converged`` are added
     by :func:`~nfvs_drake.runs.simulation.run` from :func:`~nfvs_drake.runs.status.classify_run`."""
     t = logs["t"]
@@ -67,23 +68,23 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     ttc_steps = time_to_converge(t, err, s.convergence_threshold_px)
     interp = feature_interpolant(s.A(), logs, realised_twist_key(logs))
     ttc = ttc_steps if interp is None else refined_time_to_converge(interp, goal, s.convergence_threshold_px, err)
-    X_WC = CameraKinematics.vector_to_pose(logs["camera_pose"][-1])
+    X_WC = vector_to_pose(logs["camera_pose"][-1])
     rot_err, trans_err = pose_errors(X_WC, s.X_WG())
     z1_true = s.z1_star_true_m()
     V2 = lyapunov_v2(logs["e_omega"], logs["e_v"], z1_true, logs["z1_hat"][:, 0], s.gains.k2)
     twist = logs["camera_twist"]
-    sim_t = run_info["sim_time_s"]
-    wall = run_info["wall_time_s"]
+    sim_t = record.sim_time_s
+    wall = record.wall_time_s
     metrics = {
         "scenario": s.name,
         "sim_time_s": sim_t,
         "wall_time_s": wall,
         "realtime_factor": sim_t / wall if wall > 0 else None,
-        "integrator_steps": run_info["integrator_steps"],
-        "derivative_evaluations": run_info["derivative_evaluations"],
-        "features_always_in_fov": run_info["fov_event"] is None and run_info["min_border_margin_px"] > 0,
-        "min_border_margin_px": _finite_or_none(run_info["min_border_margin_px"]),
-        "fov_event": run_info["fov_event"],
+        "integrator_steps": record.integrator_steps,
+        "derivative_evaluations": record.derivative_evaluations,
+        "features_always_in_fov": record.fov_event is None and record.min_border_margin_px > 0,
+        "min_border_margin_px": _finite_or_none(record.min_border_margin_px),
+        "fov_event": record.fov_event,
         "final_feature_error_px": final_err,
         "time_to_converge_s": ttc,  # from the continuous solution (event_times.py)
         "time_to_converge_at_steps_s": ttc_steps,  # the first logged step after it
@@ -95,7 +96,7 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
         "peak_camera_angular_speed_radps": float(np.max(np.linalg.norm(twist[:, 3:], axis=1))),
         # Without time scaling the planner reports v_cd per metre of z1* (eq. B.3).
         "peak_desired_linear_speed_mps": float(np.max(np.linalg.norm(logs["desired_camera_twist"][:, :3], axis=1))
-                                               * run_info.get("desired_speed_scale_m", 1.0)),
+                                               * record.desired_speed_scale_m),
         "peak_desired_angular_speed_radps": float(np.max(np.linalg.norm(logs["desired_camera_twist"][:, 3:], axis=1))),
         "min_distance_ratio_gamma": float(np.min(logs["gamma"])),
         "V1_max_increase": max_relative_increase(logs["phi"][:, 0]),
@@ -105,35 +106,35 @@ def compute_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
     }
     if "marker_pixel_counts" in logs:
         metrics.update(detector_metrics(logs, s))
-        metrics["features_lost_event"] = run_info.get("features_lost_event")
-    if "joint_state" in logs and run_info.get("joint_limits") is not None:
-        metrics.update(arm_metrics(logs, run_info["joint_limits"]))
+        metrics["features_lost_event"] = record.features_lost_event
+    if "joint_state" in logs and record.joint_limits is not None:
+        metrics.update(arm_metrics(logs, record.joint_limits))
     metrics.update(path_metrics(s, logs))
-    metrics.update(plane_normal_metrics(s, logs, run_info))
+    metrics.update(plane_normal_metrics(s, logs, record))
     metrics["controller"] = s.controller
-    metrics["diverged_event"] = run_info.get("diverged_event")
-    metrics["self_occlusion_event"] = run_info.get("self_occlusion_event")
-    metrics["workspace_event"] = run_info.get("workspace_event")
+    metrics["diverged_event"] = record.diverged_event
+    metrics["self_occlusion_event"] = record.self_occlusion_event
+    metrics["workspace_event"] = record.workspace_event
     if "measured_features" in logs and "marker_pixel_counts" not in logs:  # sampled ideal camera
         diff = np.abs(logs["measured_features"] - logs["features"])
         metrics["max_measured_vs_true_px"] = float(np.max(diff))
         metrics["final_measured_vs_true_px"] = float(np.max(diff[-1]))
-    metrics["planner_stall_event"] = run_info.get("planner_stall_event")
+    metrics["planner_stall_event"] = record.planner_stall_event
     if s.controller != ControllerKind.NF:  # V1, V2 are the NF method's Lyapunov functions
         for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
             metrics[k] = None
     return metrics
 
 
-def fallback_metrics(s: Scenario, run_info: dict) -> dict:
+def fallback_metrics(s: Scenario, record: RunRecord) -> dict:
     """What is known of a run whose logs do not allow :func:`compute_metrics` (e.g. it
     failed or was interrupted before the first sample): the run facts, None elsewhere."""
-    sim_t, wall = run_info["sim_time_s"], run_info["wall_time_s"]
+    sim_t, wall = record.sim_time_s, record.wall_time_s
     return {
         "scenario": s.name, "controller": s.controller, "sim_time_s": sim_t, "wall_time_s": wall,
-        "realtime_factor": sim_t / wall if wall > 0 else None, "integrator_steps": run_info["integrator_steps"],
-        "derivative_evaluations": run_info["derivative_evaluations"],
-        "min_border_margin_px": _finite_or_none(run_info["min_border_margin_px"]), "fov_event": run_info["fov_event"],
+        "realtime_factor": sim_t / wall if wall > 0 else None, "integrator_steps": record.integrator_steps,
+        "derivative_evaluations": record.derivative_evaluations,
+        "min_border_margin_px": _finite_or_none(record.min_border_margin_px), "fov_event": record.fov_event,
         "final_feature_error_px": None, "time_to_converge_s": None,
     }
 
@@ -193,7 +194,7 @@ def path_metrics(s: Scenario, logs: dict) -> dict:
     seg = np.linalg.norm(np.diff(f, axis=0), axis=2).sum(axis=0)  # per point, px
     straight = np.linalg.norm(goal - f[0], axis=1)
     ratio = seg / np.maximum(straight, 1e-9)
-    p = np.array([CameraKinematics.vector_to_pose(x).translation() for x in logs["camera_pose"][ok]])
+    p = np.array([vector_to_pose(x).translation() for x in logs["camera_pose"][ok]])
     depth = np.nanmean(logs["point_depths"][ok], axis=1)
     z_goal = float(np.mean(s.points_in_camera(s.X_WG())[:, 2]))
     depth_interp = depth_interpolant(s.A(), {k: v[ok] for k, v in logs.items()}, realised_twist_key(logs))
@@ -215,12 +216,12 @@ def realised_twist_key(logs: dict) -> str:
     return "realised_camera_twist" if "realised_camera_twist" in logs else "applied_camera_twist"
 
 
-def plane_normal_metrics(s: Scenario, logs: dict, run_info: dict) -> dict:
+def plane_normal_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
     """Which plane normal the run used and how far it was from the true one (deg): the
     planner's n* (its Π), the decomposition branch the controller chose at the start and
     at the end, and the branch switches the controller logged."""
     true = s.n_star_true()
-    out = {"n_star_true": true.tolist(), "branch_switches": run_info.get("branch_switches") or []}
+    out = {"n_star_true": true.tolist(), "branch_switches": list(record.branch_switches)}
     for key, name, row in (("n_star", "n_star_planner", 0), ("branch_normal", "branch_normal_initial", 0),
                            ("branch_normal", "branch_normal_final", -1)):
         n = logs[key][row] if key in logs else np.full(3, np.nan)

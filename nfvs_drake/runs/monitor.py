@@ -1,12 +1,11 @@
 """The simulator monitor of a run: records events, stops the simulation when one is
 terminal, tracks the smallest border margin and prints progress.
 
-It reads only the loop's exported ports (``camera.true_features``, ``camera.point_depths``,
-``camera.pose`` for a workspace bound, the planner's and controller's ``log_record`` for
-γ_d, φ, the stall measure, Υ_d and γ — one evaluation each per step, shared with the
-loggers —, and for a frame-based camera ``camera.features_valid``, ``camera.marker_valid``,
-``camera.frame_time``; from the fused free-flying loop all of them in its one
-``loop.log_record``, the value its sink logs) and the detector's per-context log; it never
+It reads the loop through one interface, ``loop.monitored_signals()``
+(:mod:`nfvs_drake.builders.monitored_signals`: the true features, the point depths, the
+planner's record with γ_d, φ, the stall measure and Υ_d, γ and the camera pose — values the
+loggers compute anyway), and for a frame-based camera ``camera.features_valid``,
+``camera.marker_valid``, ``camera.frame_time`` and the detector's per-context log; it never
 decides the run's status (see ``status.py``).
 """
 
@@ -22,10 +21,17 @@ from pydrake.systems.framework import EventStatus
 from ..builders import ports
 from ..builders.fused_loop import FusedServoLoop
 from ..builders.loop import ServoLoop
-from ..systems.log_record import record_slices
 from .interruption import StopRequest
-from .status import (DivergedEvent, FeaturesLostEvent, FovExitEvent, InterruptedEvent, PlannerStallEvent, RunEvents,
-                     SelfOcclusionEvent, WorkspaceExceededEvent)
+from .status import (
+    DivergedEvent,
+    FeaturesLostEvent,
+    FovExitEvent,
+    InterruptedEvent,
+    PlannerStallEvent,
+    RunEvents,
+    SelfOcclusionEvent,
+    WorkspaceExceededEvent,
+)
 
 
 class RunMonitor:
@@ -56,26 +62,9 @@ class RunMonitor:
         self.detector = loop.detector
         self.hold_s = s.camera.features_lost_hold_s
         d = loop.diagram
-        layout = getattr(loop, "record_layout", None)  # one record of every logged signal (fused loop)
-        if layout is not None:
-            rows = record_slices(layout)
-            self._record = d.GetOutputPort(loop.record_port_name)
-            self._features_rows, self._depths_rows = rows["features"], rows["point_depths"]
-            self._pose_rows = rows["camera_pose"]
-            self._read = self._read_record
-            planner_fields = {k[len("planner."):]: v for k, v in rows.items() if k.startswith("planner.")}
-            self._gamma_at = rows["controller.gamma"].start
-        else:
-            self._features = d.GetOutputPort(ports.TRUE_FEATURES)
-            self._depths = d.GetOutputPort(ports.POINT_DEPTHS)
-            # The planner's and controller's values come from their log records: one evaluation of
-            # each per step, the one the loggers make anyway (see ``log_record.py``).
-            self._planner_record = d.GetOutputPort("planner.log_record")
-            self._controller_record = d.GetOutputPort("controller.log_record")
-            self._pose = d.GetOutputPort(ports.CAMERA_POSE)
-            self._read = self._read_ports
-            planner_fields = record_slices(loop.planner.log_record_layout)
-            self._gamma_at = record_slices(loop.controller.log_record_layout)["gamma"].start
+        signals = loop.monitored_signals()  # the same interface for the modular and the fused loop
+        self._read = signals.read
+        planner_fields = signals.planner_fields
         self._gamma_d_at = planner_fields["gamma_d"].start
         self._phi_at = planner_fields["navigation_function"].start
         self._stall_at = planner_fields["stall_measure"].start
@@ -93,7 +82,8 @@ class RunMonitor:
         if self.stop.requested:
             self.events.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
             return EventStatus.ReachedTermination(self.loop.diagram, self.events.interrupted.message())
-        features, depths, planner, gamma_of, pose = self._read(root_context)
+        sample = self._read(root_context)
+        features, depths, planner, gamma_of, pose = sample.features, sample.depths, sample.planner, sample.gamma, sample.pose
         margin = self.bounds.border_margin(features)  # NaN when a feature is not finite
         margin = margin if margin == margin else -math.inf
         self.min_margin = min(self.min_margin, margin)
@@ -146,19 +136,6 @@ class RunMonitor:
             if self.stop_at_fov_exit or behind:
                 return EventStatus.ReachedTermination(self.loop.diagram, ev.fov_exit.message())
         return EventStatus.Succeeded()
-
-    def _read_ports(self, root_context):
-        """(true features, depths (list), the planner's record, γ (a call), the pose (a call))."""
-        return (self._features.Eval(root_context), self._depths.Eval(root_context).tolist(),
-                self._planner_record.Eval(root_context),
-                lambda: float(self._controller_record.Eval(root_context)[self._gamma_at]),
-                lambda: self._pose.Eval(root_context))
-
-    def _read_record(self, root_context):
-        """As :meth:`_read_ports`, from the fused loop's one record (the loggers' value)."""
-        rec = self._record.Eval(root_context)
-        return (rec[self._features_rows], rec[self._depths_rows].tolist(), rec, lambda: float(rec[self._gamma_at]),
-                lambda: rec[self._pose_rows])
 
     def _check_stall(self, planner_record, t):
         s = self.loop.scenario

@@ -9,15 +9,17 @@ import time
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
 
-from ..builders.iiwa_station import IiwaStation
 from ..builders.fused_loop import FusedServoLoop, build_run_loop
+from ..builders.iiwa_station import IiwaStation
 from ..builders.loop import ServoLoop
+from ..core.kernels import warm_up
 from ..scenarios import Scenario
 from ..systems import DetectorLog
 from .event_times import feature_interpolant, refined_fov_exit_time
 from .interruption import stop_signals
 from .metrics import compute_metrics, fallback_metrics, realised_twist_key
 from .monitor import RunMonitor
+from .run_record import RunRecord
 from .status import ConvergenceCheck, InterruptedEvent, RunEvents, RunStatus, classify_run
 
 
@@ -48,6 +50,10 @@ def collect_logs(loop: ServoLoop | FusedServoLoop, context) -> dict[str, np.ndar
     return logs
 
 
+def _as_dict(event) -> dict | None:
+    return dataclasses.asdict(event) if event is not None else None
+
+
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_run_loop,
         meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True, catch_signals: bool = True) -> RunResult:
     """Build the scenario's loop, simulate it for ``duration`` s (default: the scenario's)
@@ -63,6 +69,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
     partial logs and metrics (``interruption.py``). Invalid scenarios raise
     :class:`~nfvs_drake.scenarios.ScenarioError` before simulating.
     """
+    warm_up()  # compile (first run on a machine, with a note) or load the kernels, once per process
     kwargs = {}
     if meshcat is not None:
         kwargs["meshcat"] = meshcat
@@ -96,26 +103,19 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         if interp is not None:
             events.fov_exit.time_s = refined_fov_exit_time(interp, scenario.image_bounds, events.fov_exit.time_s)
     branch_log = loop.branch_log(context)
-    run_info = {
-        "wall_time_s": wall,
-        "sim_time_s": context.get_time(),
-        "integrator_steps": integrator.get_num_steps_taken(),
-        "derivative_evaluations": integrator.get_num_derivative_evaluations(),
-        "min_border_margin_px": monitor.min_margin,
-        "fov_event": dataclasses.asdict(events.fov_exit) if events.fov_exit else None,
-        "desired_speed_scale_m": 1.0 if loop.planner.speed_limits else scenario.z1_star_true_m(),
-        "joint_limits": loop.station.limits if isinstance(loop.station, IiwaStation) else None,
-        "features_lost_event": dataclasses.asdict(events.features_lost) if events.features_lost else None,
-        "diverged_event": dataclasses.asdict(events.diverged) if events.diverged else None,
-        "self_occlusion_event": dataclasses.asdict(events.self_occlusion) if events.self_occlusion else None,
-        "workspace_event": dataclasses.asdict(events.workspace_exceeded) if events.workspace_exceeded else None,
-        "planner_stall_event": dataclasses.asdict(events.planner_stall) if events.planner_stall else None,
-        "branch_switches": [dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [],
-    }
+    record = RunRecord(
+        wall_time_s=wall, sim_time_s=context.get_time(), integrator_steps=integrator.get_num_steps_taken(),
+        derivative_evaluations=integrator.get_num_derivative_evaluations(), min_border_margin_px=monitor.min_margin,
+        desired_speed_scale_m=1.0 if loop.planner.speed_limits else scenario.z1_star_true_m(),
+        joint_limits=loop.station.limits if isinstance(loop.station, IiwaStation) else None,
+        fov_event=_as_dict(events.fov_exit), features_lost_event=_as_dict(events.features_lost),
+        diverged_event=_as_dict(events.diverged), self_occlusion_event=_as_dict(events.self_occlusion),
+        workspace_event=_as_dict(events.workspace_exceeded), planner_stall_event=_as_dict(events.planner_stall),
+        branch_switches=[dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [])
     try:
-        metrics = compute_metrics(scenario, logs, run_info)
+        metrics = compute_metrics(scenario, logs, record)
     except Exception as err:  # e.g. no sample was logged before an error: keep what is known
-        metrics = fallback_metrics(scenario, run_info)
+        metrics = fallback_metrics(scenario, record)
         metrics["metrics_error"] = f"{type(err).__name__}: {err}"
         if events.error is None and events.interrupted is None:
             events.error = f"the metrics could not be computed: {metrics['metrics_error']}"

@@ -9,6 +9,7 @@ status; nothing else decides it.
 from __future__ import annotations
 
 import dataclasses
+import math
 
 from ..kinds import StrKind
 
@@ -170,6 +171,9 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
         return RunStatus.FEATURES_LOST, events.features_lost.message()
     if events.fov_exit is not None:
         return RunStatus.FEATURES_LEFT_FOV, events.fov_exit.message()
+    if convergence.final_error_px is not None and not math.isfinite(convergence.final_error_px):
+        # never a silent NaN
+        return RunStatus.ERROR, f"the final feature error is not finite ({convergence.final_error_px})"
     if convergence.converged():
         return RunStatus.CONVERGED, ""
     if convergence.final_error_px is None:
@@ -177,5 +181,5 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
     return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s:g} s"
 
 
-__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "InterruptedEvent", "PlannerStallEvent", "RunEvents",
-           "RunStatus", "SelfOcclusionEvent", "WorkspaceExceededEvent", "classify_run"]
+__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "InterruptedEvent",
+           "PlannerStallEvent", "RunEvents", "RunStatus", "SelfOcclusionEvent", "WorkspaceExceededEvent", "classify_run"]

@@ -3,8 +3,16 @@ built-in scenarios, and YAML I/O with overlays."""
 
 from .builtins import builtin_scenarios, iiwa_variant, stress_scenarios, transform_from_xyz_rpy
 from .io import apply_overlay, apply_overlay_file, dump_scenario, get_scenario, load_scenario, overlay_from_assignment
-from .schema import (BaselineConfig, CameraConfig, GainsConfig, RobotConfig, Scenario, ScenarioError,
-                     SpeedLimitsConfig, TargetConfig)
+from .schema import (
+                     BaselineConfig,
+                     CameraConfig,
+                     GainsConfig,
+                     RobotConfig,
+                     Scenario,
+                     ScenarioError,
+                     SpeedLimitsConfig,
+                     TargetConfig,
+)
 from .validation import validate
 
 __all__ = ["BaselineConfig", "CameraConfig", "GainsConfig", "RobotConfig", "Scenario", "ScenarioError",

@@ -28,10 +28,18 @@ from pydrake.math import RigidTransform
 from pydrake.systems.analysis import SimulatorConfig
 
 from ..core.camera_model import project_points
+from ..core.camera_pose import points_in_camera
 from ..core.navigation_function import ImageBounds
 from ..kinds import CameraKind, ControllerKind
-from .sections import (BaselineConfig, CalibrationErrorConfig, CameraConfig, GainsConfig, RobotConfig,
-                       SpeedLimitsConfig, TargetConfig)
+from .sections import (
+    BaselineConfig,
+    CalibrationErrorConfig,
+    CameraConfig,
+    GainsConfig,
+    RobotConfig,
+    SpeedLimitsConfig,
+    TargetConfig,
+)
 
 
 @dc.dataclass
@@ -77,8 +85,7 @@ class Scenario:
     # What carries the camera (free-flying or the iiwa arm).
     robot: RobotConfig = dc.field(default_factory=RobotConfig)
     # ``nf``: the paper's planner + adaptive controller; ``ibvs``, ``pbvs``, ``2.5d``: the
-    # baselines of nfvs_drake.core.baseline_laws, regulating straight to the goal image
-    # (``hbvs``, the old name of ``2.5d``, still loads with a deprecation warning).
+    # baselines of nfvs_drake.core.baseline_laws, regulating straight to the goal image.
     controller: str = ControllerKind.NF.value
     baseline: BaselineConfig = dc.field(default_factory=BaselineConfig)
     # A run ends as ``diverged`` when a target point gets this many times z1* away, -.
@@ -135,7 +142,8 @@ class Scenario:
         return float(self.target.pose.GetDeterministicValue().inverse().multiply(X_WC).translation()[2])
 
     def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
-        return X_WC.inverse().multiply(self.target_points_world().T).T
+        """m̄_i (4, 3), m: the target points in the camera frame at ``X_WC``."""
+        return points_in_camera(X_WC, self.target_points_world())
 
     def goal_features(self) -> np.ndarray:
         return project_points(self.A(), self.points_in_camera(self.X_WG())).reshape(8)
@@ -158,5 +166,5 @@ class ScenarioError(ValueError):
     """A scenario that cannot be simulated; the message says what to change."""
 
 
-__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "RobotConfig", "Scenario", "ScenarioError",
-           "SpeedLimitsConfig", "TargetConfig"]
+__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "RobotConfig", "Scenario",
+           "ScenarioError", "SpeedLimitsConfig", "TargetConfig"]

@@ -9,6 +9,7 @@ from pydrake.multibody.math import SpatialVelocity
 from pydrake.systems.framework import LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from ..core.camera_pose import points_in_camera
 from ..core.kernels import camera_kernel, kernels_enabled
 from .cached_value import declare_object_cache
 
@@ -56,7 +57,7 @@ class ArmCamera(LeafSystem):
             X_WB = np.ascontiguousarray(self._poses.Eval(context)[self.body_index].GetAsMatrix4())
             return camera_kernel.body_view(X_WB, self._X_BC_matrix, self.points_W, self.A)
         X_WC = self.pose(context)
-        P = self.points_in_camera(X_WC)
+        P = points_in_camera(X_WC, self.points_W)
         return X_WC.rotation().matrix(), X_WC.translation(), P, project_points_or_nan(self.A, P)
 
     def _calc_pose(self, context, output):
@@ -67,12 +68,8 @@ class ArmCamera(LeafSystem):
     def pose(self, context) -> RigidTransform:
         return self._poses.Eval(context)[self.body_index].multiply(self.X_BC)
 
-    def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
-        """m̄_i (4, 3), m: R_WCᵀ (p_Wi − p_WC)."""
-        return (self.points_W - X_WC.translation()) @ X_WC.rotation().matrix()
-
     def features(self, X_WC: RigidTransform) -> np.ndarray:
-        return project_points_or_nan(self.A, self.points_in_camera(X_WC))
+        return project_points_or_nan(self.A, points_in_camera(X_WC, self.points_W))
 
     def _calc_twist(self, context, output):
         X_WB = self._poses.Eval(context)[self.body_index]

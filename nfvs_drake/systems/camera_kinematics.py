@@ -3,11 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.eigen_geometry import Quaternion
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.camera_model import check_intrinsics, project_points_or_nan
+from ..core.camera_pose import points_in_camera, pose_to_vector, unit_pose, vector_to_pose
 from ..core.kernels import camera_kernel, kernels_enabled
 from .cached_value import declare_object_cache
 
@@ -56,7 +56,7 @@ class CameraKinematics(LeafSystem):
         self._twist = self.DeclareVectorInputPort("camera_twist", 6)
         self._compiled = kernels_enabled()  # core/kernels/camera_kernel.py; else the numpy below
         self.X_WC_initial = X_WC_initial
-        self.DeclareContinuousState(BasicVector(self.pose_to_vector(X_WC_initial)))
+        self.DeclareContinuousState(BasicVector(pose_to_vector(X_WC_initial)))
         st = {self.xc_ticket()}
         # features: computed by the port itself (Drake caches it) — the one output every derivative
         # evaluation reads; the depths (read per step) come from the same kernel call made again.
@@ -67,26 +67,8 @@ class CameraKinematics(LeafSystem):
         self.DeclareVectorOutputPort("point_depths", 4, lambda c, o: o.SetFromVector(self._view.Eval(c)[0][:, 2]),
                                      prerequisites_of_calc=st)
 
-    @staticmethod
-    def pose_to_vector(X_WC: RigidTransform) -> np.ndarray:
-        q = X_WC.rotation().ToQuaternion()
-        return np.concatenate([[q.w(), q.x(), q.y(), q.z()], X_WC.translation()])
-
-    @staticmethod
-    def vector_to_pose(x) -> RigidTransform:
-        x = np.asarray(x, dtype=float)
-        q = x[:4] / np.linalg.norm(x[:4])
-        return RigidTransform(RotationMatrix(Quaternion(q)), x[4:7])
-
-    @staticmethod
-    def unit_pose(x) -> np.ndarray:
-        """A copy of the state ``x`` (7) with its quaternion normalised: the ``camera_pose`` output."""
-        x = np.array(x, dtype=float)
-        x[:4] /= np.linalg.norm(x[:4])
-        return x
-
     def _state(self, context):
-        return self.unit_pose(context.get_continuous_state_vector().CopyToVector())
+        return unit_pose(context.get_continuous_state_vector().CopyToVector())
 
     def _compute_view(self, context):
         return self.view_of_state(context.get_continuous_state_vector().CopyToVector())
@@ -96,21 +78,17 @@ class CameraKinematics(LeafSystem):
         kernel, or numpy."""
         if self._compiled:
             return camera_kernel.view(x, self.points_W, self.A)
-        x = self.unit_pose(x)
+        x = unit_pose(x)
         P = (self.points_W - x[4:7]) @ _quat_to_matrix(x[:4])  # m̄_i = R_WCᵀ (p_Wi − p_WC)
         return P, project_points_or_nan(self.A, P)
 
     def pose(self, context) -> RigidTransform:
-        return self.vector_to_pose(context.get_continuous_state_vector().CopyToVector())
-
-    def points_in_camera(self, X_WC: RigidTransform) -> np.ndarray:
-        """m̄_i (4, 3), m, target points expressed in the camera frame."""
-        return X_WC.inverse().multiply(self.points_W.T).T
+        return vector_to_pose(context.get_continuous_state_vector().CopyToVector())
 
     def features(self, X_WC: RigidTransform) -> np.ndarray:
         """p̄ (8,), px. A point at or behind the camera yields NaN (the run monitor stops
         the simulation before such a value is used)."""
-        return project_points_or_nan(self.A, self.points_in_camera(X_WC))
+        return project_points_or_nan(self.A, points_in_camera(X_WC, self.points_W))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         x = context.get_continuous_state_vector().CopyToVector()

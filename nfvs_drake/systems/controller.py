@@ -5,20 +5,27 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.systems.framework import (BasicVector, ContinuousStateIndex, EventStatus, LeafSystem,
-                                       WitnessFunctionDirection)
+from pydrake.systems.framework import (
+    BasicVector,
+    ContinuousStateIndex,
+    EventStatus,
+    LeafSystem,
+    WitnessFunctionDirection,
+)
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography_estimator import HomographyEstimator
 from ..core.kernels import tracking_kernel
+from ..core.kernels.status_codes import OK
 from ..core.rotations import finite_vector
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
 from .branch_records import BranchLog, BranchSwitchEvent, LawOutputs
 from .branch_tracking import BRANCH_MARGIN, BRANCH_MIN_TRANSLATION, BRANCH_SWITCH_DEG, BranchTracker
 from .cached_value import declare_object_cache
-from .log_record import LogRecord
 from .context_log import context_log, declare_context_log
+from .log_record import LogRecord
+
 
 class AdaptiveHomographyController(LeafSystem):
     """Camera twist (v_c, ω_c) from pixels and the planner's Υ_d, Υ̇_d (eqs. 40–41).
@@ -154,14 +161,18 @@ class AdaptiveHomographyController(LeafSystem):
 
     def law(self, p, y_d, yd_dot, z1_hat: float, n_ref) -> LawOutputs:
         """Eqs. (36)–(42) and the saturation for features ``p`` (8, px), the planner's Υ_d, Υ̇_d,
-        ẑ1* (m) and the branch normal ``n_ref`` (:meth:`reference_normal`): the compiled kernel,
-        or the reference (which raises, with the words, for degenerate input)."""
+        ẑ1* (m) and the branch normal ``n_ref`` (:meth:`reference_normal`).
+
+        The one place the controller (and the fused loop, which calls this) chooses between the
+        compiled kernel (``core/kernels/tracking_kernel.py``) and the numpy reference
+        (:func:`~nfvs_drake.core.tracking_law.tracking_law`, which also raises, with the words,
+        for degenerate input)."""
         # The law is a pure function of these values: the step-end evaluation the monitor and
         # loggers ask for is asked again at the next step's start (RK3 does not reuse it).
         key = (p.tobytes(), y_d.tobytes(), yd_dot.tobytes(), z1_hat, n_ref.tobytes())
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
-        result = self._compiled_law(p, y_d, yd_dot, z1_hat, n_ref) if self._estimator.compiled else None
+        result = self._kernel_law(p, y_d, yd_dot, z1_hat, n_ref) if self._estimator.compiled else None
         if result is None:  # the reference (it also raises, with the words, for degenerate input)
             law = tracking_law(self._estimator, p, y_d, yd_dot, z1_hat, self.gains, n_ref)
             v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
@@ -170,24 +181,36 @@ class AdaptiveHomographyController(LeafSystem):
         self._memo = (key, result)
         return result
 
-    def _compiled_law(self, p, y_d, yd_dot, z1_hat, n_ref) -> LawOutputs | None:
+    def _kernel_law(self, p, y_d, yd_dot, z1_hat, n_ref) -> LawOutputs | None:
         """Eqs. (36)–(42), the branch choice and the saturation in one compiled call
-        (``tracking_kernel.evaluate_branch``) on the estimator's memoised decomposition;
-        None when the reference must answer (no kernel decomposition, or a case it words).
+        (``tracking_kernel.evaluate_branch``) on the estimator's memoised decomposition; None
+        when the reference must answer (a case the kernel leaves to it, or one it words).
         ``n_ref`` is copied: the discrete state's value is a read-only view, which numba would
         compile a second specialisation for, at the first evaluation rather than in the warm-up."""
         d = self._estimator.decomposition(p)
-        if d.arrays is None:
-            return None
-        count, Rs, _, ns, _ = d.arrays
-        alphas = d.alphas
         g = self.gains
-        status, best, upsilon, e_v, e_w, twist, s, z_dot = tracking_kernel.evaluate_branch(
-            self.A, self._estimator.A_inv, p, alphas, count, Rs, ns, np.array(n_ref, dtype=float), y_d, yd_dot,
-            z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit)
-        if status != tracking_kernel.OK:
+        k = d.arrays
+        if k is not None:  # the decomposition kernel's solutions, all of them: the kernel chooses
+            r = tracking_kernel.evaluate_branch(
+                self.A, self._estimator.A_inv, p, d.alphas, k.count, k.Rs, k.ns, np.array(n_ref, dtype=float), y_d,
+                yd_dot, z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit)
+            if r.status != OK:
+                return None
+            return LawOutputs(r.twist, r.e_v, r.e_omega, r.upsilon, float(d.alphas[0]), d.gamma, r.saturation,
+                              k.ns[r.branch], r.z1_hat_dot)
+        # The reference decomposed this image (a case the decomposition kernel leaves to it): the
+        # law still runs compiled, on the branch the estimator chose, and is saturated here.
+        est = self._estimator.estimate(p, n_ref)
+        r = tracking_kernel.evaluate_branch(
+            self.A, self._estimator.A_inv, np.asarray(p, dtype=float).reshape(8), est.alphas, 1,
+            np.ascontiguousarray(est.R, dtype=float).reshape(1, 3, 3),
+            np.ascontiguousarray(est.n_star, dtype=float).reshape(1, 3), est.n_star, y_d, yd_dot, float(z1_hat),
+            g.K_omega_array, g.K_v_array, float(g.k2), math.inf, math.inf)
+        if r.status != OK:
             return None
-        return LawOutputs(twist, e_v, e_w, upsilon, float(alphas[0]), d.gamma, s, ns[best], z_dot)
+        v, w, s = saturate_twist(r.twist[:3], r.twist[3:], self.v_max, self.omega_max)
+        return LawOutputs(np.concatenate([v, w]), r.e_v, r.e_omega, r.upsilon, float(est.alphas[0]), est.gamma, s,
+                          est.n_star, float(r.z1_hat_dot))
 
     def DoGetWitnessFunctions(self, context):
         return [self._validity_witness]

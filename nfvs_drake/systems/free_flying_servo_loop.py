@@ -6,12 +6,13 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
+from ..core.camera_pose import pose_to_vector, unit_pose
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .camera_kinematics import CameraKinematics
 from .context_log import context_log, declare_context_log
-from .frame_sample_hold import frame_value
 from .controller import AdaptiveHomographyController
+from .frame_sample_hold import frame_value
 from .planner import NavigationFunctionPlanner
 
 CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
@@ -64,7 +65,7 @@ class FreeFlyingServoLoop(LeafSystem):
         self.camera, self.planner, self.controller = camera, planner, controller
         self.frame_rate_hz, self._noise = frame_rate_hz, noise
         upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
-        x0 = np.concatenate([CameraKinematics.pose_to_vector(camera.X_WC_initial), upsilon_d0,
+        x0 = np.concatenate([pose_to_vector(camera.X_WC_initial), upsilon_d0,
                              [controller.z1_hat_initial_m]])
         self.DeclareContinuousState(BasicVector(x0))
         self.DeclareDiscreteState(BasicVector(np.concatenate([
@@ -117,7 +118,7 @@ class FreeFlyingServoLoop(LeafSystem):
         return context_log(self._log, self.GetMyContextFromRoot(context))
 
     # --- one evaluation of the loop ---------------------------------------------------------
-    def evaluate(self, context) -> "LoopEvaluation":
+    def evaluate(self, context) -> LoopEvaluation:
         """Camera view, planner (eq. 28) and law (eqs. 36–42) at ``context``; the planner and
         the law answer repeated values from their memos."""
         x = context.get_continuous_state_vector().CopyToVector()
@@ -187,7 +188,8 @@ class FreeFlyingServoLoop(LeafSystem):
             x[UPSILON_D] = self.planner.replanned_pose(p, est.n_star)
             state.get_mutable_continuous_state().SetFromVector(x)
             d[N_STAR], d[SEEN] = est.n_star, count + switch
-            est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)  # what the controller sees then
+            # what the controller sees then
+            est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)
             changed = True
         update = self.controller.branches.update(est, switch, n_old, count, context.get_time(),
                                                  lambda: context_log(self._log, context))
@@ -223,7 +225,7 @@ class LoopEvaluation:
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
-        return CameraKinematics.unit_pose(self.x[CAMERA])
+        return unit_pose(self.x[CAMERA])
 
 
 __all__ = ["FreeFlyingServoLoop", "LoopEvaluation"]

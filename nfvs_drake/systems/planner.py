@@ -2,35 +2,20 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 from pydrake.systems.framework import BasicVector, ContinuousStateIndex, EventStatus, LeafSystem
 
 from ..core.camera_model import check_intrinsics
 from ..core.homography_estimator import HomographyEstimator
 from ..core.kernels import kernels_enabled, planner_kernel
+from ..core.kernels.status_codes import OK
 from ..core.navigation_function import NavigationFunction
+from ..core.navigation_plan import PlannerEvaluation, plan_step
 from ..core.pose_image_map import PoseImageMap
-from ..core.time_scaling import SpeedLimits, desired_camera_twist, time_scaling_factor
+from ..core.time_scaling import SpeedLimits
 from ..core.tracking_law import measured_pose
 from .cached_value import declare_object_cache
 from .log_record import LogRecord
-
-
-@dataclasses.dataclass(slots=True)  # not frozen: a frozen dataclass costs ≈ 2 µs more per evaluation
-class PlannerEvaluation:
-    """One evaluation of eq. (28) at Υ_d (read-only by convention: evaluations are memoised)."""
-
-    upsilon_d: np.ndarray
-    upsilon_d_dot: np.ndarray
-    features: np.ndarray
-    phi: float
-    scale: float
-    v_cd: np.ndarray
-    omega_cd: np.ndarray
-    gamma_d: float  # d_d / d* of the desired camera: det(H_d) = 1 + n*ᵀ R_dᵀ (x_fd/d*) (eq. 55)
-    stall: float  # ‖L_Υdᵀ∇φ‖ / (‖L_Υd‖ ‖∇φ‖): 0 when ∇φ lies in the null space of L_Υdᵀ (Remark 2)
 
 
 class NavigationFunctionPlanner(LeafSystem):
@@ -183,36 +168,25 @@ class NavigationFunctionPlanner(LeafSystem):
         return EventStatus.Succeeded()
 
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
-        """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*: one call of
-        the compiled kernel (``core/kernels/planner_kernel.py``), or this reference."""
+        """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*.
+
+        The one place the planner (and the fused loop, which calls this) chooses between the
+        compiled kernel (``core/kernels/planner_kernel.py``) and the numpy reference
+        (:func:`~nfvs_drake.core.navigation_plan.plan_step`, which also raises, with the words,
+        where Π or φ is undefined, and solves what the kernel leaves to it)."""
         pim = self.pose_image_map(n_star)
         if self._compiled:
             y = np.asarray(upsilon_d, dtype=float).reshape(6)
             lim = self.speed_limits
-            status, feats, phi, y_dot, v_cd, w_cd, s, gamma_d, stall = planner_kernel.evaluate(
+            k = planner_kernel.evaluate(
                 pim.A, pim.A_inv, pim.m_star, pim.n_star, *self._nav_parameters, self.k1, self.phi_hold,
                 lim.z1_star_max_m if lim else 1.0, lim.v_max_mps if lim else np.inf,
                 lim.omega_max_radps if lim else np.inf, y)
-            if status == planner_kernel.OK:
-                return PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=y_dot, features=feats, phi=phi, scale=s,
-                                         v_cd=v_cd, omega_cd=w_cd, gamma_d=gamma_d, stall=stall)
-            # Otherwise the reference below raises with the words for it (or solves what the kernel left).
-        img = pim.image(upsilon_d)
-        L = pim.jacobian(upsilon_d, img)
-        phi, grad = self.nav.value_and_gradient(img.features)
-        y_dot = -self.k1 * np.linalg.solve(L.T @ L, L.T @ grad)  # (28)
-        if phi < self.phi_hold:  # arrived: hold Υ_d (see the class docstring)
-            y_dot = np.zeros(6)
-        v_cd, w_cd = desired_camera_twist(pim, upsilon_d, y_dot, img,
-                                          self.speed_limits.z1_star_max_m if self.speed_limits else None)
-        s = time_scaling_factor(v_cd, w_cd, self.speed_limits)
-        reduced = L.T @ grad
-        denom = np.linalg.norm(L) * np.linalg.norm(grad)
-        return PlannerEvaluation(upsilon_d=np.asarray(upsilon_d, float).copy(), upsilon_d_dot=s * y_dot,
-                                 features=img.features, phi=phi, scale=s,
-                                 v_cd=s * v_cd, omega_cd=s * w_cd,
-                                 gamma_d=float(1.0 + pim.n_star @ (img.R_d.T @ img.t_d)),
-                                 stall=float(np.linalg.norm(reduced) / denom) if denom > 0 else 0.0)
+            if k.status == OK:
+                return PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k.upsilon_d_dot, features=k.features,
+                                         phi=k.phi, scale=k.scale, v_cd=k.v_cd, omega_cd=k.omega_cd,
+                                         gamma_d=k.gamma_d, stall=k.stall)
+        return plan_step(pim, self.nav, self.k1, self.phi_hold, self.speed_limits, upsilon_d)
 
     def evaluate_context(self, context) -> PlannerEvaluation:
         return self.evaluate_memoised(context.get_continuous_state_vector().CopyToVector(),

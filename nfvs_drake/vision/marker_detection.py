@@ -28,7 +28,7 @@ import dataclasses
 
 import numpy as np
 
-from ..core.kernels import kernels_enabled, marker_kernel, warm_up
+from ..core.kernels import kernels_enabled, marker_kernel
 
 
 @dataclasses.dataclass(frozen=True)
@@ -65,7 +65,6 @@ class MarkerDetector:
         self.max_chroma_distance = float(max_chroma_distance)
         self.max_ellipse_misfit = float(max_ellipse_misfit)
         self.offset = float(pixel_center_offset_px)
-        warm_up()  # the compiled pixel loops, once per process
 
     def classify(self, rgb: np.ndarray) -> np.ndarray:
         """Marker index (0..n−1) of every pixel of ``rgb`` (…×3 uint8), −1 for none."""

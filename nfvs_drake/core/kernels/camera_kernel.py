@@ -11,6 +11,26 @@ from .jit import njit
 
 
 @njit
+def a_e(A, u, v):
+    """A_e of eq. (15) at pixel (u, v): A with its last column minus (u, v, 0)."""
+    Ae = A.copy()
+    Ae[0, 2] -= u
+    Ae[1, 2] -= v
+    return Ae
+
+
+@njit
+def a_e_inverse(A, u, v):
+    """A_e⁻¹ in closed form (A upper triangular, eq. 9)."""
+    a1, a2, a3 = A[0, 0], A[0, 1], A[1, 1]
+    c1, c2 = A[0, 2] - u, A[1, 2] - v
+    M = np.eye(3)
+    M[0, 0], M[0, 1], M[0, 2] = 1.0 / a1, -a2 / (a1 * a3), (a2 * c2 - a3 * c1) / (a1 * a3)
+    M[1, 1], M[1, 2] = 1.0 / a3, -c2 / a3
+    return M
+
+
+@njit
 def quat_to_matrix(q):
     w, x, y, z = q[0], q[1], q[2], q[3]
     R = np.empty((3, 3))
@@ -83,4 +103,4 @@ def derivative(x, twist):
     return out
 
 
-__all__ = ["body_view", "derivative", "quat_to_matrix", "view"]
+__all__ = ["a_e", "a_e_inverse", "body_view", "derivative", "quat_to_matrix", "view"]

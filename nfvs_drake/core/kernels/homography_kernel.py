@@ -4,7 +4,7 @@ with the visibility test — the same steps, thresholds and solution order as
 :mod:`nfvs_drake.core.homography` (the reference), in one compiled call.
 
 ``decompose(goal_T, goal_x, goal_m, A, A_inv, pixels)`` returns a status code, G, H, α_i
-and up to 4 solutions. Status 0 = fine; otherwise the caller runs the reference, which
+and up to 4 solutions. Status ``OK`` = fine; otherwise the caller runs the reference, which
 raises with the words for degenerate input, or handles the rare cases left to it
 (``NEEDS_REFERENCE``: a pure rotation, data inconsistent enough to need the SVD
 projection onto SO(3), a near-singular DLT system). The 4-point DLT is solved as an 8×8
@@ -14,16 +14,32 @@ to scale and round-off.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from .jit import njit
 from .rotation_kernels import cross3
 from .small_linalg import dot, gauss_solve, mm, mv, sym_eig3
+from .status_codes import BAD_PIXELS, BEHIND, COINCIDENT, COLLINEAR, NEEDS_REFERENCE, OK, RANK_DEFICIENT
 
 DEGENERATE_AREA = 1e-6
 PURE_ROTATION_GAP = 1e-10
 NEAR_ROTATION_GAP = 4e-2  # the reference's _NEAR_ROTATION_GAP (see there)
-OK, BAD_PIXELS, COINCIDENT, COLLINEAR, RANK_DEFICIENT, BEHIND, NEEDS_REFERENCE = 0, 1, 2, 3, 4, 5, 6
+
+
+class HomographyDecomposition(NamedTuple):
+    """:func:`decompose`'s result."""
+
+    status: int  # status_codes.OK, else the reason the reference must answer
+    G: np.ndarray  # projective homography (3×3), ‖G‖_F = 1, eq. (10)
+    H: np.ndarray  # Euclidean homography (3×3), eq. (5)
+    alphas: np.ndarray  # depth ratios α_i (4), eq. (5)
+    count: int  # physically valid solutions found (0–4)
+    Rs: np.ndarray  # (4, 3, 3) their rotations; the first ``count`` rows are set
+    ts: np.ndarray  # (4, 3) x_f/d*
+    ns: np.ndarray  # (4, 3) n* (goal frame)
+    margins: np.ndarray  # (4) visibility margins
 
 
 @njit
@@ -81,7 +97,8 @@ def dlt(Ts, xs, T, x):
 
 @njit
 def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
-    """(status, G, H, alphas, count, Rs, ts, ns, margins) for the current ``pixels`` (4, 2)."""
+    """:class:`HomographyDecomposition` (status, G, H, alphas, count, Rs, ts, ns, margins) for
+    the current ``pixels`` (4, 2)."""
     G = np.zeros((3, 3))
     H = np.zeros((3, 3))
     alphas = np.zeros(4)
@@ -90,25 +107,25 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     ns = np.zeros((4, 3))
     margins = np.zeros(4)
     if not np.all(np.isfinite(pixels)):
-        return BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns, margins
+        return HomographyDecomposition(BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns, margins)
     T, x, status = normalise(pixels)
     if status != OK:
-        return status, G, H, alphas, 0, Rs, ts, ns, margins
+        return HomographyDecomposition(status, G, H, alphas, 0, Rs, ts, ns, margins)
     G, ok = dlt(goal_T, goal_x, T, x)
     if not ok:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins
+        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
     # Euclidean homography H = A⁻¹ G A / σ2 (σ2² the middle eigenvalue of HᵀH), sign from α_i > 0 (eq. 5).
     H = mm(mm(A_inv, G), A)
     w, _ = sym_eig3(mm(H.T, H))
     if not (np.all(np.isfinite(w)) and w[1] > 0.0):
-        return RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins
+        return HomographyDecomposition(RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins)
     H = H / np.sqrt(w[1])
     zq = mv(goal_m, H[2].copy())
     if np.all(zq < 0):
         H = -H
         zq = -zq
     if not np.all(zq > 0):
-        return BEHIND, G, H, alphas, 0, Rs, ts, ns, margins
+        return HomographyDecomposition(BEHIND, G, H, alphas, 0, Rs, ts, ns, margins)
     alphas = 1.0 / zq
     m = np.ones((4, 3))
     for i in range(4):
@@ -118,7 +135,7 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     s1 = max(evals[0], 0.0)
     s3 = max(evals[2], 0.0)
     if s1 - s3 < PURE_ROTATION_GAP:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # a pure rotation: the reference's SVD
+        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)  # a pure rotation: the reference's SVD
     v1, v2, v3 = V[:, 0].copy(), V[:, 1].copy(), V[:, 2].copy()
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
@@ -135,7 +152,8 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
         W[:, 0], W[:, 1], W[:, 2] = Hv2, Hu, cross3(Hv2, Hu)
         R = mm(W, U.T)
         if np.max(np.abs(mm(R.T, R) - np.eye(3))) > 1e-9:
-            return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # inconsistent data: SVD projection
+            # inconsistent data: SVD projection
+            return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
         N = N / np.sqrt(dot(N, N))
         Tv = mv(H - R, N)
         for sign in (1.0, -1.0):
@@ -148,8 +166,9 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
                 margins[count] = margin
                 count += 1
     if count == 0 and s1 - s3 < NEAR_ROTATION_GAP:
-        return NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins  # taken as a rotation by the reference
-    return OK, G, H, alphas, count, Rs, ts, ns, margins
+        # taken as a rotation by the reference
+        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
+    return HomographyDecomposition(OK, G, H, alphas, count, Rs, ts, ns, margins)
 
 
-__all__ = ["decompose", "dlt", "normalise"]
+__all__ = ["HomographyDecomposition", "decompose", "dlt", "normalise"]

@@ -1,9 +1,10 @@
 """Small dense linear algebra for the kernels, without BLAS or LAPACK (numba compiles
 ``@`` and np.linalg through SciPy's bindings; these sizes — 3×3 to 8×8 — are faster as
 loops anyway): products (``mm``, ``mv``, ``vm``, ``dot``), the 3×3 determinant, the
-symmetric 3×3 eigenproblem (cyclic Jacobi), Cholesky solve, Gaussian elimination with
-partial pivoting. Each solver returns an ``ok`` flag where it can fail; callers then fall
-back to the numpy reference."""
+symmetric 3×3 eigenproblem (cyclic Jacobi) and Gaussian elimination with partial pivoting.
+``gauss_solve`` returns an ``ok`` flag (False for a near-singular system; callers then fall
+back to the numpy reference); ``sym_eig3`` always converges on a symmetric input, and
+callers check its eigenvalues (finite, the sign or gap they need)."""
 
 from __future__ import annotations
 
@@ -61,8 +62,11 @@ def det3(M):
 
 @njit
 def sym_eig3(S):
-    """Eigenvalues (descending) and unit eigenvectors (columns) of a symmetric 3×3 matrix by
-    cyclic Jacobi rotations (to round-off)."""
+    """(eigenvalues in descending order, unit eigenvectors as columns) of a symmetric 3×3
+    matrix ``S`` by cyclic Jacobi rotations, to round-off (at most 50 sweeps; it converges
+    quadratically, in a few). Repeated eigenvalues are returned repeated, with an orthonormal
+    basis of their eigenspace. There is no ok flag: a non-finite ``S`` gives non-finite
+    values, which the callers test."""
     A = S.copy()
     V = np.eye(3)
     for _ in range(50):
@@ -91,37 +95,6 @@ def sym_eig3(S):
     for j in range(3):
         out[:, j] = V[:, order[j]]
     return w[order], out
-
-
-@njit
-def cholesky_solve(M, b):
-    """x with M x = b for symmetric positive definite M; ok False if M is not."""
-    n = M.shape[0]
-    L = np.zeros((n, n))
-    for i in range(n):
-        for j in range(i + 1):
-            s = M[i, j]
-            for k in range(j):
-                s -= L[i, k] * L[j, k]
-            if i == j:
-                if s <= 0.0:
-                    return np.zeros(n), False
-                L[i, i] = np.sqrt(s)
-            else:
-                L[i, j] = s / L[j, j]
-    y = np.empty(n)
-    for i in range(n):
-        s = b[i]
-        for k in range(i):
-            s -= L[i, k] * y[k]
-        y[i] = s / L[i, i]
-    x = np.empty(n)
-    for i in range(n - 1, -1, -1):
-        s = y[i]
-        for k in range(i + 1, n):
-            s -= L[k, i] * x[k]
-        x[i] = s / L[i, i]
-    return x, True
 
 
 @njit
@@ -159,4 +132,4 @@ def gauss_solve(M, b, min_pivot_ratio):
     return x, True
 
 
-__all__ = ["cholesky_solve", "det3", "dot", "gauss_solve", "mm", "mv", "sym_eig3", "vm"]
+__all__ = ["det3", "dot", "gauss_solve", "mm", "mv", "sym_eig3", "vm"]

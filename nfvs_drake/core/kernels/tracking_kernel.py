@@ -1,6 +1,6 @@
 """Tracking-law kernel: Υ from the chosen decomposition (eqs. 11–13), e_v, e_ω (eqs.
 36–37), ω_c (40), v_c (41) and ż1* (42) — the arithmetic of
-:func:`nfvs_drake.core.tracking_law.tracking_law` (the reference) in one compiled call.
+:func:`nfvs_drake.core.tracking_law.tracking_law` (the numpy reference) in one compiled call.
 
 :func:`evaluate_branch` adds what the controller does around it, in the same call: the
 choice among the decompositions (footnote 2, ``select_solution``), the reference's checks
@@ -10,19 +10,48 @@ for it or handles the case."""
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
+from ..time_scaling import limit_factor
+from .camera_kernel import a_e, a_e_inverse
 from .jit import njit
-from .planner_kernel import _a_e, _a_e_inverse
 from .rotation_kernels import axis_angle_from_rotation, is_rotation, l_omega_inverse, skew3
 from .small_linalg import dot, mm, mv
+from .status_codes import NO_SOLUTION, NOT_A_ROTATION, NOT_FINITE, OK
 
-OK, NO_SOLUTION, NOT_FINITE, NOT_A_ROTATION = 0, 1, 2, 3
+_limit_factor = njit(limit_factor)
+
+
+class LawTerms(NamedTuple):
+    """Eqs. (36)–(42) for one branch."""
+
+    upsilon: np.ndarray  # Υ (6: px, px, 1, rad), eq. (11)
+    e_v: np.ndarray  # (3) eq. (37)
+    e_omega: np.ndarray  # (3, rad) eq. (36)
+    v_c: np.ndarray  # (3, m/s) eq. (41)
+    omega_c: np.ndarray  # (3, rad/s) eq. (40)
+    z1_hat_dot: float  # m/s, eq. (42)
+
+
+class BranchLaw(NamedTuple):
+    """:func:`evaluate_branch`'s result."""
+
+    status: int  # status_codes.OK, else the reason the reference must answer
+    branch: int  # index of the chosen decomposition (-1 when none)
+    upsilon: np.ndarray  # Υ (6)
+    e_v: np.ndarray  # (3)
+    e_omega: np.ndarray  # (3, rad)
+    twist: np.ndarray  # (6: v_c m/s, ω_c rad/s), saturated
+    saturation: float  # the factor applied to the twist (1 = none)
+    z1_hat_dot: float  # m/s, of the unsaturated law (42)
 
 
 @njit
 def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
-    """(Υ, e_v, e_ω, v_c, ω_c, ż1*) for pixels ``p`` (8), α_1 and R of the branch in use."""
+    """:class:`LawTerms` (Υ, e_v, e_ω, v_c, ω_c, ż1*) for pixels ``p`` (8), α_1 and R of the
+    branch in use."""
     theta = axis_angle_from_rotation(R)
     upsilon = np.empty(6)
     upsilon[0], upsilon[1], upsilon[2] = p[0], p[1], -np.log(alpha1)
@@ -32,41 +61,36 @@ def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
     omega_c = mv(l_omega_inverse(theta), K_omega * e_w - yd_dot[3:])
     m1 = mv(A_inv, np.array([p[0], p[1], 1.0]))
     m1x = skew3(m1)
-    v_c = (mv(_a_e_inverse(A, p[0], p[1]), K_v * e_v - z1_hat * yd_dot[:3]) + mv(m1x, omega_c) * z1_hat) / alpha1
-    z_dot = k2 * dot(e_v, mv(mm(_a_e(A, p[0], p[1]), m1x), omega_c) - yd_dot[:3])
-    return upsilon, e_v, e_w, v_c, omega_c, z_dot
+    v_c = (mv(a_e_inverse(A, p[0], p[1]), K_v * e_v - z1_hat * yd_dot[:3]) + mv(m1x, omega_c) * z1_hat) / alpha1
+    z_dot = k2 * dot(e_v, mv(mm(a_e(A, p[0], p[1]), m1x), omega_c) - yd_dot[:3])
+    return LawTerms(upsilon, e_v, e_w, v_c, omega_c, z_dot)
 
 
 @njit
 def evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_hat, K_omega, K_v, k2, v_max,
                     omega_max):
-    """(status, chosen index, Υ, e_v, e_ω, twist (6, saturated), saturation factor, ż1*) for
-    pixels ``p`` (8), the ``count`` decompositions (Rs, ns) of its homography and the normal
+    """:class:`BranchLaw` (status, chosen index, Υ, e_v, e_ω, twist (6, saturated),
+    saturation factor, ż1*) for pixels ``p`` (8), the ``count`` decompositions (Rs, ns) of its homography and the normal
     ``n_ref`` the branch is chosen by (nearest n*: the first of the largest n*ᵀ n_ref).
     ``v_max`` / ``omega_max`` in m/s, rad/s (inf: no limit); ż1* is the unsaturated law's (42)."""
     upsilon, e_v, e_w, twist = np.zeros(6), np.zeros(3), np.zeros(3), np.zeros(6)
     if count == 0:
-        return NO_SOLUTION, -1, upsilon, e_v, e_w, twist, 1.0, 0.0
+        return BranchLaw(NO_SOLUTION, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
-        return NOT_FINITE, -1, upsilon, e_v, e_w, twist, 1.0, 0.0
+        return BranchLaw(NOT_FINITE, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
     best = 0
     for k in range(1, count):
         if dot(ns[k], n_ref) > dot(ns[best], n_ref):
             best = k
     R = Rs[best]
     if not (alphas[0] > 0.0 and is_rotation(R)):
-        return NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0
-    upsilon, e_v, e_w, v_c, omega_c, z_dot = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v,
-                                                      k2)
-    s = 1.0
-    v_norm, w_norm = np.sqrt(dot(v_c, v_c)), np.sqrt(dot(omega_c, omega_c))
-    if v_norm > v_max:
-        s = min(s, v_max / v_norm)
-    if w_norm > omega_max:
-        s = min(s, omega_max / w_norm)
+        return BranchLaw(NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0)
+    law = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v, k2)
+    v_c, omega_c = law.v_c, law.omega_c
+    s = _limit_factor(np.sqrt(dot(v_c, v_c)), np.sqrt(dot(omega_c, omega_c)), v_max, omega_max)
     twist[:3] = s * v_c
     twist[3:] = s * omega_c
-    return OK, best, upsilon, e_v, e_w, twist, s, z_dot
+    return BranchLaw(OK, best, law.upsilon, law.e_v, law.e_omega, twist, s, law.z1_hat_dot)
 
 
 def warm(A):
@@ -78,4 +102,5 @@ def warm(A):
                     0.4, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf)
 
 
-__all__ = ["NOT_A_ROTATION", "NOT_FINITE", "NO_SOLUTION", "OK", "evaluate", "evaluate_branch", "warm"]
+__all__ = ["BranchLaw", "LawTerms", "NOT_A_ROTATION", "NOT_FINITE", "NO_SOLUTION", "OK", "evaluate", "evaluate_branch",
+           "warm"]

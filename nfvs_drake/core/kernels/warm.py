@@ -23,11 +23,19 @@ from pathlib import Path
 import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
+from . import (
+    camera_kernel,
+    homography_kernel,
+    marker_kernel,
+    planner_kernel,
+    rotation_kernels,
+    small_linalg,
+    tracking_kernel,
+)
+from .jit import kernels_enabled
+
 # POSIX file locks for the compile lock (None elsewhere: the lock is then skipped).
 fcntl = importlib.import_module("fcntl") if importlib.util.find_spec("fcntl") else None
-
-from . import camera_kernel, homography_kernel, marker_kernel, planner_kernel, rotation_kernels, small_linalg, tracking_kernel
-from .jit import kernels_enabled
 
 _WARM = False
 NOTE = "nfvs-drake: compiling kernels, first run only ..."

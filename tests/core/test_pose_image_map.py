@@ -1,6 +1,6 @@
 import numpy as np
-from conftest import PlanarTarget, random_views
 
+from helpers import PlanarTarget, random_views
 from nfvs_drake.core.homography_estimator import HomographyEstimator, homography_from_pixels
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.rotations import rotation_from_axis_angle
@@ -13,7 +13,7 @@ def _views(A, n, seed):
 
 def test_pi_of_a_true_pose_reproduces_its_image(A):
     """Π(Υ) from u1, v1, α1, Θ of a real view gives that view's image (eq. 19 via eq. 6)."""
-    for tgt, R, x_f, P, p in _views(A, 100, seed=0):
+    for tgt, R, _x_f, P, p in _views(A, 100, seed=0):
         pim = PoseImageMap(A, tgt.goal_pixels.reshape(8), tgt.n_star)
         upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
         img = pim.image(upsilon)
@@ -24,7 +24,7 @@ def test_pi_of_a_true_pose_reproduces_its_image(A):
 
 
 def test_jacobian_matches_finite_differences_of_pi(A):
-    for tgt, R, x_f, P, p in _views(A, 100, seed=1):
+    for tgt, _R, _x_f, _P, p in _views(A, 100, seed=1):
         pim = PoseImageMap(A, tgt.goal_pixels.reshape(8), tgt.n_star)
         upsilon, _ = measured_pose(p, HomographyEstimator(tgt.goal_pixels, A, tgt.n_star))
         L = pim.jacobian(upsilon)

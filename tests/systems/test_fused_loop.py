@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 
-from nfvs_drake.builders import FusedServoLoop, ServoLoop, build_fused_loop, build_loop, fused_loop_applies
-from nfvs_drake.builders import ports
+from nfvs_drake.builders import FusedServoLoop, ServoLoop, build_fused_loop, build_loop, fused_loop_applies, ports
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario
 from nfvs_drake.systems import frame_noise

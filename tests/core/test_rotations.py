@@ -1,8 +1,7 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.core.rotations import (axis_angle_from_rotation, l_omega, l_omega_inverse, rotation_from_axis_angle,
-                                  skew)
+from nfvs_drake.core.rotations import axis_angle_from_rotation, l_omega, l_omega_inverse, rotation_from_axis_angle, skew
 
 
 def _expm_so3(W):

@@ -5,12 +5,21 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed
 
-from nfvs_drake.scenarios import (Scenario, ScenarioError, apply_overlay, builtin_scenarios, dump_scenario,
-                                  get_scenario, load_scenario, overlay_from_assignment, transform_from_xyz_rpy,
-                                  validate)
+from helpers import REPO
+from nfvs_drake.scenarios import (
+    ScenarioError,
+    apply_overlay,
+    builtin_scenarios,
+    dump_scenario,
+    get_scenario,
+    load_scenario,
+    overlay_from_assignment,
+    transform_from_xyz_rpy,
+    validate,
+)
 from nfvs_drake.scenarios.builtins import max_y_rotation_deg
 
-SCENARIO_DIR = Path(__file__).resolve().parents[1] / "examples" / "scenarios"
+SCENARIO_DIR = REPO / "examples" / "scenarios"
 DATA_DIR = Path(__file__).resolve().parent / "data"
 
 
@@ -25,17 +34,13 @@ def test_yaml_files_equal_the_builtins(name):
     assert len(yaml_dump_typed(loaded)) > 2 * len(dump_scenario(loaded))
 
 
-def test_a_scenario_file_written_by_version_0_1_still_loads():
-    """0.1 wrote every field (and called 2.5D 'hbvs'): such files load to the same scenario."""
-    old = load_scenario(DATA_DIR / "task4_written_by_v0.1.yaml")
-    # It spells out the arrival hold of its time, which it keeps (the default is now 1e-10).
-    assert old.planner_phi_hold == 1e-14
-    old.planner_phi_hold = Scenario().planner_phi_hold
-    assert dump_scenario(old) == dump_scenario(builtin_scenarios()["task4"])
-    text = (DATA_DIR / "task4_written_by_v0.1.yaml").read_text().replace("controller: nf", "controller: hbvs")
-    with pytest.warns(FutureWarning, match="'hbvs' is deprecated, write '2.5d'"):
-        s = load_scenario(text)
-    assert s.controller == "2.5d"
+def test_a_file_that_lists_every_field_loads_to_the_same_scenario():
+    """A file written with every field spelled out (yaml_dump_typed) loads to the scenario it
+    was written from; a former controller name gets the name meant, in one line."""
+    full = yaml_dump_typed(builtin_scenarios()["task4"])
+    assert dump_scenario(load_scenario(full)) == dump_scenario(builtin_scenarios()["task4"])
+    with pytest.raises(ScenarioError, match=r"controller must be one of .*; got 'hbvs'; did you mean '2.5d'\?$"):
+        load_scenario(full.replace("controller: nf", "controller: hbvs"))
 
 
 def test_overlays_change_only_the_fields_they_name():

@@ -1,8 +1,14 @@
 import numpy as np
 import pytest
 
-from nfvs_drake.core.camera_model import (a_e, feature_rates, intrinsic_matrix, normalized_coordinates, point_rates,
-                                         project_points)
+from nfvs_drake.core.camera_model import (
+    a_e,
+    feature_rates,
+    intrinsic_matrix,
+    normalized_coordinates,
+    point_rates,
+    project_points,
+)
 from nfvs_drake.core.rotations import skew
 
 

@@ -1,8 +1,8 @@
 """The tracking law (40)–(42) against the true camera kinematics (eq. 14)."""
 
 import numpy as np
-from conftest import PlanarTarget, random_rotation
 
+from helpers import PlanarTarget, random_rotation
 from nfvs_drake.core.camera_model import a_e
 from nfvs_drake.core.homography_estimator import HomographyEstimator
 from nfvs_drake.core.rotations import axis_angle_from_rotation, rotation_from_axis_angle, skew

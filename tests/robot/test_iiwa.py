@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 from pydrake.common.schema import Transform
 from pydrake.systems.analysis import Simulator
-from test_robot_model import OFFICIAL_URL, _official_models_dir
 
+from helpers import OFFICIAL_URL, official_models_dir
 from nfvs_drake.builders import build_iiwa_station, build_loop
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import ScenarioError, SpeedLimitsConfig, builtin_scenarios, get_scenario
@@ -77,7 +77,7 @@ def test_unreachable_scenario_pose_is_a_scenario_error():
 
 
 def test_drakes_official_model_runs_the_same_task(results):
-    folder = _official_models_dir()
+    folder = official_models_dir()
     if folder is None:
         pytest.skip("Drake's official iiwa14 model folder is not available")
     s = get_scenario("iiwa_task4")

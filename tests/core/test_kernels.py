@@ -5,14 +5,14 @@ homographies; the systems fall back to the reference where the kernel leaves a c
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RotationMatrix
-from conftest import random_rotation, random_views
 
+from helpers import random_rotation, random_views
 from nfvs_drake.builders import build_loop, build_run_loop
 from nfvs_drake.builders.servo_controller import make_planner
 from nfvs_drake.core import rotations
 from nfvs_drake.core.camera_model import intrinsic_matrix, project_points, project_points_or_nan
 from nfvs_drake.core.homography_estimator import HomographyEstimator
-from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, warm_up
+from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, tracking_kernel, warm_up
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.time_scaling import SpeedLimits
 from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
@@ -150,16 +150,21 @@ def test_planner_kernel_matches_the_reference(limits):
 
 
 def test_tracking_kernel_matches_the_reference(monkeypatch):
+    """tracking_kernel.evaluate (eqs. 36–42 compiled) on the branch the reference chose, against
+    the numpy reference tracking_law (decomposed by the reference too)."""
     gains = TrackingGains(K_v=(1.0, 1.2, 0.8), K_omega=(0.3, 0.4, 0.5), k2=0.04)
     rng = np.random.default_rng(9)
     for tgt, _, _, _, p in random_views(A, 100, seed=13, rotation_scale=0.8):
-        comp, ref = _pair(tgt.goal_pixels, tgt.n_star)
         y_d = np.r_[p[0, 0] + rng.normal() * 5, p[0, 1], rng.normal(size=4) * 0.2]
         yd_dot = rng.normal(size=6)
-        a = tracking_law(comp, p.reshape(8), y_d, yd_dot, 0.37, gains)
         monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
-        b = tracking_law(ref, p.reshape(8), y_d, yd_dot, 0.37, gains)
+        ref = HomographyEstimator(tgt.goal_pixels, A, tgt.n_star)
         monkeypatch.delenv("NFVS_DRAKE_KERNELS")
+        assert not ref.compiled
+        b = tracking_law(ref, p.reshape(8), y_d, yd_dot, 0.37, gains)
+        est = b.homography
+        a = tracking_kernel.evaluate(A, ref.A_inv, p.reshape(8), float(est.alphas[0]), np.ascontiguousarray(est.R),
+                                     y_d, yd_dot, 0.37, gains.K_omega_array, gains.K_v_array, gains.k2)
         for field in ("v_c", "omega_c", "e_v", "e_omega", "upsilon"):
             assert _rel(getattr(a, field), getattr(b, field)) <= 1e-12, field
         assert abs(a.z1_hat_dot - b.z1_hat_dot) <= 1e-12 * max(1.0, abs(b.z1_hat_dot))
@@ -272,11 +277,6 @@ def test_arm_camera_kernel_matches_drake_s_transforms():
         ref = project_points_or_nan(A, P_ref)
         ok = np.isfinite(ref)
         assert np.array_equal(ok, np.isfinite(feats)) and _rel(feats[ok], ref[ok]) <= 1e-12 if ok.any() else True
-
-
-def test_the_estimator_s_old_path_names_its_new_module():
-    with pytest.raises(ImportError, match="moved to nfvs_drake.core.homography_estimator"):
-        exec("from nfvs_drake.core.homography import HomographyEstimator", {})
 
 
 def _disc_image(rng, centres, radius, occlude=False):

@@ -1,37 +1,17 @@
 """The shipped iiwa14 model, its camera frame, inverse kinematics and joint-velocity solver."""
 
-import os
-from pathlib import Path
-
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
+from helpers import OFFICIAL_URL, SHARED_MODELS_HINT, official_models_dir
 from nfvs_drake.cli import main
 from nfvs_drake.robot.camera_pose_ik import UnreachablePoseError, solve_camera_pose
 from nfvs_drake.robot.iiwa_model import DEFAULT_IIWA_URL, RobotModelError, add_iiwa, joint_limits
 from nfvs_drake.robot.joint_velocity import damped_pseudoinverse_solve, joint_velocity_bounds, solve_joint_velocity
 from nfvs_drake.systems import CameraTwistToJointVelocity
-
-OFFICIAL_URL = "package://drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf"
-
-
-SHARED_MODELS_HINT = ("Drake's official iiwa14 model folder (with its package.xml) was not found: set "
-                      "NFVS_DRAKE_SHARED_MODELS=/path/to/drake_models, or place it at ../shared/drake_models beside "
-                      "the repository, to run this cross-check")
-
-
-def _official_models_dir():
-    """Drake's official model folder: $NFVS_DRAKE_SHARED_MODELS, else ../shared/drake_models
-    relative to the repository; None if neither holds a package.xml."""
-    candidates = [os.environ.get("NFVS_DRAKE_SHARED_MODELS", ""),
-                  Path(__file__).resolve().parents[2] / "shared" / "drake_models"]
-    for c in candidates:
-        if c and (Path(c) / "package.xml").exists():
-            return str(c)
-    return None
 
 
 def make_arm_plant(**kwargs):
@@ -66,10 +46,10 @@ def test_bad_model_url_gives_a_clear_error():
         make_arm_plant(extra_packages={"x": "/nonexistent"})
 
 
-@pytest.mark.skipif(_official_models_dir() is None, reason=SHARED_MODELS_HINT)
+@pytest.mark.skipif(official_models_dir() is None, reason=SHARED_MODELS_HINT)
 def test_forward_kinematics_agrees_with_drakes_official_iiwa14(arm):
     plant, h = arm
-    ref, hr = make_arm_plant(model_url=OFFICIAL_URL, extra_packages={"drake_models": _official_models_dir()})
+    ref, hr = make_arm_plant(model_url=OFFICIAL_URL, extra_packages={"drake_models": official_models_dir()})
     lim = joint_limits(plant, h.model)
     c, cr = plant.CreateDefaultContext(), ref.CreateDefaultContext()
     rng = np.random.default_rng(3)

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
-from conftest import PlanarTarget, random_rotation, random_views
 
+from helpers import PlanarTarget, random_rotation, random_views
 from nfvs_drake.core.camera_model import normalized_coordinates
 from nfvs_drake.core.homography import decompose_euclidean_homography, estimate_projective_homography
 from nfvs_drake.core.homography_estimator import homography_from_pixels
@@ -35,7 +35,7 @@ def test_prior_picks_the_true_one_of_the_two_valid_solutions(A):
 
     rng = np.random.default_rng(5)
     two = checked = 0
-    for tgt, R, x_f, P, p in _random_views(A, 200, seed=12):
+    for tgt, R, _x_f, _P, p in _random_views(A, 200, seed=12):
         est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
         if len(est.solutions) != 2:
             continue
@@ -53,7 +53,7 @@ def test_prior_picks_the_true_one_of_the_two_valid_solutions(A):
 
 def test_against_opencv_peer_oracle(A):
     cv2 = pytest.importorskip("cv2")
-    for tgt, R, x_f, P, p in _random_views(A, 60, seed=13):
+    for tgt, _R, _x_f, _P, p in _random_views(A, 60, seed=13):
         G = estimate_projective_homography(tgt.goal_pixels, p)
         G_cv, _ = cv2.findHomography(tgt.goal_pixels, p, 0)
         np.testing.assert_allclose(G / G[2, 2], G_cv / G_cv[2, 2], rtol=1e-4, atol=1e-7)
@@ -120,7 +120,7 @@ def test_point_behind_the_camera_raises(A):
 
 
 def test_decompose_keeps_only_physical_solutions(A):
-    for tgt, R, x_f, P, p in _random_views(A, 50, seed=15):
+    for tgt, _R, _x_f, _P, p in _random_views(A, 50, seed=15):
         est = homography_from_pixels(p, tgt.goal_pixels, A, tgt.n_star)
         ms = normalized_coordinates(A, tgt.goal_pixels)
         m = normalized_coordinates(A, p)

@@ -5,8 +5,8 @@ import copy
 import numpy as np
 import pytest
 
-from nfvs_drake.scenarios import builtin_scenarios
 from nfvs_drake.runs import run
+from nfvs_drake.scenarios import builtin_scenarios
 
 
 @pytest.fixture(scope="module")

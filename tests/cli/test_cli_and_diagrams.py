@@ -1,17 +1,16 @@
 import json
 import re
 import shutil
-from pathlib import Path
 
 import numpy as np
 import pytest
-
 from PIL import Image
 
+from helpers import REPO
 from nfvs_drake.cli import build_parser, main, scenario_for_run
 from nfvs_drake.report.diagram_export import diagram_builders, normalized_graphviz
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = REPO
 
 
 @pytest.mark.parametrize("name", sorted(diagram_builders()))
@@ -88,12 +87,12 @@ def test_run_rejects_inconsistent_options(capsys):
 
 
 def test_run_overrides_are_overlays_applied_in_order(capsys):
-    args = build_parser().parse_args(["run", "task4", "--robot", "iiwa", "--duration", "3", "--controller", "hbvs",
+    args = build_parser().parse_args(["run", "task4", "--robot", "iiwa", "--duration", "3", "--controller", "2.5d",
                                       "--set", "gains.k1: 2e5", "--set", "gains.K_v: [1, 2, 3]",
                                       "--set", "duration_s: 4"])
     s = scenario_for_run(args)
     assert s.name == "iiwa_task4" and s.robot.kind == "iiwa"  # --robot iiwa on a built-in picks its iiwa variant
-    assert s.controller == "2.5d" and "deprecated" in capsys.readouterr().err
+    assert s.controller == "2.5d"
     assert s.gains.k1 == 2e5 and s.gains.K_v == [1, 2, 3] and s.gains.k2 == 0.004 / 100  # the rest is the base's
     assert s.duration_s == 4.0  # --set comes last
 

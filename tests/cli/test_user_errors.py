@@ -11,11 +11,11 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
 
+from helpers import REPO
 from nfvs_drake.cli import exit_codes, main
 from nfvs_drake.robot.iiwa_model import MODELS_DIR
 from nfvs_drake.scenarios import get_scenario
@@ -36,7 +36,7 @@ def _main(capsys, argv):
 
 @pytest.mark.parametrize("argv", [["run", "task2", "--quiet"], ["compare", "--scenarios", "task2", "--quiet"],
                                   ["scenarios"], ["diagrams"],
-                                  ["montecarlo", str(Path(__file__).resolve().parents[1] / "examples" / "campaigns"
+                                  ["montecarlo", str(REPO / "examples" / "campaigns"
                                                      / "rotation_sweep.yaml"), "--quiet"]])
 def test_unwritable_out_is_one_line_and_exit_2(capsys, argv):
     code, _, err = _main(capsys, argv + ["--out", UNWRITABLE])
@@ -155,7 +155,7 @@ def test_signal_stops_the_run_and_keeps_a_partial_log(tmp_path, sig):
 def test_exit_codes_are_documented_in_help_and_readme(capsys):
     code, out, _ = _main(capsys, ["--help"])
     assert code == 0
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    readme = (REPO / "README.md").read_text()
     for value in (exit_codes.CONVERGED, exit_codes.NOT_CONVERGED, exit_codes.BAD_INPUT, exit_codes.INTERRUPTED):
         assert f"\n  {value}" in out
         assert f"| {value} |" in readme

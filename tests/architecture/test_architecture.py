@@ -12,16 +12,16 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
 import nfvs_drake.systems as systems_package
-from nfvs_drake.builders import (build_free_flying_station, build_iiwa_station, build_loop, build_servo_controller,
-                                 ports)
+from helpers import REPO
+from nfvs_drake.builders import build_free_flying_station, build_iiwa_station, build_loop, build_servo_controller, ports
+from nfvs_drake.core.camera_pose import vector_to_pose
 from nfvs_drake.kinds import CameraKind, ControllerKind, parse_kind
 from nfvs_drake.runs.status import ConvergenceCheck, FovExitEvent, RunEvents, RunStatus, classify_run
 from nfvs_drake.scenarios import apply_overlay, get_scenario
-from nfvs_drake.systems import CameraKinematics
 
-PACKAGE = Path(__file__).resolve().parents[1] / "nfvs_drake"
+PACKAGE = REPO / "nfvs_drake"
 # Rank of each layer; a module may import its own folder and lower ranks only.
-LAYERS = {"kinds": 0, "moved_modules": 0, "core": 1, "vision": 2, "robot": 2, "systems": 3, "scenarios": 4,
+LAYERS = {"kinds": 0, "core": 1, "vision": 2, "robot": 2, "systems": 3, "scenarios": 4,
           "builders": 5, "runs": 6, "report": 7, "campaigns": 8, "cli": 9}
 MAX_LINES = 300
 
@@ -87,18 +87,15 @@ def test_every_leaf_system_is_exported_from_systems():
     assert found == exported
 
 
-def test_kinds_are_defined_once_and_old_spellings_still_parse():
+def test_kinds_are_defined_once_and_other_spellings_say_what_was_meant():
     assert [k.value for k in ControllerKind] == ["nf", "ibvs", "pbvs", "2.5d"]
     assert f"{ControllerKind.HYBRID}" == "2.5d" and ControllerKind.HYBRID == "2.5d"
-    with pytest.warns(FutureWarning, match="write '2.5d'"):
-        assert parse_kind(ControllerKind, "hbvs", "controller") is ControllerKind.HYBRID
+    with pytest.raises(ValueError, match=r"controller must be one of nf, ibvs, pbvs, 2.5d; got 'hbvs'; did you mean '2.5d'\?$"):
+        parse_kind(ControllerKind, "hbvs", "controller")
+    with pytest.raises(ValueError, match=r"got 'ibv'; did you mean 'ibvs'\?$"):
+        parse_kind(ControllerKind, "ibv", "controller")
     with pytest.raises(ValueError, match="camera.kind must be one of ideal, rendered; got 'fisheye'"):
         parse_kind(CameraKind, "fisheye", "camera.kind")
-
-
-def test_old_module_paths_name_their_replacement():
-    with pytest.raises(ModuleNotFoundError, match="nfvs_drake.free_flying_diagram moved .* nfvs_drake.builders"):
-        __import__("nfvs_drake.free_flying_diagram")
 
 
 def test_one_function_classifies_every_ending():
@@ -166,7 +163,7 @@ def test_free_flying_station_follows_a_constant_twist_in_closed_form():
     d.GetInputPort(ports.CAMERA_TWIST).FixValue(sim.get_mutable_context(), np.r_[v, 0.0, 0.0, w])
     T = 1.5
     sim.AdvanceTo(T)
-    X = CameraKinematics.vector_to_pose(d.GetOutputPort(ports.CAMERA_POSE).Eval(sim.get_context()))
+    X = vector_to_pose(d.GetOutputPort(ports.CAMERA_POSE).Eval(sim.get_context()))
     X0 = station.camera.X_WC_initial
     # exp of a twist along and about z: rotation Rz(wT); translation ∫ Rz(wt) v dt.
     c, s = np.cos(w * T), np.sin(w * T)

@@ -4,8 +4,8 @@ without repeating or losing a run; a changed spec is refused; every sample's YAM
 to its row; the summary and figures are written."""
 
 import csv
-import shutil
 import os
+import shutil
 import signal
 import subprocess
 import sys

@@ -8,11 +8,11 @@ import pytest
 from nfvs_drake.builders import make_controller, make_planner
 from nfvs_drake.cli import main
 from nfvs_drake.core.baseline_laws import hybrid_twist, ibvs_twist, interaction_matrix, pbvs_twist
+from nfvs_drake.core.camera_pose import vector_to_pose
 from nfvs_drake.core.rotations import rotation_from_axis_angle
 from nfvs_drake.report.comparison import compare
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import get_scenario, transform_from_xyz_rpy, validate
-from nfvs_drake.systems import CameraKinematics
 
 CENTRED_SQUARE = [[-0.04, -0.04, 0.0], [0.04, -0.04, 0.0], [0.04, 0.04, 0.0], [-0.04, 0.04, 0.0]]
 
@@ -77,7 +77,7 @@ def test_pbvs_pure_translation_moves_the_camera_on_a_straight_line():
     s = _scenario("pbvs", [0.05, -0.03, -0.1], [0, 0, 0])
     r = run(s, progress=False)
     assert r.status == "converged", r.message
-    P = np.array([CameraKinematics.vector_to_pose(x).translation() for x in r.logs["camera_pose"]])
+    P = np.array([vector_to_pose(x).translation() for x in r.logs["camera_pose"]])
     u = (P[-1] - P[0]) / np.linalg.norm(P[-1] - P[0])
     d = P - P[0]
     assert np.linalg.norm(d - np.outer(d @ u, u), axis=1).max() < 1e-9

@@ -8,8 +8,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from nfvs_drake.builders import build_loop, make_controller, make_planner
-from nfvs_drake.scenarios import builtin_scenarios, transform_from_xyz_rpy
 from nfvs_drake.core.time_scaling import SpeedLimits
+from nfvs_drake.scenarios import builtin_scenarios, transform_from_xyz_rpy
 
 
 def _ports(system):
