@@ -13,9 +13,9 @@ plant; what ``AdvanceTo`` spends outside Python).
     python examples/benchmark_core.py --tasks                 # only the law's µs per call
 
 It also prints the cost of one NF control-law evaluation, features → twist, uncached (the
-image differs at every call): the public ``tracking_law`` (homography from pixels,
-decomposition, branch choice, eqs. 40–42) and the controller's compiled ``law`` (what a
-loop's derivative evaluation calls), min of 5 × 2000 calls.
+image differs at every call): the numpy reference ``tracking_law`` (homography from pixels,
+decomposition, branch choice, eqs. 40–42) and the controller's ``law`` (the compiled kernel:
+what a loop's derivative evaluation calls), min of 5 × 2000 calls.
 """
 
 import argparse
@@ -65,7 +65,7 @@ def profile_shares(stats: pstats.Stats) -> dict[str, float]:
 
 def law_microseconds(calls: int = 2000, rounds: int = 5) -> tuple[float, float]:
     """µs per uncached NF law evaluation (features → twist) of task 4's loop at its start:
-    (public tracking_law, the controller's compiled law). Each call sees another image (a
+    (the numpy reference tracking_law, the controller's compiled law). Each call sees another image (a
     0.1 px perturbation), so no memo answers it."""
     s = builtin_scenarios()["task4"]
     p0, A, goal = s.initial_features(), s.A_estimated(), s.goal_features()
@@ -99,7 +99,7 @@ def main():
     args = parser.parse_args()
     print(f"kernels ready in {warm_up():.2f} s")
     public, compiled = law_microseconds()
-    print(f"one NF law evaluation, uncached: tracking_law {public:.1f} us, the controller's compiled law "
+    print(f"one NF law evaluation, uncached: numpy reference tracking_law {public:.1f} us, the controller's compiled law "
           f"{compiled:.1f} us (min of 5 x 2000 calls)")
     print(f"{'task':14s} {'sim [s]':>8s} {'wall [s]':>9s} {'RTF':>6s} {'steps':>7s} {'f evals':>8s} "
           f"{'us/eval':>8s}  status      profile shares (own time)")

@@ -26,7 +26,7 @@ RUNS = {
     "task1": ["task1"], "task2": ["task2"], "task3": ["task3"], "task4": ["task4"],
     "iiwa_task4": ["iiwa_task4"], "iiwa_task4_rendered": ["iiwa_task4", "--camera", "rendered"],
     "rot160_nf": ["rot160", "--controller", "nf"], "rot160_ibvs": ["rot160", "--controller", "ibvs"],
-    "rot160_pbvs": ["rot160", "--controller", "pbvs"], "rot160_2.5d": ["rot160", "--controller", "hbvs"],
+    "rot160_pbvs": ["rot160", "--controller", "pbvs"], "rot160_2.5d": ["rot160", "--controller", "2.5d"],
 }
 # Metrics that measure the machine, not the run.
 WALL_CLOCK = {"wall_time_s", "realtime_factor"}

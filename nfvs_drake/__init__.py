@@ -3,7 +3,7 @@ Chitrakaran, Automatica 2007) as Drake systems.
 
 Layers (imports point down only): ``core`` (the paper's math) → ``vision``, ``robot`` →
 ``systems`` (LeafSystems) → ``scenarios`` → ``builders`` (stations, servo controller, loop)
-→ ``runs`` (simulation, status, metrics) → ``report`` → ``cli``. See ARCHITECTURE.md.
+→ ``runs`` (simulation, status, metrics) → ``report`` → ``cli``. See docs/architecture.md.
 """
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"

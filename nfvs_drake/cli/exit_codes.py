@@ -1,4 +1,4 @@
-"""Exit codes of ``nfvs-drake`` (also printed by ``--help`` and listed in the README)."""
+"""Exit codes of ``nfvs-drake`` (also printed by ``--help`` and listed in docs/troubleshooting.md)."""
 
 from __future__ import annotations
 

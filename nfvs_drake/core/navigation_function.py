@@ -19,9 +19,13 @@ class ImageBounds:
     """Pixel limits of the visibility set D (App. C), px. Also the scenario's
     ``image_bounds`` section (loadable with ``yaml_load_typed``)."""
 
+    # Left edge of the image, px.
     u_min: float = 0.0
+    # Right edge, px.
     u_max: float = 512.0
+    # Top edge, px.
     v_min: float = 0.0
+    # Bottom edge, px.
     v_max: float = 512.0
 
     def __post_init__(self):

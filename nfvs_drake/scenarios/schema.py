@@ -74,11 +74,9 @@ class Scenario:
     log_period_s: float = 0.0
     # Feature error (px, max over the 8 coordinates) under which the run counts as converged.
     convergence_threshold_px: float = 1.0
-    # The planner holds Υ_d once φ falls below this; it spares the integrator the stiff tail
-    # of eq. (28) after arrival. φ = 1e-10 means p̄_d within 1.1e-3 px of p̄* (max over the
-    # 8 coordinates, paper gains; φ scales with the squared error: 1e-14 ↔ 1e-5 px). At
-    # 1e-14 (0.2's value) task 3's desired image never got there: RK3 at its stability limit
-    # of the stiff tail (≈ 460 s⁻¹) kept φ at ≈ 3e-12 for 10 s. 0 = never hold.
+    # The planner holds Υ_d once φ falls below this, sparing the integrator the stiff tail of
+    # eq. (28) after arrival; φ scales with the squared image error (paper gains: 1e-10 ↔
+    # p̄_d within about 1e-3 px of p̄*, 1e-14 ↔ 1e-5 px). 0 = never hold.
     planner_phi_hold: float = 1e-10
     # Speed limits (time scaling of the planner, saturation of the commanded twist).
     speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
@@ -96,7 +94,9 @@ class Scenario:
     # A run ends as ``planner_local_minimum`` when φ stays above planner_stall_phi while
     # ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖) stays below planner_stall_ratio for planner_stall_time_s (s).
     planner_stall_phi: float = 1e-3
+    # The stall measure ‖L_Υdᵀ∇φ‖/(‖L_Υd‖‖∇φ‖) below which the planner counts as stalled (Remark 2), -.
     planner_stall_ratio: float = 1e-6
+    # How long the stall must last before the run ends as ``planner_local_minimum``, s.
     planner_stall_time_s: float = 0.5
     # A lab's workspace: a run ends as ``workspace_exceeded`` when the camera gets farther
     # than this from the goal camera position (m); 0 = no bound.

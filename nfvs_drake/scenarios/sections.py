@@ -21,16 +21,19 @@ from ..robot.iiwa_model import CAMERA_MOUNT_RPY_DEG, CAMERA_MOUNT_XYZ_M, DEFAULT
 class CameraConfig:
     """Intrinsics of eq. (56) and the image size."""
 
-    # Image size, px.
+    # Image width, px.
     width: int = 512
+    # Image height, px.
     height: int = 512
     # Focal length f, mm.
     focal_length_mm: float = 12.5
-    # Pixel scale factors k_u, k_v, px/mm.
+    # Pixel scale factor k_u, px/mm.
     ku_px_per_mm: float = 101.4
+    # Pixel scale factor k_v, px/mm.
     kv_px_per_mm: float = 101.4
-    # Principal point (u0, v0), px.
+    # Principal point u0, px.
     u0_px: float = 257.0
+    # Principal point v0, px.
     v0_px: float = 253.0
     # Angle φ between the image axes, deg.
     phi_deg: float = 90.0
@@ -91,8 +94,9 @@ class GainsConfig:
     K: list[float] = dc.field(default_factory=lambda: [10.0, 10.0, 10.0, 18.0, 13.0, 15.0, 10.0, 10.0])
     # NF exponent κ (eq. C.4).
     kappa: float = 8.0
-    # Diagonals of K_v and K_ω (eqs. 40–41).
+    # Diagonal of K_v (eq. 41).
     K_v: list[float] = dc.field(default_factory=lambda: [1.0, 1.0, 1.0])
+    # Diagonal of K_ω (eq. 40).
     K_omega: list[float] = dc.field(default_factory=lambda: [0.3, 0.3, 0.3])
     # Adaptation gain k2 (eq. 42).
     k2: float = 0.04
@@ -102,14 +106,15 @@ class GainsConfig:
 class SpeedLimitsConfig:
     """Speed bounds for running on a robot (0 = off). See ``nfvs_drake.time_scaling``."""
 
-    # Time scaling of the planner (eq. 28 times s > 0): bound on the desired camera twist
-    # of eq. (B.3), m/s and rad/s.
+    # Time scaling of the planner (eq. 28 times s > 0): bound on ‖v_cd‖ of eq. (B.3), m/s; 0 = none.
     planner_v_max_mps: float = 0.0
+    # Time scaling of the planner: bound on ‖ω_cd‖ of eq. (B.3), rad/s; 0 = none.
     planner_omega_max_radps: float = 0.0
     # Upper bound of the unknown goal depth z1* (m) used to evaluate eq. (B.3).
     z1_star_max_m: float = 1.0
-    # Whole-vector saturation of the controller's commanded twist (direction kept), m/s, rad/s.
+    # Whole-vector saturation of the controller's commanded twist (direction kept): ‖v_c‖ bound, m/s; 0 = none.
     twist_v_max_mps: float = 0.0
+    # The same for ‖ω_c‖, rad/s; 0 = none.
     twist_omega_max_radps: float = 0.0
 
     def planner_limits(self) -> SpeedLimits | None:
@@ -155,8 +160,9 @@ class RobotConfig:
         translation=list(CAMERA_MOUNT_XYZ_M), rotation=Rotation(value=Rotation.Rpy(deg=list(CAMERA_MOUNT_RPY_DEG)))))
     # Period of the camera-twist -> joint-velocity conversion (zero-order hold), s.
     control_period_s: float = 0.005
-    # Joint PD gains of Drake's InverseDynamicsController (1/s^2 and 1/s).
+    # Joint position gain of Drake's InverseDynamicsController, 1/s^2.
     kp: float = 400.0
+    # Joint velocity gain of Drake's InverseDynamicsController, 1/s.
     kd: float = 40.0
     # Fraction of the model's joint-velocity limits that commands may use.
     joint_velocity_fraction: float = 1.0

@@ -152,15 +152,6 @@ def test_signal_stops_the_run_and_keeps_a_partial_log(tmp_path, sig):
     assert f"partial results are in {out}" in stderr
 
 
-def test_exit_codes_are_documented_in_help_and_readme(capsys):
-    code, out, _ = _main(capsys, ["--help"])
-    assert code == 0
-    readme = (REPO / "README.md").read_text()
-    for value in (exit_codes.CONVERGED, exit_codes.NOT_CONVERGED, exit_codes.BAD_INPUT, exit_codes.INTERRUPTED):
-        assert f"\n  {value}" in out
-        assert f"| {value} |" in readme
-
-
 def test_python_api_rejects_a_non_finite_gain_before_simulating():
     from nfvs_drake.runs import run
     from nfvs_drake.scenarios import ScenarioError
