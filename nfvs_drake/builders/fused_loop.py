@@ -139,7 +139,7 @@ def logged_signals_of_fused(sampled: bool):
 def build_run_loop(scenario: Scenario, **kwargs):
     """The loop :func:`~nfvs_drake.runs.run` simulates: the fused loop when it applies (and no
     Meshcat view or frame recording is asked for), else :func:`build_loop`."""
-    s = validate(scenario)  # once for the fused loop (2 ms); build_loop validates again
+    s = validate(scenario)  # once for the fused loop; build_loop validates again
     if not kwargs and fused_loop_applies(s):
         return _fused_loop(s, log=True)
     return build_loop(s, **kwargs)

@@ -8,12 +8,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 
-@dataclasses.dataclass(frozen=True)
-class MonitoredSample:
+class MonitoredSample(NamedTuple):  # a NamedTuple: made at every integrator step, cheaply
     """One step's values (read from values the loggers compute anyway)."""
 
     features: np.ndarray  # true features p̄ (8, px)

@@ -128,12 +128,12 @@ def iiwa_variant(t: Scenario) -> Scenario:
                                     [180.0, 0.0, yaw])
     s.gains.k2 = t.gains.k2 / IIWA_K2_DIVISOR
     s.speed_limits = SpeedLimitsConfig(z1_star_max_m=1.5 * GOAL_DEPTH_M, **IIWA_PLANNER_LIMITS, **IIWA_TWIST_LIMITS)
-    # Joint commands at 50 Hz (the camera runs at 30 Hz); error control at 1e-3 changes the
-    # trajectories by < 0.01 px against 1e-4 (measured) and halves the cost.
+    # Joint commands at 50 Hz (the camera runs at 30 Hz); error control at 1e-3 (the arm's
+    # trajectories differ from 1e-4's by less than 0.01 px, at half the cost).
     s.robot = RobotConfig(kind=RobotKind.IIWA.value, control_period_s=0.02, joint_velocity_fraction=0.95)
     s.simulator.accuracy = 1e-3
-    # The arm's built-ins keep 0.2's arrival hold (their results stay those of 0.2): there the
-    # cost is set by the 50 Hz command period, not by the planner's tail.
+    # The arm's built-ins keep the tighter arrival hold (IIWA_PHI_HOLD): their cost is set by
+    # the 50 Hz command period, not by the planner's tail.
     s.planner_phi_hold = IIWA_PHI_HOLD
     if t.name == "task3":
         # Its points start 10 px from the border: 8 mm discs (25 px) would be cut there.

@@ -1,7 +1,7 @@
 """LogRecord: several of a system's logged signals as one vector output port, ``log_record``.
 
 Logging one signal per output port costs a Python output calculation and a sink per signal
-per integrator step (21 sinks were 28 % of task 1's cost). A system that declares its logged
+per integrator step (see docs/benchmarks.md for what that cost). A system that declares its logged
 outputs here also gets one ``log_record`` port whose value is the concatenation of those
 outputs, in ``layout`` order, computed in one call from the same functions (so the record
 holds exactly what the named ports give); the loop logs the record and splits it after the run.

@@ -34,9 +34,9 @@ class NavigationFunctionPlanner(LeafSystem):
     for z1*, which overestimates ‖v_cd‖ and so errs on the safe (slower) side.
 
     Arrival (optional ``phi_hold`` > 0): once φ(p̄_d) < phi_hold the planner holds Υ_d
-    (Υ̇_d = 0). Near the goal eq. (28) is a stiff linear system (rate ≈ k1·K·(2/512)², up
-    to ≈ 460 s⁻¹ with the paper's gains) that would keep capping the integrator's step long
-    after the path has arrived; φ = 1e-14 corresponds to ≈ 4e-6 px of image error. V̇1 = 0
+    (Υ̇_d = 0). Near the goal eq. (28) is a stiff linear system (rate ≈ k1·K·(2/512)²) that
+    would keep capping the integrator's step long after the path has arrived; φ scales with
+    the squared image error (see ``Scenario.planner_phi_hold``). V̇1 = 0
     there, so V1 stays non-increasing; convergence becomes convergence to that sublevel set.
 
     Re-planning: inputs ``branch_normal`` (3) and ``branch_switch_count`` (1), optional, come
@@ -123,10 +123,8 @@ class NavigationFunctionPlanner(LeafSystem):
         self._last_map = (exact, self._maps[key])
         return self._maps[key]
 
-    # The prior n* is kept when it explains the first image within this many px (below the
-    # detector's noise): one noisy image hardly constrains n* — measured on rendered frames
-    # with 0.1 px noise, the decomposed normal was 1.5° off for a 0.2 m translation along the
-    # optical axis and 5° off for a near rotation, while the prior was exact.
+    # The prior n* is kept when it explains the first image within this many px (about the
+    # detector's noise): one noisy image hardly constrains n* (docs/rendered.md gives a case).
     PRIOR_TOLERANCE_PX = 0.5
 
     def _initialize(self, context, state):

@@ -96,7 +96,7 @@ def dlt(Ts, xs, T, x):
 
 
 @njit
-def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
+def _decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     """:class:`HomographyDecomposition` (status, G, H, alphas, count, Rs, ts, ns, margins) for
     the current ``pixels`` (4, 2)."""
     G = np.zeros((3, 3))
@@ -107,25 +107,25 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     ns = np.zeros((4, 3))
     margins = np.zeros(4)
     if not np.all(np.isfinite(pixels)):
-        return HomographyDecomposition(BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns, margins)
+        return (BAD_PIXELS, G, H, alphas, 0, Rs, ts, ns, margins)
     T, x, status = normalise(pixels)
     if status != OK:
-        return HomographyDecomposition(status, G, H, alphas, 0, Rs, ts, ns, margins)
+        return (status, G, H, alphas, 0, Rs, ts, ns, margins)
     G, ok = dlt(goal_T, goal_x, T, x)
     if not ok:
-        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
+        return (NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
     # Euclidean homography H = A⁻¹ G A / σ2 (σ2² the middle eigenvalue of HᵀH), sign from α_i > 0 (eq. 5).
     H = mm(mm(A_inv, G), A)
     w, _ = sym_eig3(mm(H.T, H))
     if not (np.all(np.isfinite(w)) and w[1] > 0.0):
-        return HomographyDecomposition(RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins)
+        return (RANK_DEFICIENT, G, H, alphas, 0, Rs, ts, ns, margins)
     H = H / np.sqrt(w[1])
     zq = mv(goal_m, H[2].copy())
     if np.all(zq < 0):
         H = -H
         zq = -zq
     if not np.all(zq > 0):
-        return HomographyDecomposition(BEHIND, G, H, alphas, 0, Rs, ts, ns, margins)
+        return (BEHIND, G, H, alphas, 0, Rs, ts, ns, margins)
     alphas = 1.0 / zq
     m = np.ones((4, 3))
     for i in range(4):
@@ -135,7 +135,7 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     s1 = max(evals[0], 0.0)
     s3 = max(evals[2], 0.0)
     if s1 - s3 < PURE_ROTATION_GAP:
-        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)  # a pure rotation: the reference's SVD
+        return (NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)  # a pure rotation: the reference's SVD
     v1, v2, v3 = V[:, 0].copy(), V[:, 1].copy(), V[:, 2].copy()
     a = np.sqrt(max(1.0 - s3, 0.0))
     b = np.sqrt(max(s1 - 1.0, 0.0))
@@ -153,7 +153,7 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
         R = mm(W, U.T)
         if np.max(np.abs(mm(R.T, R) - np.eye(3))) > 1e-9:
             # inconsistent data: SVD projection
-            return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
+            return (NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
         N = N / np.sqrt(dot(N, N))
         Tv = mv(H - R, N)
         for sign in (1.0, -1.0):
@@ -167,8 +167,16 @@ def decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
                 count += 1
     if count == 0 and s1 - s3 < NEAR_ROTATION_GAP:
         # taken as a rotation by the reference
-        return HomographyDecomposition(NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
-    return HomographyDecomposition(OK, G, H, alphas, count, Rs, ts, ns, margins)
+        return (NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
+    return (OK, G, H, alphas, count, Rs, ts, ns, margins)
 
 
 __all__ = ["HomographyDecomposition", "decompose", "dlt", "normalise"]
+
+
+def decompose(*args) -> HomographyDecomposition:
+    """:class:`HomographyDecomposition` of the compiled ``_decompose``, which returns a plain tuple (it crosses into
+    Python faster than a named one)."""
+    return HomographyDecomposition._make(_decompose(*args))
+
+

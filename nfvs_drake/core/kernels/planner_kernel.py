@@ -36,7 +36,7 @@ class PlanStep(NamedTuple):
 
 
 @njit
-def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star, v_max, w_max, y):
+def _evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star, v_max, w_max, y):
     """:class:`PlanStep` (status, features, φ, Υ̇_d, v_cd, ω_cd, s, γ_d, stall) at Υ_d = ``y``.
 
     ``z1_star``: the z1* of (B.3) (1 → v_cd per metre of z1*); ``v_max``, ``w_max``: the
@@ -45,7 +45,7 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     zero6 = np.zeros(6)
     zero3 = np.zeros(3)
     if not np.all(np.isfinite(y)):
-        return PlanStep(NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+        return (NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     # Π(Υ_d), eq. (6): x_fd/d* and H_d, then m_di = α_di H_d m_i*.
     R_d = rotation_from_axis_angle(y[3:])
     alpha1 = np.exp(-y[2])
@@ -56,14 +56,14 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     q = mm(m_star, H_d.T)
     for i in range(4):
         if q[i, 2] <= 0.0:
-            return PlanStep(BEHIND_DESIRED, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+            return (BEHIND_DESIRED, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     alphas = 1.0 / q[:, 2]
     m = q * alphas.reshape(4, 1)
     ph = mm(m, A.T)
     denom = mv(m, mv(R_d, n_star))
     for i in range(4):
         if denom[i] <= 0.0:
-            return PlanStep(DESIRED_BEHIND_PLANE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+            return (DESIRED_BEHIND_PLANE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     beta = 1.0 / denom
     for i in range(4):
         feats[2 * i] = ph[i, 0]
@@ -87,10 +87,10 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     z = scale * feats - offset
     az = np.abs(z)
     if not np.all(np.isfinite(z)):
-        return PlanStep(NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+        return (NOT_FINITE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     for k in range(8):
         if az[k] >= 1.0:
-            return PlanStep(OUTSIDE_IMAGE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+            return (OUTSIDE_IMAGE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     k2 = 2.0 * kappa
     den = 1.0 - az ** k2
     f = (z - zeta_star) / den ** (1.0 / k2)
@@ -103,7 +103,7 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     reduced = vm(grad, L)
     sol, ok = gauss_solve(mm(L.T, L), reduced, 1e-14)  # LU with partial pivoting, as the reference's solve
     if not ok:
-        return PlanStep(NEEDS_REFERENCE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
+        return (NEEDS_REFERENCE, feats, 0.0, zero6, zero3, zero3, 1.0, 0.0, 0.0)
     y_dot = -k1 * sol
     if phi < phi_hold:
         y_dot = np.zeros(6)
@@ -115,7 +115,13 @@ def evaluate(A, A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, p
     gamma_d = 1.0 + dot(n_star, vm(t_d, R_d))
     dn = np.sqrt(np.sum(L * L)) * np.sqrt(dot(grad, grad))
     stall = np.sqrt(dot(reduced, reduced)) / dn if dn > 0 else 0.0
-    return PlanStep(OK, feats, phi, s * y_dot, s * v_cd, s * w_cd, s, gamma_d, stall)
+    return (OK, feats, phi, s * y_dot, s * v_cd, s * w_cd, s, gamma_d, stall)
+
+
+def evaluate(*args) -> PlanStep:
+    """:class:`PlanStep` of the compiled ``_evaluate``, which returns a plain tuple (it crosses into
+    Python faster than a named one)."""
+    return PlanStep._make(_evaluate(*args))
 
 
 def warm(A, goal, m_star):

@@ -67,7 +67,7 @@ def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
 
 
 @njit
-def evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_hat, K_omega, K_v, k2, v_max,
+def _evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_hat, K_omega, K_v, k2, v_max,
                     omega_max):
     """:class:`BranchLaw` (status, chosen index, Υ, e_v, e_ω, twist (6, saturated),
     saturation factor, ż1*) for pixels ``p`` (8), the ``count`` decompositions (Rs, ns) of its homography and the normal
@@ -75,22 +75,28 @@ def evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_h
     ``v_max`` / ``omega_max`` in m/s, rad/s (inf: no limit); ż1* is the unsaturated law's (42)."""
     upsilon, e_v, e_w, twist = np.zeros(6), np.zeros(3), np.zeros(3), np.zeros(6)
     if count == 0:
-        return BranchLaw(NO_SOLUTION, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
+        return (NO_SOLUTION, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
     if not (np.all(np.isfinite(y_d)) and np.all(np.isfinite(yd_dot)) and np.isfinite(z1_hat)):
-        return BranchLaw(NOT_FINITE, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
+        return (NOT_FINITE, -1, upsilon, e_v, e_w, twist, 1.0, 0.0)
     best = 0
     for k in range(1, count):
         if dot(ns[k], n_ref) > dot(ns[best], n_ref):
             best = k
     R = Rs[best]
     if not (alphas[0] > 0.0 and is_rotation(R)):
-        return BranchLaw(NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0)
+        return (NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0)
     law = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v, k2)
     v_c, omega_c = law.v_c, law.omega_c
     s = _limit_factor(np.sqrt(dot(v_c, v_c)), np.sqrt(dot(omega_c, omega_c)), v_max, omega_max)
     twist[:3] = s * v_c
     twist[3:] = s * omega_c
-    return BranchLaw(OK, best, law.upsilon, law.e_v, law.e_omega, twist, s, law.z1_hat_dot)
+    return (OK, best, law.upsilon, law.e_v, law.e_omega, twist, s, law.z1_hat_dot)
+
+
+def evaluate_branch(*args) -> BranchLaw:
+    """:class:`BranchLaw` of the compiled ``_evaluate_branch``, which returns a plain tuple (it crosses into
+    Python faster than a named one)."""
+    return BranchLaw._make(_evaluate_branch(*args))
 
 
 def warm(A):

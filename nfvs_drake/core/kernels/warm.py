@@ -41,7 +41,7 @@ _WARM = False
 NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 
-_KERNELS = (homography_kernel.decompose, planner_kernel.evaluate, tracking_kernel.evaluate_branch, camera_kernel.view,
+_KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
             camera_kernel.body_view, marker_kernel.coarse_boxes)
 
 
