@@ -75,6 +75,7 @@ def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
     twist = logs["camera_twist"]
     sim_t = record.sim_time_s
     wall = record.wall_time_s
+    fov_event = record.event("fov_exit")
     metrics = {
         "scenario": s.name,
         "sim_time_s": sim_t,
@@ -82,9 +83,9 @@ def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
         "realtime_factor": sim_t / wall if wall > 0 else None,
         "integrator_steps": record.integrator_steps,
         "derivative_evaluations": record.derivative_evaluations,
-        "features_always_in_fov": record.fov_event is None and record.min_border_margin_px > 0,
+        "features_always_in_fov": fov_event is None and record.min_border_margin_px > 0,
         "min_border_margin_px": _finite_or_none(record.min_border_margin_px),
-        "fov_event": record.fov_event,
+        "fov_event": fov_event,
         "final_feature_error_px": final_err,
         "time_to_converge_s": ttc,  # from the continuous solution (event_times.py)
         "time_to_converge_at_steps_s": ttc_steps,  # the first logged step after it
@@ -106,20 +107,20 @@ def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
     }
     if "marker_pixel_counts" in logs:
         metrics.update(detector_metrics(logs, s))
-        metrics["features_lost_event"] = record.features_lost_event
+        metrics["features_lost_event"] = record.event("features_lost")
     if "joint_state" in logs and record.joint_limits is not None:
         metrics.update(arm_metrics(logs, record.joint_limits))
     metrics.update(path_metrics(s, logs))
     metrics.update(plane_normal_metrics(s, logs, record))
     metrics["controller"] = s.controller
-    metrics["diverged_event"] = record.diverged_event
-    metrics["self_occlusion_event"] = record.self_occlusion_event
-    metrics["workspace_event"] = record.workspace_event
+    metrics["diverged_event"] = record.event("diverged")
+    metrics["self_occlusion_event"] = record.event("self_occlusion")
+    metrics["workspace_event"] = record.event("workspace_exceeded")
     if "measured_features" in logs and "marker_pixel_counts" not in logs:  # sampled ideal camera
         diff = np.abs(logs["measured_features"] - logs["features"])
         metrics["max_measured_vs_true_px"] = float(np.max(diff))
         metrics["final_measured_vs_true_px"] = float(np.max(diff[-1]))
-    metrics["planner_stall_event"] = record.planner_stall_event
+    metrics["planner_stall_event"] = record.event("planner_stall")
     if s.controller != ControllerKind.NF:  # V1, V2 are the NF method's Lyapunov functions
         for k in ("V1_max_increase", "V2_max_increase", "V1_initial", "V2_initial"):
             metrics[k] = None
@@ -134,7 +135,7 @@ def fallback_metrics(s: Scenario, record: RunRecord) -> dict:
         "scenario": s.name, "controller": s.controller, "sim_time_s": sim_t, "wall_time_s": wall,
         "realtime_factor": sim_t / wall if wall > 0 else None, "integrator_steps": record.integrator_steps,
         "derivative_evaluations": record.derivative_evaluations,
-        "min_border_margin_px": _finite_or_none(record.min_border_margin_px), "fov_event": record.fov_event,
+        "min_border_margin_px": _finite_or_none(record.min_border_margin_px), "fov_event": record.event("fov_exit"),
         "final_feature_error_px": None, "time_to_converge_s": None,
     }
 

@@ -82,8 +82,7 @@ class RunMonitor:
         if self.stop.requested:
             self.events.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
             return EventStatus.ReachedTermination(self.loop.diagram, self.events.interrupted.message())
-        sample = self._read(root_context)
-        features, depths, planner, gamma_of, pose = sample.features, sample.depths, sample.planner, sample.gamma, sample.pose
+        features, depths, planner, gamma_of, pose = self._read(root_context)  # a MonitoredSample
         margin = self.bounds.border_margin(features)  # NaN when a feature is not finite
         margin = margin if margin == margin else -math.inf
         self.min_margin = min(self.min_margin, margin)

@@ -6,30 +6,29 @@ from __future__ import annotations
 import dataclasses
 
 from ..robot.iiwa_model import JointLimits
+from .status import RunEvents
 
 
 @dataclasses.dataclass(frozen=True)
 class RunRecord:
-    """The facts of a run that metrics.json reports next to what its logs give.
-
-    The events are the :mod:`~nfvs_drake.runs.status` event dataclasses as dicts (what
-    metrics.json holds), None where the event did not happen."""
+    """The facts of a run that metrics.json reports next to what its logs give."""
 
     wall_time_s: float  # wall-clock time of the simulation, s
     sim_time_s: float  # simulated time reached, s
     integrator_steps: int
     derivative_evaluations: int
     min_border_margin_px: float  # smallest distance of a true feature to the image border, px (−inf: behind)
+    events: RunEvents  # what the monitor (and the simulator) recorded
     # v_cd is logged per metre of z1* without speed limits (eq. B.3): the factor to m/s (m), else 1
     desired_speed_scale_m: float = 1.0
     joint_limits: JointLimits | None = None  # the arm's limits (None for the free camera)
-    fov_event: dict | None = None
-    features_lost_event: dict | None = None
-    diverged_event: dict | None = None
-    self_occlusion_event: dict | None = None
-    workspace_event: dict | None = None
-    planner_stall_event: dict | None = None
-    branch_switches: list[dict] = dataclasses.field(default_factory=list)
+    branch_switches: list[dict] = dataclasses.field(default_factory=list)  # BranchSwitchEvent dicts
+
+    def event(self, name: str) -> dict | None:
+        """The event ``name`` of :class:`~nfvs_drake.runs.status.RunEvents` (``fov_exit``,
+        ``diverged``, …) as the dict metrics.json holds; None where it did not happen."""
+        event = getattr(self.events, name)
+        return dataclasses.asdict(event) if event is not None else None
 
 
 __all__ = ["RunRecord"]

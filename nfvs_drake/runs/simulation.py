@@ -50,10 +50,6 @@ def collect_logs(loop: ServoLoop | FusedServoLoop, context) -> dict[str, np.ndar
     return logs
 
 
-def _as_dict(event) -> dict | None:
-    return dataclasses.asdict(event) if event is not None else None
-
-
 def run(scenario: Scenario, *, duration: float | None = None, progress: bool = True, build=build_run_loop,
         meshcat=None, record_every: int = 0, stop_at_fov_exit: bool = True, catch_signals: bool = True) -> RunResult:
     """Build the scenario's loop, simulate it for ``duration`` s (default: the scenario's)
@@ -107,10 +103,7 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
         wall_time_s=wall, sim_time_s=context.get_time(), integrator_steps=integrator.get_num_steps_taken(),
         derivative_evaluations=integrator.get_num_derivative_evaluations(), min_border_margin_px=monitor.min_margin,
         desired_speed_scale_m=1.0 if loop.planner.speed_limits else scenario.z1_star_true_m(),
-        joint_limits=loop.station.limits if isinstance(loop.station, IiwaStation) else None,
-        fov_event=_as_dict(events.fov_exit), features_lost_event=_as_dict(events.features_lost),
-        diverged_event=_as_dict(events.diverged), self_occlusion_event=_as_dict(events.self_occlusion),
-        workspace_event=_as_dict(events.workspace_exceeded), planner_stall_event=_as_dict(events.planner_stall),
+        joint_limits=loop.station.limits if isinstance(loop.station, IiwaStation) else None, events=events,
         branch_switches=[dataclasses.asdict(e) for e in branch_log.switches] if branch_log else [])
     try:
         metrics = compute_metrics(scenario, logs, record)

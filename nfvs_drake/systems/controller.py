@@ -175,9 +175,8 @@ class AdaptiveHomographyController(LeafSystem):
         result = self._kernel_law(p, y_d, yd_dot, z1_hat, n_ref) if self._estimator.compiled else None
         if result is None:  # the reference (it also raises, with the words, for degenerate input)
             law = tracking_law(self._estimator, p, y_d, yd_dot, z1_hat, self.gains, n_ref)
-            v, w, s = saturate_twist(law.v_c, law.omega_c, self.v_max, self.omega_max)
-            result = LawOutputs(np.concatenate([v, w]), law.e_v, law.e_omega, law.upsilon, law.alpha1, law.gamma, s,
-                                law.homography.n_star, law.z1_hat_dot)
+            result = self._saturated(law.v_c, law.omega_c, law.e_v, law.e_omega, law.upsilon, law.alpha1, law.gamma,
+                                     law.homography.n_star, law.z1_hat_dot)
         self._memo = (key, result)
         return result
 
@@ -208,9 +207,14 @@ class AdaptiveHomographyController(LeafSystem):
             g.K_omega_array, g.K_v_array, float(g.k2), math.inf, math.inf)
         if r.status != OK:
             return None
-        v, w, s = saturate_twist(r.twist[:3], r.twist[3:], self.v_max, self.omega_max)
-        return LawOutputs(np.concatenate([v, w]), r.e_v, r.e_omega, r.upsilon, float(est.alphas[0]), est.gamma, s,
-                          est.n_star, float(r.z1_hat_dot))
+        return self._saturated(r.twist[:3], r.twist[3:], r.e_v, r.e_omega, r.upsilon, float(est.alphas[0]), est.gamma,
+                               est.n_star, float(r.z1_hat_dot))
+
+    def _saturated(self, v_c, omega_c, e_v, e_omega, upsilon, alpha1, gamma, n_star, z1_hat_dot) -> LawOutputs:
+        """The outputs of an unsaturated law evaluation, its twist saturated as a whole vector
+        (``saturate_twist``; ż1* stays the unsaturated law's, eq. 42)."""
+        v, w, s = saturate_twist(v_c, omega_c, self.v_max, self.omega_max)
+        return LawOutputs(np.concatenate([v, w]), e_v, e_omega, upsilon, alpha1, gamma, s, n_star, z1_hat_dot)
 
     def DoGetWitnessFunctions(self, context):
         return [self._validity_witness]
