@@ -46,6 +46,28 @@ class RobotKind(StrKind):
     IIWA = "iiwa"  # the camera rides a simulated KUKA LBR iiwa 14
 
 
+class TargetKind(StrKind):
+    """What the camera looks at."""
+
+    POINTS = "points"  # four coloured discs at target.points (the paper's tasks)
+    APRILTAG_BOARD = "apriltag_board"  # a grid of tag36h11 tags; its 4 outer corners are the points
+
+
+class DistortionModel(StrKind):
+    """The lens distortion model of a calibrated camera (ROS camera_info / OpenCV names)."""
+
+    NONE = "none"  # a pinhole camera (eq. 8)
+    PLUMB_BOB = "plumb_bob"  # k1, k2, p1, p2[, k3]
+    RATIONAL_POLYNOMIAL = "rational_polynomial"  # k1, k2, p1, p2, k3, k4, k5, k6
+
+
+class FilterKind(StrKind):
+    """The measurement filter between the camera and the servo controller."""
+
+    NONE = "none"  # the controller sees each frame's measurement
+    KALMAN = "kalman"  # FeatureKalmanFilter: features predicted with the commanded twist
+
+
 class IbvsInteraction(StrKind):
     """Features at which the IBVS interaction matrix is evaluated."""
 
@@ -96,5 +118,5 @@ def spellings(kind_type: type[enum.Enum]) -> list[str]:
     return [k.value for k in kind_type]
 
 
-__all__ = ["CameraKind", "ControllerKind", "IbvsDepth", "IbvsInteraction", "KindError", "RobotKind", "StrKind",
-           "parse_kind", "spellings"]
+__all__ = ["CameraKind", "ControllerKind", "DistortionModel", "FilterKind", "IbvsDepth", "IbvsInteraction",
+           "KindError", "RobotKind", "StrKind", "TargetKind", "parse_kind", "spellings"]

@@ -9,8 +9,10 @@ import os
 from pathlib import Path
 
 import numpy as np
+from pydrake.math import RigidTransform, RotationMatrix
 
 from nfvs_drake.core.camera_model import project_points
+from nfvs_drake.core.camera_pose import points_in_camera
 from nfvs_drake.core.rotations import rotation_from_axis_angle
 
 REPO = Path(__file__).resolve().parents[1]
@@ -76,3 +78,20 @@ def random_views(A, n, seed, rotation_scale=0.25):
             continue
         out.append((tgt, R, x_f, P, p))
     return out
+
+
+def random_board_view(rng, s, corners_W):
+    """A random view of the whole board: from 0.3–0.6 m, up to 45° off its normal, any roll."""
+    centre = corners_W.mean(axis=0)
+    while True:
+        tilt, azimuth, roll = np.radians(rng.uniform(0, 45)), rng.uniform(0, 2 * np.pi), rng.uniform(-np.pi, np.pi)
+        d = rng.uniform(0.3, 0.6)
+        offset = d * np.array([np.sin(tilt) * np.cos(azimuth), np.sin(tilt) * np.sin(azimuth), np.cos(tilt)])
+        z = -offset / d
+        x = np.cross([0.0, 1.0, 0.0] if abs(z[1]) < 0.9 else [1.0, 0.0, 0.0], z)
+        x /= np.linalg.norm(x)
+        R = np.column_stack([x, np.cross(z, x), z]) @ RotationMatrix.MakeZRotation(roll).matrix()
+        X = RigidTransform(RotationMatrix(R), centre + offset + rng.uniform(-0.02, 0.02, 3))
+        p = project_points(s.A(), points_in_camera(X, corners_W))
+        if np.all((p > 12) & (p < np.array([s.camera.width, s.camera.height]) - 12)):
+            return X, p

@@ -15,7 +15,7 @@ from pydrake.systems.framework import DiagramBuilder
 from ..robot.camera_pose_ik import UnreachablePoseError, solve_camera_pose
 from ..robot.iiwa_model import ArmHandles, add_iiwa, joint_limits
 from ..scenarios import Scenario, ScenarioError
-from ..vision.target_board import add_target_board
+from .scene_target import add_scenario_target
 
 
 @dataclasses.dataclass
@@ -43,7 +43,7 @@ def make_arm_plants(s: Scenario, builder: DiagramBuilder) -> ArmPlants:
     kwargs = dict(model_url=s.robot.model_url, X_L7C=X_L7C, extra_packages=dict(s.robot.packages))
     plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
     arm = add_iiwa(plant, **kwargs)
-    add_target_board(plant, s.target.pose.GetDeterministicValue(), s.target.points, s.target.marker_radius_m)
+    add_scenario_target(plant, s)
     _camera_visual(plant, arm)
     plant.Finalize()
     control_plant = MultibodyPlant(0.0)

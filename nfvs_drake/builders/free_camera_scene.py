@@ -11,7 +11,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from ..scenarios import Scenario
 from ..vision.rendering import add_rgbd_sensor
-from ..vision.target_board import add_target_board
+from .scene_target import add_scenario_target
 
 
 class FreeCameraScene:
@@ -22,8 +22,7 @@ class FreeCameraScene:
     def __init__(self, scenario: Scenario, occluders=()):
         builder = DiagramBuilder()
         plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
-        add_target_board(plant, scenario.target.pose.GetDeterministicValue(), scenario.target.points,
-                         scenario.target.marker_radius_m)
+        add_scenario_target(plant, scenario)
         for X_WO, shape, rgba in occluders:
             plant.RegisterVisualGeometry(plant.world_body(), X_WO, shape, f"occluder_{id(shape)}", np.asarray(rgba))
         body = plant.AddRigidBody("free_camera", SpatialInertia.SolidSphereWithMass(0.1, 0.02))

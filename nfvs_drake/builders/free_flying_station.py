@@ -12,8 +12,11 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
+from ..core.lens_distortion import full_coefficients
+from ..kinds import TargetKind
 from ..scenarios import Scenario, validate
-from ..systems import CameraKinematics, FrameSampleHold, MarkerFeatureDetector, frame_noise
+from ..systems import CameraKinematics, FrameSampleHold, MarkerFeatureDetector
+from ..vision.frame_measurement import FrameMeasurement
 from . import ports
 
 
@@ -36,22 +39,36 @@ class FreeFlyingStation(Station):
 
 
 def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features):
-    """The port of what an ideal camera measures: ``true_features`` itself, or — when the
-    scenario samples the camera (``camera.sampled`` or ``camera.pixel_noise_px`` > 0) — a
-    FrameSampleHold's frames at ``camera.frame_rate_hz`` with the scenario's noise."""
-    if not s.measures_at_frame_rate():
-        return true_features
-    sampler = builder.AddSystem(FrameSampleHold(8, s.camera.frame_rate_hz, noise=ideal_camera_noise(s)))
-    sampler.set_name("sampled_camera")
-    builder.Connect(true_features, sampler.GetInputPort("u"))
-    return sampler.GetOutputPort("y")
+    """The ports (features, valid) of what an ideal camera measures: ``true_features`` itself,
+    or — when the scenario samples the camera (``camera.sampled``, pixel noise, a lens, an
+    AprilTag board) — a FrameSampleHold's frames at ``camera.frame_rate_hz`` through the
+    scenario's :func:`ideal_camera_measurement`; ``valid`` is the hold's when a frame can be
+    invalid (dropped tags), else a constant 1."""
+    valid = None
+    if s.measures_at_frame_rate():
+        measurement = ideal_camera_measurement(s)
+        sampler = builder.AddSystem(FrameSampleHold(8, s.camera.frame_rate_hz, measurement=measurement))
+        sampler.set_name("sampled_camera")
+        builder.Connect(true_features, sampler.GetInputPort("u"))
+        true_features = sampler.GetOutputPort("y")
+        valid = sampler.GetOutputPort("valid") if measurement.can_fail() else None
+    if valid is None:
+        always = builder.AddSystem(ConstantVectorSource([1.0]))
+        always.set_name("features_valid")
+        valid = always.get_output_port()
+    return true_features, valid
 
 
-def ideal_camera_noise(s: Scenario):
-    """The sampled ideal camera's noise: frame k → its pixel noise (8, px), :func:`frame_noise`
-    with the scenario's ``camera.noise_seed`` and ``camera.pixel_noise_px``."""
-    sigma, seed = float(s.camera.pixel_noise_px), int(s.camera.noise_seed)
-    return lambda k: frame_noise(seed, k, sigma)
+def ideal_camera_measurement(s: Scenario) -> FrameMeasurement:
+    """The sampled ideal camera's measurement chain (FrameMeasurement): the scenario's noise
+    (``camera.pixel_noise_px``, ``camera.noise_seed``), lens (``camera.distortion_*``,
+    undistorted with the planner's and controller's A when ``camera.undistort``), board and
+    tag dropout."""
+    c = s.camera
+    board = s.target.board.layout() if s.target.kind == TargetKind.APRILTAG_BOARD else None
+    return FrameMeasurement(s.A(), s.A_estimated(), full_coefficients(c.distortion_model, c.distortion_coefficients),
+                            undistort=c.undistort, sigma_px=c.pixel_noise_px, seed=c.noise_seed, board=board,
+                            tag_dropout=c.tag_dropout)
 
 
 def make_free_camera(s: Scenario) -> CameraKinematics:
@@ -65,11 +82,10 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
     builder = DiagramBuilder()
     camera = builder.AddSystem(make_free_camera(s))
     camera.set_name("camera")
-    valid = builder.AddSystem(ConstantVectorSource([1.0]))
-    valid.set_name("features_valid")
     builder.ExportInput(camera.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
-    builder.ExportOutput(ideal_measured_features(builder, s, camera.GetOutputPort("features")), ports.FEATURES)
-    builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
+    features, valid = ideal_measured_features(builder, s, camera.GetOutputPort("features"))
+    builder.ExportOutput(features, ports.FEATURES)
+    builder.ExportOutput(valid, ports.FEATURES_VALID)
     builder.ExportOutput(camera.GetOutputPort("features"), ports.TRUE_FEATURES)
     builder.ExportOutput(camera.GetOutputPort("camera_pose"), ports.CAMERA_POSE)
     builder.ExportOutput(camera.GetOutputPort("point_depths"), ports.POINT_DEPTHS)
@@ -79,5 +95,5 @@ def build_free_flying_station(scenario: Scenario) -> FreeFlyingStation:
                              frame_rate_hz=s.camera.frame_rate_hz if s.measures_at_frame_rate() else None)
 
 
-__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_camera_noise", "ideal_measured_features",
+__all__ = ["FreeFlyingStation", "Station", "build_free_flying_station", "ideal_camera_measurement", "ideal_measured_features",
            "make_free_camera"]

@@ -20,12 +20,12 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from ..kinds import CameraKind, ControllerKind, RobotKind
+from ..kinds import CameraKind, ControllerKind, FilterKind, RobotKind
 from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
 from . import ports
-from .free_flying_station import ideal_camera_noise, make_free_camera
+from .free_flying_station import ideal_camera_measurement, make_free_camera
 from .loop import RecordFieldLogger, build_loop
 from .monitored_signals import MonitoredSample, MonitoredSignals
 from .servo_controller import frame_rate_of, make_controller, make_planner
@@ -85,9 +85,12 @@ class FusedServoLoop:
 
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether :class:`~nfvs_drake.systems.FreeFlyingServoLoop` stands for the scenario's
-    loop: a free-flying ideal camera (continuous, or sampled with noise), with the NF controller."""
+    loop: a free-flying ideal camera (continuous, or sampled: noise, lens, board) whose frames
+    are always valid (no dropped tags), with the NF controller."""
     s = scenario
-    return s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL and s.controller == ControllerKind.NF
+    return (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
+            and s.controller == ControllerKind.NF and s.camera.tag_dropout == 0
+            and s.measurement_filter.kind == FilterKind.NONE)
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -106,7 +109,7 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
     builder = DiagramBuilder()
     rate = frame_rate_of(s)  # a sampled camera (frames, noise), else None
     system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate,
-                                                   ideal_camera_noise(s) if rate else None))
+                                                   ideal_camera_measurement(s) if rate else None))
     system.set_name("free_flying_servo_loop")
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")

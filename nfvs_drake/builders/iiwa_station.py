@@ -2,8 +2,8 @@
 
     camera_twist ─► CameraTwistToJointVelocity ─desired_state─► InverseDynamicsController
         ─generalized_force─► MultibodyPlant (iiwa) ─body_poses─► ArmCamera (ground truth)
-                                                  └─► RgbdSensor ─► MarkerFeatureDetector
-                                                      (rendered camera only)
+                                                  └─► RgbdSensor ─► [LensWarp] ─► MarkerFeatureDetector
+                                                      (rendered camera only: rendered_camera.py)
 
 The plant is continuous (``time_step = 0``) with full rigid-body dynamics (masses,
 inertias, reflected rotor inertia); Drake's ``InverseDynamicsController`` (computed torque
@@ -13,9 +13,10 @@ inverse kinematics of the scenario's initial camera pose (seeded by the goal pos
 the arm starts on the branch it ends on).
 
 With ``camera.kind: rendered``, ``camera.features`` are what MarkerFeatureDetector measures in
-the RgbdSensor's frames at ``camera.frame_rate_hz`` (held between frames) and
-``camera.features_valid`` says whether all four markers were found; otherwise both come from
-the analytic ArmCamera. Ports: see ``ports.py``.
+the RgbdSensor's frames at ``camera.frame_rate_hz`` (held between frames) — the coloured
+markers, or the AprilTag board's outer corners fitted to every detected corner — and
+``camera.features_valid`` says whether they were measured; otherwise both come from the
+analytic ArmCamera (through the measurement chain when sampled). Ports: see ``ports.py``.
 """
 
 from __future__ import annotations
@@ -27,19 +28,16 @@ from pydrake.geometry import MeshcatVisualizer, MeshcatVisualizerParams, SceneGr
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.controllers import InverseDynamicsController
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 from pydrake.systems.sensors import RgbdSensor
 
 from ..kinds import CameraKind
 from ..robot.iiwa_model import ArmHandles, JointLimits, joint_limits
 from ..scenarios import Scenario, validate
-from ..systems import ArmCamera, CameraTwistToJointVelocity, MarkerFeatureDetector
-from ..vision.marker_detection import MarkerDetector
-from ..vision.rendering import add_rgbd_sensor
-from ..vision.target_board import MARKER_COLORS
+from ..systems import ArmCamera, CameraTwistToJointVelocity
 from . import ports
 from .arm_plant import initial_posture, make_arm_plants
 from .free_flying_station import Station, ideal_measured_features
+from .rendered_camera import add_rendered_camera
 
 
 @dataclasses.dataclass(kw_only=True)
@@ -98,19 +96,13 @@ def build_iiwa_station(scenario: Scenario, *, meshcat=None, record_every: int = 
 
     sensor = detector = None
     if s.camera.kind == CameraKind.RENDERED:
-        sensor = add_rgbd_sensor(builder, plants.scene_graph, plant.GetBodyFrameIdOrThrow(body.index()), X_BC, s.A(),
-                                 s.camera.width, s.camera.height)
-        detector = builder.AddSystem(MarkerFeatureDetector(MarkerDetector(MARKER_COLORS), s.camera.frame_rate_hz,
-                                                           s.initial_features(), record_every=record_every))
-        detector.set_name("marker_detector")
-        builder.Connect(sensor.color_image_output_port(), detector.GetInputPort("color_image"))
-        builder.ExportOutput(detector.GetOutputPort("features"), ports.FEATURES)
-        builder.ExportOutput(detector.GetOutputPort("valid"), ports.FEATURES_VALID)
+        rendered = add_rendered_camera(builder, plants.scene_graph, plant.GetBodyFrameIdOrThrow(body.index()), X_BC, s,
+                                       record_every)
+        sensor, detector = rendered.sensor, rendered.detector
     else:
-        valid = builder.AddSystem(ConstantVectorSource([1.0]))
-        valid.set_name("features_valid")
-        builder.ExportOutput(ideal_measured_features(builder, s, camera.GetOutputPort("features")), ports.FEATURES)
-        builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
+        features, valid = ideal_measured_features(builder, s, camera.GetOutputPort("features"))
+        builder.ExportOutput(features, ports.FEATURES)
+        builder.ExportOutput(valid, ports.FEATURES_VALID)
 
     builder.ExportInput(twist_to_joint.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
     builder.ExportOutput(camera.GetOutputPort("features"), ports.TRUE_FEATURES)
@@ -121,10 +113,6 @@ def build_iiwa_station(scenario: Scenario, *, meshcat=None, record_every: int = 
     builder.ExportOutput(arm_controller.get_output_port_control(), "iiwa.torque")
     for name in ("desired_state", "joint_velocity_command", "task_scale", "requested_joint_speed_fraction"):
         builder.ExportOutput(twist_to_joint.GetOutputPort(name), f"iiwa.{name}")
-    if detector is not None:
-        builder.ExportOutput(sensor.color_image_output_port(), "camera.rgb_image")
-        for name in ("marker_valid", "marker_pixel_counts", "frame_time"):
-            builder.ExportOutput(detector.GetOutputPort(name), f"camera.{name}")
     if meshcat is not None:
         MeshcatVisualizer.AddToBuilder(builder, plants.scene_graph, meshcat,
                                        MeshcatVisualizerParams(publish_period=1 / 30))

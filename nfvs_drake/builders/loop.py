@@ -13,16 +13,19 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
 
-from ..kinds import RobotKind
+from ..kinds import CameraKind, FilterKind, RobotKind
 from ..scenarios import Scenario, validate
+from ..systems.feature_filter import FeatureKalmanFilter
 from ..systems.log_record import LOG_RECORD_PORT, record_slices
 from . import ports
 from .free_flying_station import Station, build_free_flying_station
 from .iiwa_station import IiwaStation, build_iiwa_station
 from .monitored_signals import MonitoredSample, MonitoredSignals
+from .rendered_free_station import build_rendered_free_station
 from .servo_controller import ServoController, build_servo_controller, frame_rate_of
 
 
@@ -80,10 +83,13 @@ class ServoLoop:
 
 
 def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) -> Station:
-    """The station for ``scenario.robot.kind``. ``meshcat`` and ``record_every`` apply to the
-    iiwa station (the free-flying camera has no geometry to show and no frames)."""
+    """The station for ``scenario.robot.kind`` and ``camera.kind``. ``meshcat`` and
+    ``record_every`` apply to the stations that render (the ideal free-flying camera has no
+    geometry to show and no frames)."""
     if scenario.robot.kind == RobotKind.IIWA:
         return build_iiwa_station(scenario, meshcat=meshcat, record_every=record_every)
+    if scenario.camera.kind == CameraKind.RENDERED:
+        return build_rendered_free_station(scenario, meshcat=meshcat, record_every=record_every)
     return build_free_flying_station(scenario)
 
 
@@ -109,9 +115,21 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
     servo = build_servo_controller(s, frame_rate_hz=frame_rate_of(s))
     station_sys = builder.AddSystem(station.diagram)
     servo_sys = builder.AddSystem(servo.diagram)
-    builder.Connect(station_sys.GetOutputPort(ports.FEATURES), servo_sys.GetInputPort(ports.SERVO_FEATURES))
-    builder.Connect(station_sys.GetOutputPort(ports.FEATURES_VALID),
-                    servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
+    features, valid = station_sys.GetOutputPort(ports.FEATURES), station_sys.GetOutputPort(ports.FEATURES_VALID)
+    feature_filter = None
+    if s.measurement_filter.kind == FilterKind.KALMAN:  # camera ─► filter ─► servo, driven by the commanded twist
+        f = s.measurement_filter
+        feature_filter = builder.AddSystem(FeatureKalmanFilter(s.A_estimated(), np.asarray(s.target.points)[:, :2],
+                                                               frame_rate_of(s), f.process_noise_px2_per_s,
+                                                               f.measurement_noise_px))
+        feature_filter.set_name("feature_filter")
+        builder.Connect(features, feature_filter.GetInputPort("features"))
+        builder.Connect(valid, feature_filter.GetInputPort("valid"))
+        builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), feature_filter.GetInputPort("camera_twist"))
+        features, valid = feature_filter.GetOutputPort("features"), feature_filter.GetOutputPort("valid")
+        builder.ExportOutput(features, "filter.features")
+    builder.Connect(features, servo_sys.GetInputPort(ports.SERVO_FEATURES))
+    builder.Connect(valid, servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
     if servo_sys.HasInputPort(ports.SERVO_POINT_DEPTHS):  # IBVS with true depths: a ground-truth check
         builder.Connect(station_sys.GetOutputPort(ports.POINT_DEPTHS), servo_sys.GetInputPort(ports.SERVO_POINT_DEPTHS))
     builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), station_sys.GetInputPort(ports.CAMERA_TWIST))

@@ -33,7 +33,7 @@ from .runner import RunTask
 from .sampling import Sample, arm_check_for, draw_sample
 from .spec import CampaignSpec
 from .spec_io import CampaignSpecError, base_scenario, dump_spec, spec_differences
-from .statistics import controller_summary, summary_csv, summary_markdown, wilson_interval
+from .statistics import controller_summary, group_label, summary_csv, summary_groups, summary_markdown, wilson_interval
 
 
 @dataclasses.dataclass
@@ -74,11 +74,13 @@ def prepare_folder(spec: CampaignSpec, out: Path) -> None:
 
 def draw_samples(spec: CampaignSpec, out: Path, progress: bool) -> list[Sample]:
     """Every sample of ``spec``, written to ``out/samples`` and ``out/samples.csv``."""
-    base = base_scenario(spec)
-    arm_check = arm_check_for(spec, base)
+    bases = {v.name: base_scenario(spec, v) for v in spec.variants} or {"": base_scenario(spec)}
+    checks = {name: arm_check_for(spec, b) for name, b in bases.items()}
     samples = []
     for i in range(spec.samples):
-        sample = draw_sample(spec, base, i, arm_check)
+        variant = spec.variant_of(i)
+        name = variant.name if variant else ""
+        sample = draw_sample(spec, bases[name], i, checks[name])
         path = out / "samples" / f"{i:04d}.yaml"
         if not path.exists() or path.read_text(encoding="utf-8") != sample.scenario_yaml:
             path.write_text(sample.scenario_yaml, encoding="utf-8")
@@ -96,18 +98,20 @@ class Progress:
     def __init__(self, spec: CampaignSpec, total: int, done: int, rows: list[dict], enabled: bool):
         self.spec, self.total, self.done, self.enabled = spec, total, done, enabled
         self.start_done, self.t0, self.last = done, time.perf_counter(), 0.0
-        self.ok = {c: [0, 0] for c in spec.controllers}
+        self.ok = {group_label({"variant": v, "controller": c}): [0, 0]
+                   for v in ([x.name for x in spec.variants] or [""]) for c in spec.controllers}
         for r in rows:
-            self.count(r["controller"], r["success"] in ("1", True))
+            self.count(r, r["success"] in ("1", True))
 
-    def count(self, controller: str, success: bool) -> None:
-        if controller in self.ok:
-            self.ok[controller][0] += int(success)
-            self.ok[controller][1] += 1
+    def count(self, row: dict, success: bool) -> None:
+        label = group_label({"variant": row.get("variant", ""), "controller": row["controller"]})
+        if label in self.ok:
+            self.ok[label][0] += int(success)
+            self.ok[label][1] += 1
 
-    def update(self, controller: str, success: bool) -> None:
+    def update(self, row: dict, success: bool) -> None:
         self.done += 1
-        self.count(controller, success)
+        self.count(row, success)
         now = time.perf_counter()
         if self.enabled and (now - self.last >= 2.0 or self.done == self.total):
             self.last = now
@@ -154,12 +158,12 @@ def finish(spec: CampaignSpec, out: Path, results: AppendOnlyTable, timings: App
         results.write_all(rows)
         timings.write_all(_sorted_once(spec, timings.rows()))
     rows = [r for r in rows if int(r["sample"]) < spec.samples]
-    summaries = [controller_summary(rows, c) for c in spec.controllers]
+    summaries = [controller_summary(rows, c, v, s) for v, s, c in summary_groups(spec)]
     (out / "summary.csv").write_text(summary_csv(summaries), encoding="utf-8")
     (out / "summary.md").write_text(summary_markdown(spec.name, spec.description, summaries, samples, spec.samples,
                                                      complete, spec.success_threshold_px), encoding="utf-8")
     try:  # the tables are written; a figure that fails must not lose the campaign's ending
-        save_campaign_figures(spec.name, rows, spec.controllers, out, wilson_interval)
+        save_campaign_figures(spec.name, rows, spec.controllers, out, wilson_interval, summaries=summaries)
     except Exception as err:
         print(f"[{spec.name}] warning: the figures could not be drawn ({type(err).__name__}: {err}); the "
               "tables are complete", file=sys.stderr, flush=True)
@@ -198,7 +202,7 @@ def run_campaign(spec: CampaignSpec, out_dir, engine, *, progress: bool = True,
         results.append(row)
         timings.append(result["timing"])
         finished += 1
-        tracker.update(result["controller"], bool(result["outcome"]["success"]))
+        tracker.update(row, bool(result["outcome"]["success"]))
 
     if tasks:
         engine.run(tasks, on_result, stop)

@@ -18,15 +18,18 @@ from pathlib import Path
 
 from .sampling import REJECTION_REASONS, SampleParameters
 
-PARAMETER_COLUMNS = ["sample", "controller", "rotation_deg", "axis_x", "axis_y", "axis_z", "translation_x_m",
+PARAMETER_COLUMNS = ["sample", "controller", "variant", "rotation_deg", "axis_x", "axis_y", "axis_z", "translation_x_m",
                      "translation_y_m", "translation_z_m", "pixel_noise_px", "focal_error_u", "focal_error_v",
-                     "principal_offset_u_px", "principal_offset_v_px", "z1_hat_error", "board_tilt_deg", "attempts"]
+                     "principal_offset_u_px", "principal_offset_v_px", "z1_hat_error", "board_tilt_deg", "tag_dropout",
+                     "frame_rate_hz", "target_scale", "attempts"]
 OUTCOME_COLUMNS = ["status", "success", "t_conv_s", "final_error_px", "min_margin_px", "max_retreat_m",
                    "max_goal_distance_m", "peak_v_mps", "peak_omega_radps", "message"]
 RESULT_COLUMNS = PARAMETER_COLUMNS + OUTCOME_COLUMNS
 TIMING_COLUMNS = ["sample", "controller", "wall_s", "sim_time_s", "integrator_steps", "derivative_evaluations",
                   "worker"]
 SAMPLE_COLUMNS = ["sample", "attempts"] + [f"rejected_{r}" for r in REJECTION_REASONS] + PARAMETER_COLUMNS[2:-1]
+# Columns 0.4.0 added to results.csv (a folder written by 0.3 is refused, see read_rows).
+ADDED_IN_0_4 = ("variant", "tag_dropout", "frame_rate_hz", "target_scale")
 
 
 def cell(value) -> str:
@@ -41,14 +44,15 @@ def cell(value) -> str:
 
 
 def parameter_cells(p: SampleParameters, controller: str) -> dict:
-    return {"sample": p.sample, "controller": controller, "rotation_deg": p.rotation_deg,
+    return {"sample": p.sample, "controller": controller, "variant": p.variant, "rotation_deg": p.rotation_deg,
             "axis_x": p.axis[0], "axis_y": p.axis[1], "axis_z": p.axis[2],
             "translation_x_m": p.translation_m[0], "translation_y_m": p.translation_m[1],
             "translation_z_m": p.translation_m[2], "pixel_noise_px": p.pixel_noise_px,
             "focal_error_u": p.focal_length_error[0], "focal_error_v": p.focal_length_error[1],
             "principal_offset_u_px": p.principal_point_offset_px[0],
             "principal_offset_v_px": p.principal_point_offset_px[1], "z1_hat_error": p.z1_hat_error,
-            "board_tilt_deg": p.board_tilt_deg, "attempts": p.attempts}
+            "board_tilt_deg": p.board_tilt_deg, "tag_dropout": p.tag_dropout, "frame_rate_hz": p.frame_rate_hz,
+            "target_scale": p.target_scale, "attempts": p.attempts}
 
 
 def sample_cells(p: SampleParameters) -> dict:
@@ -112,10 +116,12 @@ def read_rows(path: Path, columns: list[str]) -> list[dict]:
     if not lines:
         return []
     if lines[0] != columns:
-        raise ValueError(f"{path} has the columns {lines[0][:4]}..., not those of this version; "
+        added = [c for c in columns if c not in lines[0]]
+        hint = (f" (this version adds the columns {', '.join(added)})" if added else "")
+        raise ValueError(f"{path} has the columns {lines[0][:4]}..., not those of this version{hint}; "
                          "move it away to start the campaign over")
     return [dict(zip(columns, line)) for line in lines[1:] if len(line) == len(columns)]
 
 
-__all__ = ["AppendOnlyTable", "OUTCOME_COLUMNS", "PARAMETER_COLUMNS", "RESULT_COLUMNS", "SAMPLE_COLUMNS",
+__all__ = ["ADDED_IN_0_4", "AppendOnlyTable", "OUTCOME_COLUMNS", "PARAMETER_COLUMNS", "RESULT_COLUMNS", "SAMPLE_COLUMNS",
            "TIMING_COLUMNS", "cell", "format_row", "parameter_cells", "read_rows", "sample_cells", "write_table"]

@@ -31,13 +31,13 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from ..builders.arm_plant import initial_posture, make_arm_plants
-from ..kinds import RobotKind
+from ..kinds import RobotKind, TargetKind
 from ..scenarios import Scenario, ScenarioError, dump_scenario, load_scenario, transform_from_xyz_rpy
 from .spec import AxisDistribution, CampaignSpec, PoseMode
 from .spec_io import CampaignSpecError
 
 REJECTION_REASONS = ("camera_behind_board", "grazing_view", "point_behind_camera", "feature_near_border",
-                     "outside_workspace", "unreachable", "invalid_scenario")
+                     "outside_workspace", "unreachable", "invalid_scenario", "oblique_view")
 
 
 @dataclasses.dataclass
@@ -55,6 +55,10 @@ class SampleParameters:
     board_tilt_deg: float
     attempts: int  # draws until this one was feasible
     rejections: dict[str, int]  # reason -> rejected draws (REJECTION_REASONS)
+    variant: str = ""  # the spec's variant ('' without variants)
+    tag_dropout: float = 0.0
+    frame_rate_hz: float = 0.0  # of the camera, Hz
+    target_scale: float = 1.0
 
 
 @dataclasses.dataclass
@@ -95,10 +99,24 @@ def _draw(rng, spec: CampaignSpec, base: Scenario, index: int, attempt: int) -> 
     z_err = _uniform(rng, q.z1_hat_error)
     tilt = _uniform(rng, q.board_tilt_deg)
     tilt_azimuth = float(rng.uniform(0.0, 2.0 * math.pi))
-    noise_seed = int(np.random.SeedSequence([spec.seed, index, attempt]).generate_state(1)[0])
+    noise_seed = int(np.random.SeedSequence([spec.seed, spec.draw_index_of(index), attempt]).generate_state(1)[0])
+    # (drawn after the original draws, and only when not fixed: earlier specs keep their samples)
+    dropout = _uniform(rng, q.tag_dropout)
+    rate = _uniform(rng, q.frame_rate_hz) if q.frame_rate_hz else spec.camera_frame_rate_hz
+    scale = _uniform(rng, q.target_scale)
+    level = spec.noise_level_of(index)
+    sigma = sigma if level is None else level
+    variant = spec.variant_of(index)
 
     s = copy.deepcopy(base)
     s.name = f"{spec.name}_{index:04d}"
+    if scale != 1.0:  # the target's size, about the target frame's origin
+        b = s.target.board
+        b.tag_size_m, b.gap_m, b.margin_m = b.tag_size_m * scale, b.gap_m * scale, b.margin_m * scale
+        s.target.points = (np.asarray(s.target.points, dtype=float) * scale).tolist()
+        s.target.marker_radius_m *= scale
+        if s.target.kind == TargetKind.APRILTAG_BOARD:
+            s.target.points = b.layout().outer_corners().tolist()
     if tilt > 0:  # about an axis in the board plane through the points' centroid (target frame)
         X_WT = s.target.pose.GetDeterministicValue()
         c = np.mean(np.asarray(s.target.points, dtype=float), axis=0)
@@ -114,6 +132,8 @@ def _draw(rng, spec: CampaignSpec, base: Scenario, index: int, attempt: int) -> 
     s.camera.pixel_noise_px = sigma
     s.camera.noise_seed = noise_seed
     s.camera.sampled = spec.is_sampled()
+    s.camera.tag_dropout = dropout
+    s.camera.frame_rate_hz = rate
     s.calibration.focal_length_error = focal
     s.calibration.principal_point_offset_px = principal
     s.z1_hat_initial_m = s.z1_star_true_m() * (1.0 + z_err)
@@ -124,10 +144,16 @@ def _draw(rng, spec: CampaignSpec, base: Scenario, index: int, attempt: int) -> 
                      f"{angle:.2f} deg about {np.round(axis, 4).tolist()} ({p.mode}), translation "
                      f"{np.round(offset, 4).tolist()} m; pixel noise {sigma:.3g} px; focal-length error "
                      f"{np.round(focal, 4).tolist()}; principal-point offset {np.round(principal, 2).tolist()} px; "
-                     f"ẑ1*(0) error {z_err:+.3f}; board tilt {tilt:.2f} deg.")
+                     f"ẑ1*(0) error {z_err:+.3f}; board tilt {tilt:.2f} deg"
+                     + (f"; variant '{variant.name}'" if variant else "")
+                     + (f"; tag dropout {dropout:.3g}" if dropout else "")
+                     + (f"; target scale {scale:.3g}" if scale != 1.0 else "")
+                     + (f"; {rate:g} Hz frames" if q.frame_rate_hz else "") + ".")
     params = SampleParameters(sample=index, rotation_deg=angle, axis=axis.tolist(), translation_m=offset.tolist(),
                               pixel_noise_px=sigma, focal_length_error=focal, principal_point_offset_px=principal,
-                              z1_hat_error=z_err, board_tilt_deg=tilt, attempts=attempt + 1, rejections={})
+                              z1_hat_error=z_err, board_tilt_deg=tilt, attempts=attempt + 1, rejections={},
+                              variant=variant.name if variant else "", tag_dropout=dropout, frame_rate_hz=rate,
+                              target_scale=scale)
     return params, s
 
 
@@ -138,6 +164,13 @@ def _rejection(s: Scenario, spec: CampaignSpec, arm_check) -> str | None:
         return "camera_behind_board"
     if height <= s.self_occlusion_gamma * s.height_above_board_m(s.X_WG()):
         return "grazing_view"
+    limit = spec.initial_pose.max_view_angle_deg
+    if limit < 90.0:  # the board seen too obliquely for a detector to read it
+        X = s.X_WC_initial()
+        ray = s.target_points_world().mean(axis=0) - X.translation()
+        normal = s.target.pose.GetDeterministicValue().rotation().matrix()[:, 2]
+        if math.degrees(math.acos(min(1.0, float(-ray @ normal) / float(np.linalg.norm(ray))))) > limit:
+            return "oblique_view"
     for X in (s.X_WC_initial(), s.X_WG()):
         if np.any(s.points_in_camera(X)[:, 2] <= 0):
             return "point_behind_camera"
@@ -170,7 +203,7 @@ class ArmReach:
 def draw_sample(spec: CampaignSpec, base: Scenario, index: int, arm_check=None) -> Sample:
     """Sample ``index``: drawn, written as YAML, loaded back and checked; resampled (same
     generator) until feasible. Raises CampaignSpecError after ``max_attempts`` draws."""
-    rng = np.random.default_rng([spec.seed, index])
+    rng = np.random.default_rng([spec.seed, spec.draw_index_of(index)])
     rejections = dict.fromkeys(REJECTION_REASONS, 0)
     for attempt in range(spec.initial_pose.max_attempts):
         params, s = _draw(rng, spec, base, index, attempt)

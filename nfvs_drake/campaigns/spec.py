@@ -50,6 +50,10 @@ class InitialPoseDistribution:
     # (and every point in front of the camera, the camera on the board's printed side, inside
     # the workspace bound, and for the iiwa reachable).
     feature_margin_px: float = 10.0
+    # A start is rejected (``oblique_view``) when the line of sight to the target's centroid
+    # makes more than this angle with the board's normal, deg: a rendered tag seen more
+    # obliquely is not detected. 90 = no limit.
+    max_view_angle_deg: float = 90.0
     # Draws per sample before the campaign gives up (the spec's distributions are then
     # mostly infeasible: an error says so).
     max_attempts: int = 2000
@@ -74,6 +78,29 @@ class PerturbationConfig:
     # Tilt of the board about a random axis in its plane through its centroid, deg; the prior
     # n* is not told (it stays the base scenario's).
     board_tilt_deg: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    # Discrete noise levels σ (px): when given, sample i uses level (i // variants) % levels
+    # (an even sweep) and pixel_noise_px must stay [0, 0].
+    pixel_noise_levels_px: list[float] = dc.field(default_factory=list)
+    # Probability that a tag of an AprilTag board is missed in a frame (ideal camera), -.
+    tag_dropout: list[float] = dc.field(default_factory=lambda: [0.0, 0.0])
+    # Frame rate of the camera, Hz; empty = camera_frame_rate_hz for every sample.
+    frame_rate_hz: list[float] = dc.field(default_factory=list)
+    # Size of the target: its points (or the board's tags, gaps and margin) scaled about the
+    # target frame's origin by this factor, -.
+    target_scale: list[float] = dc.field(default_factory=lambda: [1.0, 1.0])
+
+
+@dc.dataclass
+class CampaignVariant:
+    """One setup a campaign compares (``variants``): a base scenario and an overlay on it."""
+
+    # Short name (the ``variant`` column of results.csv, the summary's rows).
+    name: str = "variant"
+    # The base scenario: a built-in name or a scenario YAML (relative to the spec file);
+    # empty = the spec's ``scenario``.
+    scenario: str = ""
+    # YAML mapping applied after the spec's overlay (e.g. the target kind, a filter), as text.
+    overlay: str = ""
 
 
 @dc.dataclass
@@ -110,9 +137,32 @@ class CampaignSpec:
     camera_frame_rate_hz: float = 30.0
     initial_pose: InitialPoseDistribution = dc.field(default_factory=InitialPoseDistribution)
     perturbations: PerturbationConfig = dc.field(default_factory=PerturbationConfig)
+    # Setups to compare on the same distributions: sample i runs variant i % len(variants)
+    # (each with every controller) on the draws of sample i // (variants × noise levels), so
+    # that the variants see the same starts; empty = the one setup of ``scenario`` and ``overlay``.
+    variants: list[CampaignVariant] = dc.field(default_factory=list)
 
     def is_sampled(self) -> bool:
-        return self.sampled_camera or max(self.perturbations.pixel_noise_px) > 0
+        q = self.perturbations
+        return (self.sampled_camera or max(q.pixel_noise_px) > 0 or max(q.pixel_noise_levels_px, default=0.0) > 0
+                or max(q.tag_dropout) > 0 or bool(q.frame_rate_hz))
+
+    def variant_of(self, index: int) -> CampaignVariant | None:
+        """The variant sample ``index`` runs (None without variants)."""
+        return self.variants[index % len(self.variants)] if self.variants else None
+
+    def draw_index_of(self, index: int) -> int:
+        """The index whose random draws sample ``index`` uses: the cells of a sweep (every
+        variant × noise level) share their draws — the same starts and noise seeds — so the
+        setups are compared on paired samples; ``index`` itself without a sweep."""
+        return index // (max(len(self.variants), 1) * max(len(self.perturbations.pixel_noise_levels_px), 1))
+
+    def noise_level_of(self, index: int) -> float | None:
+        """The noise level of sample ``index`` (None without ``pixel_noise_levels_px``)."""
+        levels = self.perturbations.pixel_noise_levels_px
+        if not levels:
+            return None
+        return float(levels[(index // max(len(self.variants), 1)) % len(levels)])
 
 
-__all__ = ["AxisDistribution", "CampaignSpec", "InitialPoseDistribution", "PerturbationConfig", "PoseMode"]
+__all__ = ["AxisDistribution", "CampaignSpec", "CampaignVariant", "InitialPoseDistribution", "PerturbationConfig", "PoseMode"]

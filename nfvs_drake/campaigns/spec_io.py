@@ -11,7 +11,7 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 from ..kinds import ControllerKind, KindError, RobotKind, parse_kind
 from ..scenarios import Scenario, ScenarioError, apply_overlay, get_scenario
 from ..scenarios.yaml_fields import check_yaml_fields
-from .spec import AxisDistribution, CampaignSpec, PoseMode
+from .spec import AxisDistribution, CampaignSpec, CampaignVariant, PoseMode
 
 
 class CampaignSpecError(ScenarioError):
@@ -29,6 +29,12 @@ def _range(value, field: str, low: float = -math.inf, high: float = math.inf, un
     if lo < low or hi > high:
         return f"{field} must lie within [{low:g}, {high:g}]{unit}, got {value!r}"
     return None
+
+
+def _resolve(path_or_name: str, folder: Path) -> str:
+    if path_or_name.endswith((".yaml", ".yml")) and not Path(path_or_name).is_absolute():
+        return str((folder / path_or_name).resolve())
+    return path_or_name
 
 
 def check_spec(spec: CampaignSpec) -> CampaignSpec:
@@ -67,6 +73,8 @@ def check_spec(spec: CampaignSpec) -> CampaignSpec:
         fail(f"initial_pose.translation_m must hold 3 half-ranges >= 0 (m), got {p.translation_m!r}")
     if not (math.isfinite(p.feature_margin_px) and p.feature_margin_px >= 0):
         fail(f"initial_pose.feature_margin_px must be >= 0 px, got {p.feature_margin_px!r}")
+    if not (math.isfinite(p.max_view_angle_deg) and 0 < p.max_view_angle_deg <= 90):
+        fail(f"initial_pose.max_view_angle_deg must be in (0, 90] deg (90 = no limit), got {p.max_view_angle_deg!r}")
     if not (isinstance(p.max_attempts, int) and p.max_attempts >= 1):
         fail(f"initial_pose.max_attempts must be an integer >= 1, got {p.max_attempts!r}")
     q = spec.perturbations
@@ -77,9 +85,21 @@ def check_spec(spec: CampaignSpec) -> CampaignSpec:
         _range(q.principal_point_offset_px, "perturbations.principal_point_offset_px", -200.0, 200.0, " px"),
         _range(q.z1_hat_error, "perturbations.z1_hat_error", -0.95, 10.0),
         _range(q.board_tilt_deg, "perturbations.board_tilt_deg", 0.0, 80.0, " deg"),
+        _range(q.tag_dropout, "perturbations.tag_dropout", 0.0, 0.99),
+        _range(q.target_scale, "perturbations.target_scale", 0.05, 20.0),
+        _range(q.frame_rate_hz, "perturbations.frame_rate_hz", 0.1, 10000.0, " Hz") if q.frame_rate_hz else None,
     ):
         if message:
             fail(message)
+    levels = q.pixel_noise_levels_px
+    if not all(isinstance(v, (int, float)) and math.isfinite(v) and 0 <= v <= 50 for v in levels):
+        fail(f"perturbations.pixel_noise_levels_px must be noise levels in [0, 50] px, got {levels!r}")
+    if levels and max(q.pixel_noise_px) > 0:
+        fail("perturbations.pixel_noise_levels_px and perturbations.pixel_noise_px are exclusive: give the levels "
+             "and leave pixel_noise_px at [0, 0]")
+    names = [v.name for v in spec.variants]
+    if len(set(names)) != len(names) or not all(n and n.replace("_", "").replace("-", "").isalnum() for n in names):
+        fail(f"variants need distinct names of letters, digits, '_' or '-', got {names!r}")
     return spec
 
 
@@ -105,23 +125,27 @@ def load_spec(path: str | Path, *, samples: int | None = None, seed: int | None 
         spec.samples = samples
     if seed is not None:
         spec.seed = seed
-    if spec.scenario.endswith((".yaml", ".yml")) and not Path(spec.scenario).is_absolute():
-        spec.scenario = str((p.parent / spec.scenario).resolve())
+    spec.scenario = _resolve(spec.scenario, p.parent)
+    for v in spec.variants:
+        v.scenario = _resolve(v.scenario, p.parent) if v.scenario else ""
     return check_spec(spec)
 
 
-def base_scenario(spec: CampaignSpec) -> Scenario:
-    """The spec's base scenario with its overlay, robot and run settings applied (before
-    any sample's pose or perturbation)."""
+def base_scenario(spec: CampaignSpec, variant: CampaignVariant | None = None) -> Scenario:
+    """The spec's base scenario with its overlay (then the variant's), robot and run settings
+    applied (before any sample's pose or perturbation)."""
+    field = f"variants[{variant.name}]." if variant is not None and variant.scenario else ""
     try:
-        s = copy.deepcopy(get_scenario(spec.scenario))
+        s = copy.deepcopy(get_scenario(variant.scenario if field else spec.scenario))
     except ScenarioError as err:
-        raise CampaignSpecError(f"campaign spec scenario: {err}") from None
-    if spec.overlay.strip():
-        try:
-            s = apply_overlay(s, spec.overlay, "campaign spec overlay")
-        except ScenarioError as err:
-            raise CampaignSpecError(f"campaign spec overlay: {err}") from None
+        raise CampaignSpecError(f"campaign spec {field}scenario: {err}") from None
+    overlays = [("overlay", spec.overlay)] + ([(f"variants[{variant.name}].overlay", variant.overlay)] if variant else [])
+    for name, text in overlays:
+        if text.strip():
+            try:
+                s = apply_overlay(s, text, f"campaign spec {name}")
+            except ScenarioError as err:
+                raise CampaignSpecError(f"campaign spec {name}: {err}") from None
     s.robot.kind = spec.robot
     s.duration_s = spec.duration_s
     s.convergence_threshold_px = spec.success_threshold_px

@@ -36,15 +36,19 @@ def _quantile(values: np.ndarray, q: float):
     return float(np.quantile(values, q)) if values.size else None
 
 
-def controller_summary(rows: list[dict], controller: str) -> dict:
-    """Success rate, interval, status counts and quantiles of one controller's rows."""
-    mine = [r for r in rows if r["controller"] == controller]
+def controller_summary(rows: list[dict], controller: str, variant: str | None = None,
+                       noise_px: float | None = None) -> dict:
+    """Success rate, interval, status counts and quantiles of one controller's rows (of one
+    variant and noise level, when given)."""
+    mine = [r for r in rows if r["controller"] == controller and (variant is None or r.get("variant") == variant)
+            and (noise_px is None or float(r["pixel_noise_px"]) == noise_px)]
     n = len(mine)
     k = sum(r["success"] in ("1", True) for r in mine)
     lo, hi = wilson_interval(k, n)
     t_conv = _floats([r for r in mine if r["success"] in ("1", True)], "t_conv_s")
     margins = _floats(mine, "min_margin_px")
-    out = {"controller": controller, "runs": n, "successes": k, "success_rate": k / n if n else None,
+    out = {"variant": variant or "", "pixel_noise_px": noise_px, "controller": controller, "runs": n,
+           "successes": k, "success_rate": k / n if n else None,
            "wilson_low": lo, "wilson_high": hi,
            "t_conv_median_s": _quantile(t_conv, 0.5), "t_conv_p95_s": _quantile(t_conv, 0.95),
            "min_margin_median_px": _quantile(margins, 0.5), "min_margin_p05_px": _quantile(margins, 0.05),
@@ -54,7 +58,24 @@ def controller_summary(rows: list[dict], controller: str) -> dict:
     return out
 
 
-SUMMARY_COLUMNS = (["controller", "runs", "successes", "success_rate", "wilson_low", "wilson_high", "t_conv_median_s",
+def summary_groups(spec) -> list[tuple[str | None, float | None, str]]:
+    """The (variant, noise level, controller) groups a campaign is summarised by: one per
+    controller, times the variants and the noise levels when the spec has them."""
+    variants = [v.name for v in spec.variants] or [None]
+    levels = sorted(set(float(x) for x in spec.perturbations.pixel_noise_levels_px)) or [None]
+    return [(v, s, c) for v in variants for s in levels for c in spec.controllers]
+
+
+def group_label(summary: dict) -> str:
+    """'nf', 'board nf' or 'board σ=0.5 nf': the group of a summary, for tables and progress."""
+    parts = [summary["variant"]] if summary.get("variant") else []
+    if summary.get("pixel_noise_px") is not None:
+        parts.append(f"σ={summary['pixel_noise_px']:g}")
+    return " ".join(parts + [summary["controller"]])
+
+
+SUMMARY_COLUMNS = (["variant", "pixel_noise_px", "controller", "runs", "successes", "success_rate", "wilson_low",
+                    "wilson_high", "t_conv_median_s",
                     "t_conv_p95_s", "min_margin_median_px", "min_margin_p05_px", "min_margin_p95_px"]
                    + [f"status_{s.value}" for s in RunStatus])
 
@@ -80,19 +101,19 @@ def summary_markdown(spec_name: str, description: str, summaries: list[dict], sa
                   "The numbers below are those of the runs finished so far.", ""]
     lines += [f"{total_samples} samples; success = the true feature error (max of the 8 coordinates) ends and stays "
               f"below {threshold_px:g} px, with every feature inside the image throughout.", "",
-              "| controller | runs | success | 95 % Wilson interval | t_conv median / p95 (s) | "
+              "| group | runs | success | 95 % Wilson interval | t_conv median / p95 (s) | "
               "min margin median / p5 / p95 (px) |", "|---|---|---|---|---|---|"]
     for s in summaries:
         rate = "–" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} % ({s['successes']}/{s['runs']})"
-        lines.append(f"| {s['controller']} | {s['runs']} | {rate} | [{100 * s['wilson_low']:.1f} %, "
+        lines.append(f"| {group_label(s)} | {s['runs']} | {rate} | [{100 * s['wilson_low']:.1f} %, "
                      f"{100 * s['wilson_high']:.1f} %] | {_fmt(s['t_conv_median_s'])} / {_fmt(s['t_conv_p95_s'])} | "
                      f"{_fmt(s['min_margin_median_px'])} / {_fmt(s['min_margin_p05_px'])} / "
                      f"{_fmt(s['min_margin_p95_px'])} |")
     statuses = [st.value for st in RunStatus if any(s[f"status_{st.value}"] for s in summaries)]
-    lines += ["", "Status counts:", "", "| controller | " + " | ".join(statuses) + " |",
+    lines += ["", "Status counts:", "", "| group | " + " | ".join(statuses) + " |",
               "|---|" + "---|" * len(statuses)]
     for s in summaries:
-        lines.append(f"| {s['controller']} | " + " | ".join(str(s[f"status_{st}"]) for st in statuses) + " |")
+        lines.append(f"| {group_label(s)} | " + " | ".join(str(s[f"status_{st}"]) for st in statuses) + " |")
     rejected = {r: sum(int(row.get(f"rejected_{r}") or 0) for row in samples) for r in REJECTION_REASONS}
     draws = sum(int(row.get("attempts") or 0) for row in samples)
     lines += ["", f"Initial poses: {draws} draws for {len(samples)} feasible samples; rejected draws by reason: "
@@ -100,4 +121,4 @@ def summary_markdown(spec_name: str, description: str, summaries: list[dict], sa
     return "\n".join(lines)
 
 
-__all__ = ["SUMMARY_COLUMNS", "controller_summary", "summary_csv", "summary_markdown", "wilson_interval"]
+__all__ = ["SUMMARY_COLUMNS", "controller_summary", "group_label", "summary_groups", "summary_csv", "summary_markdown", "wilson_interval"]

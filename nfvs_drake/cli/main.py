@@ -12,7 +12,7 @@ from ..scenarios import ScenarioError
 from . import exit_codes
 from .errors import UserError
 from .montecarlo_command import montecarlo_command
-from .other_commands import compare_command, diagrams_command, list_command, scenarios_command
+from .other_commands import compare_command, diagrams_command, list_command, scenarios_command, target_command
 from .parser import build_parser
 from .run_command import run_command
 
@@ -20,7 +20,7 @@ from .run_command import run_command
 # or loaded before anything else, so the first run's timings and progress are the run's.
 SIMULATING = {"run", "montecarlo", "compare"}
 COMMANDS = {"run": run_command, "montecarlo": montecarlo_command, "compare": compare_command, "diagrams": diagrams_command,
-            "scenarios": scenarios_command, "list": list_command}
+            "scenarios": scenarios_command, "target": target_command, "list": list_command}
 
 
 def _note(message, category, filename, lineno, file=None, line=None):

@@ -6,6 +6,7 @@ import sys
 from pathlib import Path
 
 from ..campaigns import CampaignEngineError, DaskEngine, LocalEngine, load_spec, run_campaign
+from ..campaigns.statistics import group_label
 from ..runs.interruption import stop_signals
 from . import exit_codes
 from .errors import UserError
@@ -26,7 +27,7 @@ def montecarlo_command(args) -> int:
             raise UserError(str(err)) from None
     for s in outcome.summaries:
         rate = "–" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} %"
-        print(f"{s['controller']:>5}: success {rate} ({s['successes']}/{s['runs']}), 95 % interval "
+        print(f"{group_label(s):>5}: success {rate} ({s['successes']}/{s['runs']}), 95 % interval "
               f"[{100 * s['wilson_low']:.1f} %, {100 * s['wilson_high']:.1f} %]")
     if not outcome.complete:
         done = outcome.runs_done_before + outcome.runs_done_now

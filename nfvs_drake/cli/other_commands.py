@@ -1,4 +1,4 @@
-"""``nfvs-drake compare | diagrams | scenarios | list``."""
+"""``nfvs-drake compare | diagrams | scenarios | target | list``."""
 
 from __future__ import annotations
 
@@ -7,9 +7,11 @@ from pathlib import Path
 
 from ..report.comparison import compare
 from ..report.diagram_export import export_diagrams
+from ..report.printable_target import write_printable_target
 from ..runs import RunStatus
 from ..scenarios import builtin_scenarios, dump_scenario, get_scenario
 from . import exit_codes
+from .errors import UserError
 from .run_command import prepare_output_folder
 
 
@@ -47,6 +49,15 @@ def scenarios_command(args) -> int:
     return exit_codes.CONVERGED
 
 
+def target_command(args) -> int:
+    out = Path(args.out)
+    if out.suffix.lower() not in (".pdf", ".svg", ".png"):
+        raise UserError(f"--out {args.out}: the printable target is written as .pdf (or .svg, .png); name the file so")
+    prepare_output_folder(out.parent if str(out.parent) else Path("."), "--out")
+    print(write_printable_target(get_scenario(args.scenario), out))
+    return exit_codes.CONVERGED
+
+
 def list_command(args) -> int:
     scenarios = builtin_scenarios()
     width = max(len(name) for name in scenarios)
@@ -56,4 +67,4 @@ def list_command(args) -> int:
     return exit_codes.CONVERGED
 
 
-__all__ = ["compare_command", "diagrams_command", "list_command", "scenarios_command"]
+__all__ = ["compare_command", "diagrams_command", "list_command", "scenarios_command", "target_command"]

@@ -90,6 +90,9 @@ def _add_run(sub) -> None:
     p.add_argument("--robot-package", metavar="NAME=DIR", action="append",
                    help="folder of a package the robot model uses (repeatable), e.g. drake_models=/path/drake_models")
     p.add_argument("--camera", choices=spellings(CameraKind), help="analytic features or RgbdSensor + marker detector")
+    p.add_argument("--camera-info", metavar="FILE.yaml",
+                   help="camera calibration: a ROS camera_info or OpenCV FileStorage YAML (overlay "
+                        "camera.calibration_file: image size, intrinsics, distortion)")
     p.add_argument("--controller", type=controller_choice, choices=spellings(ControllerKind),
                    help="servo law (overlay controller)")
     p.add_argument("--set-file", metavar="FILE.yaml", action="append",
@@ -157,7 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_montecarlo(sub)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)",
                        formatter_class=_DefaultsFormatter, description="Export the block diagrams of the free-flying, "
-                       "iiwa and rendered-iiwa loops as Graphviz .dot (and .svg when `dot` is installed).")
+                       "iiwa, rendered-iiwa, rendered AprilTag and filtered loops as Graphviz .dot (and .svg when "
+                       "`dot` is installed).")
     p.add_argument("--out", default="diagrams", metavar="DIR", help="output folder")
     p.set_defaults(command_name="diagrams")
     p = sub.add_parser("scenarios", help="write the built-in scenarios as YAML", formatter_class=_DefaultsFormatter,
@@ -165,6 +169,13 @@ def build_parser() -> argparse.ArgumentParser:
                                    "the schema's defaults), a starting point for your own.")
     p.add_argument("--out", default="examples/scenarios", metavar="DIR", help="output folder")
     p.set_defaults(command_name="scenarios")
+    p = sub.add_parser("target", help="write a scenario's target as a printable PDF at true scale",
+                       formatter_class=_DefaultsFormatter,
+                       description="Write the scenario's target (AprilTag board or marker discs) at 1:1 scale with a "
+                                   "scale bar, the tag family, ids and sizes: print it at 100 %% and check the bar.")
+    p.add_argument("scenario", help="a built-in scenario or a scenario YAML file")
+    p.add_argument("--out", default="target.pdf", metavar="FILE.pdf", help="output file (.pdf, .svg or .png)")
+    p.set_defaults(command_name="target")
     p = sub.add_parser("list", help="list the built-in scenarios", description="List the built-in scenarios.")
     p.set_defaults(command_name="list")
     return parser

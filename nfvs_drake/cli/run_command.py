@@ -55,6 +55,9 @@ def _flag_overlays(args) -> list[tuple[str, str]]:
         out.append(("--camera", f"{{camera: {{kind: {args.camera}}}}}"))
     if args.controller is not None:
         out.append(("--controller", f"{{controller: {json.dumps(args.controller)}}}"))
+    if getattr(args, "camera_info", None) is not None:
+        path = str(Path(args.camera_info).resolve())
+        out.append(("--camera-info", f"{{camera: {{calibration_file: {json.dumps(path)}}}}}"))
     return out
 
 

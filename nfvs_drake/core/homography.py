@@ -86,18 +86,23 @@ def _prepare(name: str, pixels):
     return p, T, x
 
 
+def dlt_matrix(xs: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """The 2N × 9 DLT system M vec(G) = 0 of x_i ∝ G xs_i (homogeneous (N, 3) point sets):
+    two rows of x_i × (G xs_i) = 0 per point (Hartley & Zisserman, eq. 4.3)."""
+    M = np.zeros((2 * len(x), 9))
+    M[0::2, 3:6] = -x[:, 2:3] * xs
+    M[0::2, 6:9] = x[:, 1:2] * xs
+    M[1::2, 0:3] = x[:, 2:3] * xs
+    M[1::2, 6:9] = -x[:, 0:1] * xs
+    return M
+
+
 def _dlt(prepared_goal, prepared_current) -> np.ndarray:
     _, Ts, xs = prepared_goal
     _, T, x = prepared_current
     if xs.shape != x.shape:
         raise ValueError(f"homography: {xs.shape[0]} goal points but {x.shape[0]} current points")
-    n = len(x)
-    M = np.zeros((2 * n, 9))
-    M[0::2, 3:6] = -x[:, 2:3] * xs
-    M[0::2, 6:9] = x[:, 1:2] * xs
-    M[1::2, 0:3] = x[:, 2:3] * xs
-    M[1::2, 6:9] = -x[:, 0:1] * xs
-    _, _, Vt = np.linalg.svd(M)
+    _, _, Vt = np.linalg.svd(dlt_matrix(xs, x))
     G = np.linalg.solve(T, Vt[-1].reshape(3, 3) @ Ts)
     return G / np.linalg.norm(G)
 
@@ -159,7 +164,7 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
     (R n*)ᵀ m_i > 0 (in front of the current camera). For a pure rotation (σ1 = σ3 = 1)
     a single solution with t = 0 and n* = NaN (undetermined) is returned; likewise when
     σ1² − σ3² < 4e-2 (‖t‖ ≲ 2 % of d*) and noise has made both branches fail the visibility
-    tests.
+    tests, and whenever no candidate passes at all (an A with a calibration error: see the comment).
     """
     H = np.asarray(H, dtype=float)
     ms = np.asarray(goal_normalized, dtype=float)
@@ -173,6 +178,16 @@ def decompose_euclidean_homography(H, goal_normalized, current_normalized) -> li
         # Measured (noisy) pixels of a camera almost at the goal: the translation is below
         # the noise and n* is undetermined, so the visibility tests can fail for both
         # branches. Treat it as the pure rotation it nearly is.
+        return [_nearest_rotation_solution(H)]
+    if not solutions:
+        # No branch puts every point in front of both cameras: the A the homography was
+        # computed with is wrong — an aspect-ratio error makes A_est⁻¹ A R A⁻¹ A_est non-rigid
+        # (every real calibration has some) — or the correspondences are. With correct
+        # correspondences the true branch is valid for the true A, so the data say only that
+        # H is not Euclidean. Answer as for a rotation: R the nearest rotation to H, t = 0 and
+        # n* undetermined (the prior), consistent with the calibration; the translation is then
+        # servoed from the image (eq. 41 uses p_e1 and α_1, not the decomposition's t).
+        # Tests: optical-axis turns with independent u/v focal errors up to 3 %.
         return [_nearest_rotation_solution(H)]
     return solutions
 
@@ -226,5 +241,5 @@ def _nearest_rotation_solution(H) -> HomographySolution:
     return HomographySolution(R=R, t=np.zeros(3), n_star=np.full(3, np.nan))
 
 
-__all__ = ["HomographySolution", "algebraic_solutions", "decompose_euclidean_homography",
+__all__ = ["HomographySolution", "algebraic_solutions", "dlt_matrix", "decompose_euclidean_homography",
            "estimate_projective_homography", "euclidean_homography", "visibility_margin"]

@@ -14,7 +14,14 @@ import dataclasses
 import numpy as np
 
 from .camera_model import check_intrinsics, normalized_coordinates
-from .homography import HomographySolution, _dlt, _prepare, decompose_euclidean_homography, euclidean_homography
+from .homography import (
+    HomographySolution,
+    _dlt,
+    _nearest_rotation_solution,
+    _prepare,
+    decompose_euclidean_homography,
+    euclidean_homography,
+)
 from .kernels import homography_kernel, kernels_enabled, small_linalg
 from .kernels.status_codes import OK
 
@@ -52,19 +59,34 @@ def select_solution(solutions, n_prior) -> HomographySolution:
     return max(solutions, key=lambda s: float(s.n_star @ n_prior))
 
 
+# A branch whose plane normal n* lies farther than this from the prior normal is not
+# physically plausible: it is the signature of a calibration error. An aspect-ratio error
+# makes H = A_est⁻¹ A R A⁻¹ A_est non-rigid, and its decomposition then shows a fictitious
+# translation whose normal lies almost in the image plane (82° from the optical axis for
+# task 1 with ±1 % focal errors). A target the goal camera sees and detects is seen at well
+# under 70° from its normal.
+PLAUSIBLE_NORMAL_DEG = 70.0
+
+
 class HomographyEstimator:
     """Homography estimation against a fixed goal image (the goal-side work done once).
 
     ``estimate(pixels)`` returns the :class:`HomographyEstimate` of
-    :func:`homography_from_pixels` for the current pixels.
+    :func:`homography_from_pixels` for the current pixels. Branches whose n* is more than
+    ``max_normal_deviation_deg`` from ``n_prior`` are discarded (:data:`PLAUSIBLE_NORMAL_DEG`);
+    when none is left the image is answered as a rotation (t = 0, n* undetermined), as
+    :func:`~nfvs_drake.core.homography.decompose_euclidean_homography` does when no branch is
+    valid.
     """
 
-    def __init__(self, goal_pixels, A, n_prior):
+    def __init__(self, goal_pixels, A, n_prior, max_normal_deviation_deg: float = PLAUSIBLE_NORMAL_DEG):
         self.A = check_intrinsics(A)
         n_prior = np.asarray(n_prior, dtype=float).reshape(3)
         if not np.all(np.isfinite(n_prior)) or np.linalg.norm(n_prior) == 0.0:
             raise ValueError("homography: the prior normal n* must be a finite non-zero 3-vector")
         self.n_prior = n_prior
+        self._n_prior_unit = n_prior / np.linalg.norm(n_prior)
+        self._cos_max = float(np.cos(np.radians(max_normal_deviation_deg)))
         self._goal = _prepare("goal_pixels", goal_pixels)
         self.goal_normalized = np.ascontiguousarray(normalized_coordinates(self.A, self._goal[0]))  # C order
         self.A_inv = np.linalg.inv(self.A)
@@ -95,9 +117,29 @@ class HomographyEstimator:
         if d is None:
             if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
                 self._recent.pop(next(iter(self._recent)))
-            d = self._decompose(pixels)
+            d = self._plausible(self._decompose(pixels))
             self._recent[key] = d
         return d
+
+    def _plausible(self, d: Decomposition) -> Decomposition:
+        """``d`` without the branches whose n* is implausibly far from the prior (see
+        PLAUSIBLE_NORMAL_DEG); a rotation when none is left."""
+        a = d.arrays
+        if a is not None:
+            keep = [k for k in range(a.count) if float(a.ns[k] @ self._n_prior_unit) >= self._cos_max]
+            if len(keep) == a.count:
+                return d
+            if keep:
+                idx = np.array(keep)
+                Rs, ts, ns, margins = (np.ascontiguousarray(x[idx]) for x in (a.Rs, a.ts, a.ns, a.margins))
+                return Decomposition(d.G, d.H, d.alphas, None, a._replace(count=len(keep), Rs=Rs, ts=ts, ns=ns,
+                                                                          margins=margins))
+            return Decomposition(d.G, d.H, d.alphas, [_nearest_rotation_solution(d.H)], None)
+        sols = d.solutions
+        kept = [s for s in sols if not np.all(np.isfinite(s.n_star)) or float(s.n_star @ self._n_prior_unit) >= self._cos_max]
+        if len(kept) == len(sols):
+            return d
+        return Decomposition(d.G, d.H, d.alphas, kept or [_nearest_rotation_solution(d.H)], None)
 
     def _decompose(self, pixels) -> Decomposition:
         p = np.asarray(pixels, dtype=float)

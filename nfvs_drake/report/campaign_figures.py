@@ -1,6 +1,7 @@
 """Figures of a Monte Carlo campaign (PNG): success rate against the initial rotation angle
 and against the pixel noise σ (binned, with 95 % Wilson intervals), and the distribution of
-the minimum border margins, one curve per controller.
+the minimum border margins, one curve per controller; for a sweep of noise levels, success
+against the level per variant and controller.
 
 Rows are those of ``results.csv`` (strings, as read back); ``interval(k, n)`` gives the
 (low, high) interval of a proportion (the campaign's Wilson interval).
@@ -55,11 +56,43 @@ def _bins(values: np.ndarray, count: int) -> np.ndarray | None:
     return np.linspace(lo, hi, count + 1)
 
 
+def _noise_levels_figure(name: str, summaries: list[dict], path: Path) -> None:
+    """Success against the discrete noise levels, one curve per (variant, controller)."""
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    curves = sorted({(s["variant"], s["controller"]) for s in summaries})
+    styles = ["-", "--", ":", "-."]
+    variants = sorted({v for v, _ in curves})
+    for variant, controller in curves:
+        mine = sorted((s for s in summaries if (s["variant"], s["controller"]) == (variant, controller) and s["runs"]),
+                      key=lambda s: s["pixel_noise_px"])
+        if not mine:
+            continue
+        x = [s["pixel_noise_px"] for s in mine]
+        y = [100 * s["success_rate"] for s in mine]
+        err = [[max(0.0, yi - 100 * s["wilson_low"]) for yi, s in zip(y, mine)],
+               [max(0.0, 100 * s["wilson_high"] - yi) for yi, s in zip(y, mine)]]
+        ax.errorbar(x, y, yerr=err, fmt="o" + styles[variants.index(variant) % len(styles)], capsize=3, ms=4,
+                    color=_COLORS.get(controller), label=f"{variant} {controller}".strip())
+    ax.set_xlabel("pixel noise σ per coordinate [px]")
+    ax.set_ylabel("success rate [%] (95 % Wilson interval)")
+    ax.set_ylim(-3, 103)
+    ax.grid(alpha=0.3)
+    ax.set_title(f"campaign {name}: success rate vs noise level", fontsize=10)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def save_campaign_figures(name: str, rows: list[dict], controllers: list[str], out_dir: Path, interval,
-                          bins: int = 8) -> list[Path]:
-    """Write the campaign's figures into ``out_dir``; returns their paths."""
+                          bins: int = 8, summaries: list[dict] | None = None) -> list[Path]:
+    """Write the campaign's figures into ``out_dir``; returns their paths. With ``summaries``
+    of discrete noise levels (``pixel_noise_levels_px``) also ``success_vs_noise_level.png``."""
     out = Path(out_dir)
     written = []
+    if summaries and any(s.get("pixel_noise_px") is not None for s in summaries):
+        _noise_levels_figure(name, summaries, out / "success_vs_noise_level.png")
+        written.append(out / "success_vs_noise_level.png")
     for key, xlabel, fname, what in [
         ("rotation_deg", "initial rotation angle θ [deg]", "success_vs_rotation.png", "initial rotation"),
         ("pixel_noise_px", "pixel noise σ [px]", "success_vs_noise.png", "pixel noise"),

@@ -11,7 +11,7 @@ import subprocess
 from pathlib import Path
 
 from ..builders import build_fused_loop, build_loop
-from ..kinds import CameraKind
+from ..kinds import CameraKind, FilterKind
 from ..scenarios import builtin_scenarios
 
 MAX_WIDTH_IN = 14  # the SVG's width limit, inches (96 px each in a browser)
@@ -50,7 +50,14 @@ def diagram_builders() -> dict:
     return {"free_flying": lambda: build_loop(scenarios["task1"], log=False).diagram,
             "free_flying_fused": lambda: build_fused_loop(scenarios["task1"], log=False).diagram,
             "iiwa": lambda: build_loop(scenarios["iiwa_task1"], log=False).diagram,
-            "iiwa_rendered": lambda: build_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram}
+            "iiwa_rendered": lambda: build_loop(_rendered(scenarios["iiwa_task1"]), log=False).diagram,
+            "apriltag_free": lambda: build_loop(scenarios["apriltag_free"], log=False).diagram,
+            "lab_board_filtered": lambda: build_loop(_filtered(scenarios["lab_board"]), log=False).diagram}
+
+
+def _filtered(s):
+    s.measurement_filter.kind = FilterKind.KALMAN.value
+    return s
 
 
 def _rendered(s):

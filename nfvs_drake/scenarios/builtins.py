@@ -1,5 +1,6 @@
 """Built-in scenarios: the paper's four tasks (section 5, Gans, Hutchinson & Corke 2003),
-the same tasks on the iiwa, and stress cases for the baselines.
+the same tasks on the iiwa, stress cases for the baselines and the lab measurement chain's
+(``lab_builtins.py``: AprilTag boards, a lab camera).
 
 ``nfvs-drake scenarios`` writes them to ``examples/scenarios/`` as YAML that lists only the
 fields that differ from the schema's defaults.
@@ -12,6 +13,7 @@ from pydrake.common.schema import Rotation, Transform
 from pydrake.math import RollPitchYaw
 
 from ..kinds import RobotKind
+from .lab_builtins import lab_scenarios
 from .schema import GainsConfig, RobotConfig, Scenario, SpeedLimitsConfig
 
 _K_A = [10.0, 10.0, 10.0, 18.0, 13.0, 15.0, 10.0, 10.0]  # tasks 1 and 4
@@ -69,6 +71,7 @@ def builtin_scenarios() -> dict[str, Scenario]:
     ]
     tasks += [iiwa_variant(t) for t in tasks]
     tasks += stress_scenarios()
+    tasks += lab_scenarios({s.name: s for s in tasks})
     return {s.name: s for s in sorted(tasks, key=lambda s: s.name)}
 
 

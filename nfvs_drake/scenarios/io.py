@@ -60,9 +60,20 @@ def load_scenario(path_or_text: str | Path) -> Scenario:
         if not p.exists():
             raise ScenarioError(f"scenario file {str(p)!r} does not exist")
         s = _load(None, str(p), Scenario(), f"scenario file {p}")
+        resolve_relative_files(s, p.parent)
     else:
         s = _load(str(path_or_text), None, Scenario(), "scenario text")
     return validate(s)
+
+
+def resolve_relative_files(s: Scenario, folder: Path) -> Scenario:
+    """Make the scenario's file fields (camera.calibration_file, robot.camera_mount_file)
+    absolute, relative to ``folder`` (the scenario file's)."""
+    for section, name in ((s.camera, "calibration_file"), (s.robot, "camera_mount_file")):
+        value = getattr(section, name)
+        if value and not Path(value).is_absolute():
+            setattr(section, name, str((Path(folder) / value).resolve()))
+    return s
 
 
 def get_scenario(name_or_path: str) -> Scenario:

@@ -30,12 +30,13 @@ from pydrake.systems.analysis import SimulatorConfig
 from ..core.camera_model import project_points
 from ..core.camera_pose import points_in_camera
 from ..core.navigation_function import ImageBounds
-from ..kinds import CameraKind, ControllerKind
+from ..kinds import CameraKind, ControllerKind, DistortionModel, TargetKind
 from .sections import (
     BaselineConfig,
     CalibrationErrorConfig,
     CameraConfig,
     GainsConfig,
+    MeasurementFilterConfig,
     RobotConfig,
     SpeedLimitsConfig,
     TargetConfig,
@@ -60,6 +61,8 @@ class Scenario:
     goal_camera_pose: Transform = dc.field(default_factory=Transform)
     # X_GC(0): the initial camera pose relative to the goal camera.
     initial_camera_in_goal: Transform = dc.field(default_factory=Transform)
+    # A filter on the measured features before the servo controller (none by default).
+    measurement_filter: MeasurementFilterConfig = dc.field(default_factory=MeasurementFilterConfig)
     gains: GainsConfig = dc.field(default_factory=GainsConfig)
     # Initial depth estimate ẑ1*(0), m (eq. 42).
     z1_hat_initial_m: float = 0.3
@@ -118,9 +121,11 @@ class Scenario:
         return A
 
     def measures_at_frame_rate(self) -> bool:
-        """Whether the features arrive frame by frame (rendered, or a sampled ideal camera)."""
+        """Whether the features arrive frame by frame: rendered, or a sampled ideal camera
+        (``camera.sampled``, pixel noise, a lens or an AprilTag board: a measurement chain)."""
         c = self.camera
-        return c.kind == CameraKind.RENDERED or c.sampled or c.pixel_noise_px > 0
+        return (c.kind == CameraKind.RENDERED or c.sampled or c.pixel_noise_px > 0
+                or c.distortion_model != DistortionModel.NONE or self.target.kind == TargetKind.APRILTAG_BOARD)
 
     def target_points_world(self) -> np.ndarray:
         X_WT = self.target.pose.GetDeterministicValue()

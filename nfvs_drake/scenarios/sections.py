@@ -12,8 +12,9 @@ import numpy as np
 from pydrake.common.schema import Rotation, Transform
 
 from ..core.camera_model import intrinsic_matrix
+from ..core.tag_board import TagBoardLayout
 from ..core.time_scaling import SpeedLimits
-from ..kinds import CameraKind, IbvsDepth, IbvsInteraction, RobotKind
+from ..kinds import CameraKind, DistortionModel, FilterKind, IbvsDepth, IbvsInteraction, RobotKind, TargetKind
 from ..robot.iiwa_model import CAMERA_MOUNT_RPY_DEG, CAMERA_MOUNT_XYZ_M, DEFAULT_IIWA_URL
 
 
@@ -53,6 +54,22 @@ class CameraConfig:
     pixel_noise_px: float = 0.0
     # Seed of that noise: frame k of a run draws from the generator seeded by (noise_seed, k).
     noise_seed: int = 0
+    # A calibration file: ROS camera_info YAML or OpenCV FileStorage YAML (a relative path is
+    # relative to the scenario file). When set, width, height, the intrinsics and the
+    # distortion come from it (the file's cx, cy are OpenCV's, pixel centres at integers; the
+    # principal point here is u0 = cx + 0.5 in the paper's u = column + 0.5).
+    calibration_file: str = ""
+    # Lens distortion model: none, plumb_bob or rational_polynomial (ROS camera_info names).
+    distortion_model: str = DistortionModel.NONE.value
+    # Distortion coefficients in OpenCV's order: k1, k2, p1, p2[, k3] (plumb_bob) or
+    # k1, k2, p1, p2, k3, k4, k5, k6 (rational_polynomial).
+    distortion_coefficients: list[float] = dc.field(default_factory=list)
+    # Undistort the measured pixels (OpenCV undistortPoints) before anything geometric; false
+    # feeds the distorted pixels on (to see what the lens does to the loop).
+    undistort: bool = True
+    # Ideal camera with an AprilTag board: probability that a tag is missed in a frame
+    # (independently per tag and frame, drawn from the frame's noise generator), -.
+    tag_dropout: float = 0.0
 
     def intrinsic_matrix(self) -> np.ndarray:
         return intrinsic_matrix(self.focal_length_mm, self.ku_px_per_mm, self.kv_px_per_mm, self.u0_px,
@@ -60,9 +77,55 @@ class CameraConfig:
 
 
 @dc.dataclass
-class TargetConfig:
-    """Four coplanar, non-collinear target points."""
+class MeasurementFilterConfig:
+    """The measurement filter (nfvs_drake.systems.FeatureKalmanFilter) between the camera's
+    features and the servo controller; needs a camera measuring at its frame rate."""
 
+    # ``none``: the controller sees every frame as measured; ``kalman``: a Kalman filter on
+    # the 8 features, predicted with the commanded twist (uses the target's metric size).
+    kind: str = FilterKind.NONE.value
+    # Process noise q of the prediction (how far the features stray from the twist model), px²/s.
+    process_noise_px2_per_s: float = 1.0
+    # Standard deviation r of one frame's feature measurement, px.
+    measurement_noise_px: float = 0.5
+
+
+@dc.dataclass
+class AprilTagBoardConfig:
+    """A rows × cols grid of tag36h11 tags (``target.kind: apriltag_board``); see
+    :mod:`nfvs_drake.core.tag_board` for the frame, the corner order and the outer corners."""
+
+    # Rows of tags.
+    rows: int = 2
+    # Columns of tags.
+    cols: int = 2
+    # Edge of a tag's black square (the corners a detector reports), m.
+    tag_size_m: float = 0.0352
+    # White space between neighbouring tags' black squares, m (at least 2 tag cells, tag_size_m / 4).
+    gap_m: float = 0.0096
+    # Id of the top-left tag; the others follow row-major.
+    first_id: int = 0
+    # Explicit ids, row-major (rows × cols of them); empty = first_id, first_id + 1, ...
+    ids: list[int] = dc.field(default_factory=list)
+    # Tag family (the one the detector and the printed target use).
+    family: str = "tag36h11"
+    # White margin of the printed board beyond the outer tags' black squares, m (at least one tag cell).
+    margin_m: float = 0.012
+
+    def layout(self) -> TagBoardLayout:
+        return TagBoardLayout.make(self.rows, self.cols, self.tag_size_m, self.gap_m, self.first_id, self.ids)
+
+
+@dc.dataclass
+class TargetConfig:
+    """The planar target: four coplanar, non-collinear points or an AprilTag board."""
+
+    # ``points``: coloured discs at ``points`` (the paper's tasks); ``apriltag_board``: the
+    # tag grid of ``board``, whose 4 outer corners are the target points of eq. (8) (then
+    # ``points`` is derived from ``board``).
+    kind: str = TargetKind.POINTS.value
+    # The board of ``kind: apriltag_board``.
+    board: AprilTagBoardConfig = dc.field(default_factory=AprilTagBoardConfig)
     # Points O_1..O_4 in the target frame T (m); their z must be 0 (the plane π).
     points: list[list[float]] = dc.field(default_factory=lambda: [
         [-0.040, -0.040, 0.0], [0.042, -0.036, 0.0], [0.045, 0.040, 0.0], [-0.036, 0.044, 0.0]])
@@ -158,6 +221,11 @@ class RobotConfig:
     # flange axis, optical axis = z_L7, image x axis = -x_L7.
     camera_mount: Transform = dc.field(default_factory=lambda: Transform(
         translation=list(CAMERA_MOUNT_XYZ_M), rotation=Rotation(value=Rotation.Rpy(deg=list(CAMERA_MOUNT_RPY_DEG)))))
+    # A hand-eye calibration file for camera_mount (X_L7C): a YAML mapping with ``translation``
+    # (m) and ``rotation`` (Drake's !Rpy {deg: [...]} or a 3×3 ``matrix``), or an OpenCV
+    # FileStorage YAML with a 4×4 ``X_FC`` / ``T_flange_camera`` matrix (m). Relative to the
+    # scenario file; when set it replaces camera_mount.
+    camera_mount_file: str = ""
     # Period of the camera-twist -> joint-velocity conversion (zero-order hold), s.
     control_period_s: float = 0.005
     # Joint position gain of Drake's InverseDynamicsController, 1/s^2.
@@ -174,5 +242,5 @@ class RobotConfig:
     ik_seed_deg: list[float] = dc.field(default_factory=lambda: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0])
 
 
-__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "RobotConfig",
-           "SpeedLimitsConfig", "TargetConfig"]
+__all__ = ["AprilTagBoardConfig", "BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig",
+           "MeasurementFilterConfig", "RobotConfig", "SpeedLimitsConfig", "TargetConfig"]

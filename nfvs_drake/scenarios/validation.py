@@ -18,6 +18,7 @@ from ..core.camera_model import project_points
 from ..core.homography import estimate_projective_homography
 from ..kinds import CameraKind, ControllerKind, IbvsDepth, IbvsInteraction, KindError, RobotKind, parse_kind
 from ..robot.iiwa_model import RobotModelError, model_url_from
+from .lab_checks import apply_files, check_lens, check_target_kind
 from .schema import Scenario, ScenarioError
 
 
@@ -27,7 +28,8 @@ def validate(s: Scenario) -> Scenario:
         raise ScenarioError(f"scenario '{s.name}': {msg}")
 
     with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
-        for check in (_check_numbers, _check_kinds, _check_target, _check_camera, _check_gains, _check_run,
+        for check in (apply_files, _check_numbers, _check_kinds, check_target_kind, check_lens, _check_target,
+                      _check_camera, _check_gains, _check_run,
                       _check_baseline, _check_robot, _check_views):
             message = check(s)
             if message:
@@ -96,8 +98,6 @@ def _check_kinds(s: Scenario) -> str | None:
         s.baseline.ibvs_depth = parse_kind(IbvsDepth, s.baseline.ibvs_depth, "baseline.ibvs_depth").value
     except KindError as err:
         return str(err)
-    if s.camera.kind == CameraKind.RENDERED and s.robot.kind != RobotKind.IIWA:
-        return "camera.kind 'rendered' needs robot.kind 'iiwa' (the RgbdSensor rides the arm)"
     return None
 
 

@@ -1,67 +1,72 @@
 """FrameSampleHold: a vector signal sampled at the camera's frame times and held, optionally
-with per-frame measurement noise (the sampled ideal camera)."""
+through a per-frame measurement (the sampled ideal camera: noise, lens, AprilTag board)."""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-
-def frame_noise(seed: int, frame: int, sigma_px: float) -> np.ndarray:
-    """The pixel noise (8, px) of frame ``frame``: zero-mean Gaussian with standard deviation
-    ``sigma_px`` from the generator seeded by (``seed``, ``frame``) — a pure function of the
-    frame, so a run's noise does not depend on how often or in which process it is drawn."""
-    if sigma_px == 0.0:
-        return np.zeros(8)
-    return sigma_px * np.random.default_rng([int(seed), int(frame)]).standard_normal(8)
+from ..vision.frame_measurement import frame_noise
 
 
-def frame_value(u, k: int, noise=None) -> np.ndarray:
-    """Sample k of the input ``u``: ``u`` plus ``noise(k)`` when there is a noise (what a
-    FrameSampleHold holds from t_k on, and outputs for k = 0 before its first sample)."""
-    return u if noise is None else u + noise(k)
+def frame_value(u, k: int, measurement=None) -> np.ndarray:
+    """Sample k of the input ``u``: ``measurement(u, k)``'s value when there is a measurement
+    (what a FrameSampleHold holds from t_k on when the frame is valid, and outputs for
+    k = 0 before its first sample)."""
+    return u if measurement is None else measurement(u, k)[0]
 
 
 class FrameSampleHold(LeafSystem):
     """Samples a vector signal at the camera's frame times k/f_c and holds it (zero-order
     hold synchronised with :class:`~nfvs_drake.systems.MarkerFeatureDetector`; same period,
-    offset 0), adding ``noise(k)`` to frame k when given.
+    offset 0), passing frame k through ``measurement(u, k) → (value, valid)`` when given.
 
     Used for the planner's Υ_d: the controller then compares the features of frame k with
     the desired pose at the same instant t_k, instead of with Υ_d(t), which is up to one
     frame ahead — a spurious error of Υ̇_d (t − t_k) that the ideal camera does not have.
-    With ``noise`` (e.g. :func:`frame_noise`) it is the sampled ideal camera: the analytic
-    features p̄ (eq. 8) measured frame by frame with pixel noise, which thus never enters
-    the error-controlled integrator as continuous-time noise.
-    Before the first sample (initialisation events at t = 0) the output is frame 0's value:
-    the input, plus ``noise(0)``.
+    With ``measurement`` (a :class:`~nfvs_drake.vision.frame_measurement.FrameMeasurement`)
+    it is the sampled ideal camera: the analytic features p̄ (eq. 8) measured frame by frame
+    — noise, lens, board fit —, which thus never enters the error-controlled integrator as
+    continuous-time noise. An invalid frame (a board with too few tags seen) keeps the last
+    valid value and sets ``valid`` to 0, as the marker detector does.
+    Before the first sample (initialisation events at t = 0) the output is frame 0's value.
 
-    Ports: input ``u`` (n); output ``y`` (n).
-    State: discrete groups ``held`` (n: u(t_k) + noise(k)) and ``samples`` (1: samples taken).
+    Ports: input ``u`` (n); outputs ``y`` (n) and ``valid`` (1: 1 when the latest frame was valid).
+    State: discrete groups ``held`` (n: the last valid frame's value), ``samples`` (1: samples
+    taken) and ``valid`` (1).
     """
 
-    def __init__(self, size: int, frame_rate_hz: float, noise=None):
+    def __init__(self, size: int, frame_rate_hz: float, measurement=None):
         super().__init__()
         if not frame_rate_hz > 0:
             raise ValueError("frame_rate_hz must be positive")
         self.n = int(size)
-        self._noise = noise
+        self._measurement = measurement
         self._u = self.DeclareVectorInputPort("u", self.n)
         self._held = self.DeclareDiscreteState(BasicVector(np.zeros(self.n)))
         self._samples = self.DeclareDiscreteState(BasicVector([0.0]))
+        self._valid = self.DeclareDiscreteState(BasicVector([1.0]))
         self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._update)
-        self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(),
-                                                                                     self._u.ticket()})
+        deps = {self.xd_ticket(), self._u.ticket()}
+        self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("valid", 1, self._calc_valid, prerequisites_of_calc=deps)
 
     def _calc(self, context, output):
         if context.get_discrete_state(self._samples).value()[0] == 0:
-            output.SetFromVector(frame_value(self._u.Eval(context), 0, self._noise))
+            output.SetFromVector(frame_value(self._u.Eval(context), 0, self._measurement))
         else:
             output.SetFromVector(context.get_discrete_state(self._held).value())
 
+    def _calc_valid(self, context, output):
+        output.SetFromVector(context.get_discrete_state(self._valid).value())
+
     def _update(self, context, discrete_state):
         k = int(context.get_discrete_state(self._samples).value()[0])
-        discrete_state.get_mutable_vector(self._held).SetFromVector(frame_value(self._u.Eval(context), k, self._noise))
+        u = self._u.Eval(context)
+        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        if valid:
+            discrete_state.get_mutable_vector(self._held).SetFromVector(value)
+        discrete_state.get_mutable_vector(self._valid).SetFromVector([1.0 if valid else 0.0])
         discrete_state.get_mutable_vector(self._samples).SetFromVector([k + 1])
 
 

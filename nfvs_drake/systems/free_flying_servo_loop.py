@@ -35,7 +35,8 @@ class FreeFlyingServoLoop(LeafSystem):
 
     The camera is the ideal one (always valid: the TwistHold passes the twist through),
     measuring continuously or — with ``frame_rate_hz`` — sampled at the frame times k/f_c
-    with ``noise(k)`` added to frame k, Υ_d then sampled at the same instants for the
+    through ``measurement(p̄, k)`` (a FrameMeasurement whose frames are always valid: noise,
+    lens, board fit, no dropped tags), Υ_d then sampled at the same instants for the
     controller (the modular loop's two FrameSampleHolds, whose periodic update this system
     repeats; before the first frame, frame 0's value).
 
@@ -60,10 +61,10 @@ class FreeFlyingServoLoop(LeafSystem):
     """
 
     def __init__(self, camera: CameraKinematics, planner: NavigationFunctionPlanner,
-                 controller: AdaptiveHomographyController, frame_rate_hz: float | None = None, noise=None):
+                 controller: AdaptiveHomographyController, frame_rate_hz: float | None = None, measurement=None):
         super().__init__()
         self.camera, self.planner, self.controller = camera, planner, controller
-        self.frame_rate_hz, self._noise = frame_rate_hz, noise
+        self.frame_rate_hz, self._measurement = frame_rate_hz, measurement
         upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
         x0 = np.concatenate([pose_to_vector(camera.X_WC_initial), upsilon_d0,
                              [controller.z1_hat_initial_m]])
@@ -132,7 +133,7 @@ class FreeFlyingServoLoop(LeafSystem):
         points_C, features = self.camera.view_of_state(x[CAMERA])
         measured, y_d = features, x[UPSILON_D]
         if self.frame_rate_hz:  # what the holds give: the last frame and Υ_d then (frame 0 before it)
-            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._noise)
+            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
             y_d = d[UPSILON_D_HELD].copy() if d[UPSILON_D_SAMPLES] > 0 else y_d
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
@@ -145,7 +146,7 @@ class FreeFlyingServoLoop(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
-        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x[CAMERA])[1], k, self._noise), k + 1
+        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x[CAMERA])[1], k, self._measurement), k + 1
         d[UPSILON_D_HELD], d[UPSILON_D_SAMPLES] = x[UPSILON_D], d[UPSILON_D_SAMPLES] + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
@@ -170,7 +171,7 @@ class FreeFlyingServoLoop(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         features = self.camera.view_of_state(x[CAMERA])[1]
-        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(frame_value(features, 0, self._noise))  # what it measures
+        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(frame_value(features, 0, self._measurement))  # what it measures
         state.get_mutable_continuous_state().SetFromVector(x)
         state.get_mutable_discrete_state(0).SetFromVector(d)
 

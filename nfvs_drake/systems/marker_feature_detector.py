@@ -10,6 +10,7 @@ from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.sensors import ImageRgba8U
 
+from ..vision.apriltag_detection import TagBoardDetector
 from ..vision.marker_detection import MarkerDetector
 from .context_log import context_log, declare_context_log
 
@@ -38,8 +39,10 @@ class DetectorLog:
 
 
 class MarkerFeatureDetector(LeafSystem):
-    """Detects the 4 coloured markers (:class:`~nfvs_drake.vision.marker_detection.MarkerDetector`)
-    once per camera frame and holds the result until the next frame (zero-order hold).
+    """Detects the target — the 4 coloured markers
+    (:class:`~nfvs_drake.vision.marker_detection.MarkerDetector`) or an AprilTag board
+    (:class:`~nfvs_drake.vision.apriltag_detection.TagBoardDetector`) — once per camera frame
+    and holds the result until the next frame (zero-order hold).
 
     A periodic discrete update at ``frame_rate_hz`` reads the colour image, so the renderer
     runs once per frame and never inside the continuous integration. Until the first
@@ -51,14 +54,21 @@ class MarkerFeatureDetector(LeafSystem):
       outputs ``features`` (8, px: the last frame in which all four markers were valid —
       never NaN, never a partial detection), ``valid`` (1: 1 when the latest frame had all
       four markers, else 0), ``marker_valid`` (4), ``marker_pixel_counts`` (4, px),
-      ``frame_time`` (1, s: time of the latest frame).
+      ``frame_time`` (1, s: time of the latest frame); for a board also the detector's
+      ``extra_outputs``: ``corners`` (2N, px, undistorted, NaN where not detected),
+      ``corner_valid`` (N: per corner, detected and an inlier of the fit), ``residual_px``
+      (1: RMS of the fit) and ``tags_seen`` (1). For a board, ``marker_valid`` i says whether
+      the tag of outer corner i was seen (the feature is predicted from the others when not)
+      and ``marker_pixel_counts`` i is that tag's area (px²).
     State: discrete groups ``features`` (8), ``valid`` (1), ``marker_valid`` (4),
-    ``marker_pixel_counts`` (4), ``frame_time`` (1), ``frames`` (1: frames processed).
+    ``marker_pixel_counts`` (4), ``frame_time`` (1), ``frames`` (1: frames processed), then
+    one per extra output.
     Per-context log (:meth:`FindLog`, a :class:`DetectorLog`): marker-loss events with
     their reasons, render/detect wall times, and every ``record_every``-th frame (0 = none).
     """
 
-    def __init__(self, detector: MarkerDetector, frame_rate_hz: float, initial_features, *, record_every: int = 0):
+    def __init__(self, detector: MarkerDetector | TagBoardDetector, frame_rate_hz: float, initial_features, *,
+                 record_every: int = 0):
         super().__init__()
         if not frame_rate_hz > 0:
             raise ValueError("frame_rate_hz must be positive")
@@ -69,12 +79,14 @@ class MarkerFeatureDetector(LeafSystem):
         initial = {"features": np.asarray(initial_features, dtype=float).reshape(8), "valid": [0.0],
                    "marker_valid": np.zeros(4), "marker_pixel_counts": np.zeros(4), "frame_time": [0.0],
                    "frames": [0.0]}
+        self.extra_outputs = dict(getattr(detector, "extra_outputs", {}))
+        initial.update({name: np.zeros(size) for name, size in self.extra_outputs.items()})
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float)))
                         for name, v in initial.items()}
         self._log = declare_context_log(self, "detector log", DetectorLog)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         deps = {self.xd_ticket(), self._image.ticket()}
-        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time"):
+        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time", *self.extra_outputs):
             self.DeclareVectorOutputPort(name, len(initial[name]), self._make_output(name), prerequisites_of_calc=deps)
 
     def FindLog(self, context) -> DetectorLog:
@@ -110,6 +122,8 @@ class MarkerFeatureDetector(LeafSystem):
         x["marker_pixel_counts"] = det.pixel_counts
         x["frame_time"] = [t]
         x["frames"] = [x["frames"][0] + 1]
+        for name in self.extra_outputs:
+            x[name] = det.extra[name]
         if not det.valid and (not log.loss_events or log.loss_events[-1].time_s != t):
             log.loss_events.append(MarkerLossEvent(time_s=t, missing_markers=np.flatnonzero(~det.marker_valid).tolist(),
                                                    reasons=list(det.reasons)))

@@ -49,7 +49,7 @@ class MarkerDetector:
 
     def __init__(self, colors, *, stride: int = 4, min_pixels: int = 20, min_saturation: float = 0.5,
                  min_value: int = 40, max_chroma_distance: float = 0.12, max_ellipse_misfit: float = 0.2,
-                 pixel_center_offset_px: float = 0.5):
+                 pixel_center_offset_px: float = 0.5, undistort=None):
         c = np.asarray(colors, dtype=float).reshape(-1, 3)
         if np.any(c.sum(axis=1) <= 0):
             raise ValueError("marker colours must not be black")
@@ -65,6 +65,7 @@ class MarkerDetector:
         self.max_chroma_distance = float(max_chroma_distance)
         self.max_ellipse_misfit = float(max_ellipse_misfit)
         self.offset = float(pixel_center_offset_px)
+        self.undistort = undistort  # pixels (N, 2) → pinhole pixels, applied to the centroids (or None)
 
     def classify(self, rgb: np.ndarray) -> np.ndarray:
         """Marker index (0..n−1) of every pixel of ``rgb`` (…×3 uint8), −1 for none."""
@@ -112,6 +113,8 @@ class MarkerDetector:
                 feats[2 * i:2 * i + 2] = (blob[2] + self.offset, blob[3] + self.offset)
                 valid[i] = True
             reasons.append(reason)
+        if self.undistort is not None and valid.any():
+            feats = self.undistort(feats.reshape(-1, 2)).reshape(-1)
         return MarkerDetection(features=feats, valid=bool(valid.all()), marker_valid=valid, pixel_counts=counts,
                                reasons=tuple(reasons))
 

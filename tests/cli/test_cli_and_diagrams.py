@@ -80,8 +80,8 @@ def test_run_iiwa_rendered_with_video_writes_arm_metrics_figures_and_gif(tmp_pat
 
 
 def test_run_rejects_inconsistent_options(capsys):
-    assert main(["run", "task1", "--camera", "rendered", "--quiet"]) == 2
-    assert "robot.kind 'iiwa'" in capsys.readouterr().err
+    assert main(["run", "task1", "--camera", "rendered", "--set", "camera.pixel_noise_px: 0.5", "--quiet"]) == 2
+    assert "camera.pixel_noise_px applies to the ideal camera" in capsys.readouterr().err
     assert main(["run", "task1", "--html", "x.html", "--quiet"]) == 2
     assert main(["run", "iiwa_task1", "--video", "x.gif", "--quiet"]) == 2
 

@@ -172,6 +172,10 @@ def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan(sa
         fused, modular = (_state(sim.get_context()) for sim in sims)
         if sampled:  # the modular groups: the station's frame hold, planner, controller, the Υ_d hold
             fused = np.concatenate([fused[:14], fused[14 + 11:14 + 20], fused[14:14 + 11], fused[14 + 20:]])
+            # the holds' ``valid`` groups (a frame of this camera is always valid; the fused loop has none)
+            valid_rows = [14 + 9, 14 + 10 + 11 + 7]
+            assert np.all(modular[valid_rows] == 1.0), t
+            modular = np.delete(modular, valid_rows)
         assert fused.shape == modular.shape == (14 + 11 + (16 if sampled else 0),)
         assert np.array_equal(fused, modular, equal_nan=True), t
         # and the witness that ends a step when the branch in use becomes invalid

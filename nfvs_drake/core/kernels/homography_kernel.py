@@ -165,8 +165,9 @@ def _decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
                 ns[count] = nn
                 margins[count] = margin
                 count += 1
-    if count == 0 and s1 - s3 < NEAR_ROTATION_GAP:
-        # taken as a rotation by the reference
+    if count == 0:
+        # taken as a rotation (a small gap) or answered by the least-invalid branch (a
+        # miscalibrated camera) by the reference
         return (NEEDS_REFERENCE, G, H, alphas, 0, Rs, ts, ns, margins)
     return (OK, G, H, alphas, count, Rs, ts, ns, margins)
 

@@ -1,0 +1,115 @@
+"""Detection of an AprilTag board in a camera frame: every tag's corners (AprilRobotics'
+detector through pupil-apriltags), undistorted, then the N-point homography fit of
+:mod:`nfvs_drake.core.corner_homography` giving the 4 outer-corner features of eq. (8).
+
+Pipeline for one 8-bit RGB(A) frame:
+1. grey (OpenCV), C-contiguous (the detector's requirement), tag36h11 detection;
+2. a detection counts when its id is one of the board's, it was decoded with at most
+   ``max_hamming`` bit errors and no corner lies within ``border_px`` of the image edge (a
+   tag cut by the border gets a corner on the edge, several px off);
+3. corner order: pupil-apriltags reports a tag's corners as (top-right, top-left,
+   bottom-left, bottom-right) of the printed tag; they are reordered to the board's O_1..O_4
+   order, (−x, −y), (+x, −y), (+x, +y), (−x, +y) (:mod:`nfvs_drake.core.tag_board`);
+4. pixel convention: the AprilTag library puts pixel edges at integers, i.e. its corner at
+   u is the paper's u (column + 0.5 at a pixel centre): no offset (measured, see
+   tests/vision/test_apriltag_rendering.py);
+5. undistortion (OpenCV ``undistortPoints``) with the calibration's A and distortion, when given;
+6. the fit: features, validity, inliers and residual.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import cv2
+import numpy as np
+import pupil_apriltags
+
+from ..core.corner_homography import CornerFit, CornerFitSettings, fit_board_homography, hull_area
+from ..core.lens_distortion import is_identity
+from ..core.tag_board import TagBoardLayout
+from .undistortion import undistort_pixels
+
+# pupil-apriltags' corner k → the board's corner order
+PUPIL_TO_BOARD_CORNERS = np.array([2, 3, 0, 1])
+
+
+@dataclasses.dataclass(frozen=True)
+class TagBoardDetection:
+    """One frame: ``features`` (8, px; NaN when the fit is not valid), ``valid``,
+    ``marker_valid`` (4: the tag of outer corner i was seen), ``pixel_counts`` (4: that tag's
+    area, px²), ``reasons`` (4 str, '' where seen; the fit's reason when not valid), and
+    ``extra``: ``corners`` (2N, px, undistorted, NaN where not detected), ``corner_valid``
+    (N: detected and an inlier), ``residual_px`` (1) and ``tags_seen`` (1)."""
+
+    features: np.ndarray
+    valid: bool
+    marker_valid: np.ndarray
+    pixel_counts: np.ndarray
+    reasons: tuple[str, ...]
+    extra: dict
+    fit: CornerFit
+
+
+class TagBoardDetector:
+    """Detects the board ``layout`` (tag36h11) in frames. ``A`` and ``distortion`` (8
+    coefficients): the calibration used to undistort corners (None: no undistortion)."""
+
+    def __init__(self, layout: TagBoardLayout, A=None, distortion=None, *, quad_decimate: float = 2.0,
+                 max_hamming: int = 0, border_px: float = 2.0, fit: CornerFitSettings = CornerFitSettings(),
+                 threads: int = 1):
+        self.layout = layout
+        self.index = {tag_id: k for k, tag_id in enumerate(layout.ids)}
+        self.A = None if A is None else np.asarray(A, dtype=float)
+        self.d = None if distortion is None or is_identity(distortion) else np.asarray(distortion, dtype=float)
+        self.max_hamming, self.border_px, self.fit = int(max_hamming), float(border_px), fit
+        self.corners_xy = layout.corners_xy()
+        self.outer_rows = layout.outer_corner_rows()
+        self.outer_xy = self.corners_xy[self.outer_rows]
+        self._detector = pupil_apriltags.Detector(families="tag36h11", nthreads=int(threads),
+                                                  quad_decimate=float(quad_decimate), refine_edges=1)
+        n = 4 * layout.count
+        self.extra_outputs = {"corners": 2 * n, "corner_valid": n, "residual_px": 1, "tags_seen": 1}
+
+    def detect(self, rgb: np.ndarray) -> TagBoardDetection:
+        rgb = np.asarray(rgb)
+        if rgb.ndim == 3 and rgb.shape[2] >= 3:
+            gray = cv2.cvtColor(np.ascontiguousarray(rgb[:, :, :3]), cv2.COLOR_RGB2GRAY)
+        elif rgb.ndim == 2:
+            gray = rgb
+        else:
+            raise ValueError(f"AprilTag detection needs an H×W grey or H×W×3 (×4) image, got shape {rgb.shape}")
+        gray = np.ascontiguousarray(gray, dtype=np.uint8)
+        H, W = gray.shape
+        n = 4 * self.layout.count
+        pixels = np.full((n, 2), np.nan)
+        seen = np.zeros(self.layout.count, dtype=bool)
+        areas = np.zeros(self.layout.count)
+        b = self.border_px
+        for det in self._detector.detect(gray):
+            k = self.index.get(det.tag_id)
+            if k is None or det.hamming > self.max_hamming:
+                continue
+            c = np.asarray(det.corners, dtype=float)[PUPIL_TO_BOARD_CORNERS]
+            if np.any(c < b) or np.any(c[:, 0] > W - b) or np.any(c[:, 1] > H - b):
+                continue
+            pixels[4 * k:4 * k + 4] = c
+            seen[k] = True
+            areas[k] = hull_area(c)
+        if self.d is not None and seen.any():
+            pixels = undistort_pixels(self.A, self.d, pixels)
+        detected = np.repeat(seen, 4)
+        fit = fit_board_homography(self.corners_xy, pixels, detected, self.outer_xy, self.fit)
+        outer_tags = self.outer_rows // 4
+        marker_valid = seen[outer_tags]
+        reasons = tuple("" if ok else "tag not detected" for ok in marker_valid)
+        if not fit.valid:
+            reasons = tuple(fit.reason for _ in range(4))
+        extra = {"corners": pixels.reshape(-1), "corner_valid": (fit.inliers & detected).astype(float),
+                 "residual_px": [fit.residual_px if np.isfinite(fit.residual_px) else -1.0],
+                 "tags_seen": [float(seen.sum())]}
+        return TagBoardDetection(features=fit.features, valid=fit.valid, marker_valid=marker_valid,
+                                 pixel_counts=areas[outer_tags], reasons=reasons, extra=extra, fit=fit)
+
+
+__all__ = ["PUPIL_TO_BOARD_CORNERS", "TagBoardDetection", "TagBoardDetector"]

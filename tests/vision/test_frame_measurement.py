@@ -1,0 +1,62 @@
+"""The sampled ideal camera's measurement chain (FrameMeasurement): bit-identical to the noise
+of earlier versions for 4 points, the board's fit exact without noise and better with it,
+dropped tags, and the lens with and without undistortion."""
+
+import numpy as np
+
+from nfvs_drake.core.lens_distortion import full_coefficients
+from nfvs_drake.core.tag_board import TagBoardLayout
+from nfvs_drake.scenarios import get_scenario
+from nfvs_drake.vision.frame_measurement import FrameMeasurement
+
+S = get_scenario("task4")
+A = S.A()
+BOARD = TagBoardLayout.make(2, 2, 0.0352, 0.0096)
+LENS = full_coefficients("plumb_bob", [-0.25, 0.1, 0.001, -0.001, 0.0])
+NO_LENS = full_coefficients("none", [])
+
+
+def _board_features():
+    s = get_scenario("task4")
+    s.target.points = BOARD.outer_corners().tolist()
+    return s.initial_features()
+
+
+def test_four_points_without_a_lens_are_the_earlier_noise_draws():
+    m = FrameMeasurement(A, A, NO_LENS, sigma_px=0.5, seed=11)
+    u = S.initial_features()
+    for k in (0, 1, 7):
+        expected = u + 0.5 * np.random.default_rng([11, k]).standard_normal(8)
+        value, valid = m(u, k)
+        assert valid and np.array_equal(value, expected)
+
+
+def test_the_board_chain_is_exact_without_noise_and_averages_noise():
+    u = _board_features()
+    exact = FrameMeasurement(A, A, NO_LENS, board=BOARD)
+    assert np.abs(exact(u, 3)[0] - u).max() < 1e-9
+    noisy4 = FrameMeasurement(A, A, NO_LENS, sigma_px=0.5, seed=2)
+    noisy16 = FrameMeasurement(A, A, NO_LENS, sigma_px=0.5, seed=2, board=BOARD)
+    e4 = np.array([noisy4(u, k)[0] - u for k in range(400)])
+    e16 = np.array([noisy16(u, k)[0] - u for k in range(400)])
+    assert np.sqrt(np.mean(e16 ** 2)) < 0.8 * np.sqrt(np.mean(e4 ** 2))
+
+
+def test_dropped_tags_are_predicted_and_a_lost_board_is_invalid():
+    u = _board_features()
+    m = FrameMeasurement(A, A, NO_LENS, board=BOARD, tag_dropout=0.5, seed=5)
+    results = [m(u, k) for k in range(1, 200)]
+    valid = [v for _, v in results]
+    assert 0 < sum(valid) < len(valid)  # some frames lose too many tags
+    for value, ok in results:
+        if ok:  # predicted outer corners, also of a missing tag
+            assert np.abs(value - u).max() < 1e-8
+    assert m(u, 0)[1]  # frame 0 drops nothing
+
+
+def test_the_lens_round_trips_and_not_undistorting_is_biased():
+    u = S.initial_features()
+    with_undistortion = FrameMeasurement(A, A, LENS)
+    without = FrameMeasurement(A, A, LENS, undistort=False)
+    assert np.abs(with_undistortion(u, 0)[0] - u).max() < 1e-6
+    assert np.abs(without(u, 0)[0] - u).max() > 0.3  # k1 = −0.25 on the paper camera's narrow view: ~0.5 px
