@@ -22,6 +22,7 @@ nav:
       - The method: method.md
       - The eye-in-hand iiwa: iiwa.md
       - The rendered loop: rendered.md
+      - Lab targets, calibration, noise: lab-measurement.md
       - Baselines and the comparison: baselines.md
       - Monte Carlo campaigns: campaigns.md
       - Troubleshooting: troubleshooting.md
@@ -31,6 +32,7 @@ nav:
   - API reference:
       - reference/index.md
       - Core (the paper's math): reference/core.md
+      - Vision: reference/vision.md
       - Systems: reference/systems.md
       - Scenarios: reference/scenarios.md
       - Builders: reference/builders.md

@@ -19,6 +19,7 @@ import sys
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
@@ -49,7 +50,8 @@ def corners(poses: int) -> None:
     det, undist = TagBoardDetector(layout), TagBoardDetector(layout, s.A(), LENS)
     warp = DistortionWarp(s.A(), LENS, s.camera.width, s.camera.height)
     for label, detector, lens in (("pinhole", det, False), ("remapped lens, undistorted", undist, True)):
-        errors, detect_s, render_s, tags = [], [], [], 0
+        errors, detect_s, render_s, library_s, tags = [], [], [], [], 0
+        library = TagBoardDetector(layout)
         for X, p in _views(s, corners_W, poses, 2026):
             if lens and np.abs(distort_pixels(s.A(), LENS, p) - p).max() > 40:
                 continue
@@ -59,6 +61,10 @@ def corners(poses: int) -> None:
             t1 = time.perf_counter()
             d = detector.detect(frame)
             detect_s.append(time.perf_counter() - t1)
+            gray = np.ascontiguousarray(cv2.cvtColor(np.ascontiguousarray(frame[:, :, :3]), cv2.COLOR_RGB2GRAY))
+            t2 = time.perf_counter()
+            library._detector.detect(gray)
+            library_s.append(time.perf_counter() - t2)
             render_s.append(t1 - t0)
             ok = d.extra["corner_valid"] > 0.5
             tags += int(d.extra["tags_seen"][0])
@@ -68,7 +74,8 @@ def corners(poses: int) -> None:
         print(f"{label}: {len(detect_s)} views, {tags}/{layout.count * len(detect_s)} tags, corner error RMS "
               f"{np.sqrt(np.mean(r ** 2)):.3f} px, max {r.max():.3f} px, mean ({e[:, 0].mean():+.3f}, "
               f"{e[:, 1].mean():+.3f}) px; detection {1e3 * np.median(detect_s):.2f} ms median "
-              f"({1e3 * np.percentile(detect_s, 95):.2f} ms p95) per {s.camera.width}x{s.camera.height} frame; "
+              f"({1e3 * np.percentile(detect_s, 95):.2f} ms p95) per {s.camera.width}x{s.camera.height} frame, of "
+              f"which the AprilTag library {1e3 * np.median(library_s):.2f} ms; "
               f"render{' + remap' if lens else ''} {1e3 * np.median(render_s):.1f} ms")
 
 

@@ -6,4 +6,4 @@ Layers (imports point down only): ``core`` (the paper's math) → ``vision``, ``
 → ``runs`` (simulation, status, metrics) → ``report`` → ``cli``. See docs/architecture.md.
 """
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"

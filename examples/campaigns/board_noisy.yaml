@@ -34,7 +34,7 @@ perturbations:
   focal_length_error: [0.05, 0.05]
 variants:
   - {name: points}
-  - {name: points_filter, overlay: "measurement_filter: {kind: kalman}"}
+  - {name: points_filter, overlay: "{camera: {sampled: true}, measurement_filter: {kind: kalman}}"}
   - {name: board, overlay: "target: {kind: apriltag_board}"}
   - name: board_filter
     overlay: |

@@ -56,8 +56,8 @@ class CornerFit:
 
 
 def _normaliser(p: np.ndarray) -> np.ndarray:
-    c = p.mean(axis=0)
-    d = np.mean(np.sqrt(((p - c) ** 2).sum(axis=1)))
+    c = p.sum(axis=0) / len(p)
+    d = float(np.sqrt(((p - c) ** 2).sum(axis=1)).sum()) / len(p)
     s = np.sqrt(2.0) / d if d > 0 else 1.0
     return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
 
@@ -111,6 +111,7 @@ def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerF
     ``outer_xy`` (4, 2, m): the board's outer corners O_1..O_4.
     """
     board_xy = np.asarray(board_xy, dtype=float)
+    outer_xy = np.asarray(outer_xy, dtype=float)
     pixels = np.asarray(pixels, dtype=float).reshape(-1, 2)
     detected = np.asarray(detected, dtype=bool) & np.all(np.isfinite(pixels), axis=1)
     n_all = len(board_xy)
@@ -119,7 +120,8 @@ def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerF
     def fail(reason, G=np.full((3, 3), np.nan), inliers=np.zeros(n_all, bool), residual=np.nan, spread=0.0):
         return CornerFit(G, none, False, inliers, residual, spread, reason)
 
-    board_area = hull_area(outer_xy)
+    ox, oy = outer_xy[:, 0], outer_xy[:, 1]  # the outer quadrilateral's area (corners in order): shoelace
+    board_area = 0.5 * abs(float(ox @ oy[[1, 2, 3, 0]] - oy @ ox[[1, 2, 3, 0]]))
     if detected.sum() < max(settings.min_corners, 4):
         return fail(f"{int(detected.sum())} corners detected (need {max(settings.min_corners, 4)})")
     idx = np.flatnonzero(detected)
@@ -149,7 +151,7 @@ def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerF
         spread = 1.0
     else:
         spread = hull_area(bxy[inl]) / board_area if inl.sum() >= 3 else 0.0
-    features = apply_homography(G, np.asarray(outer_xy, dtype=float)).reshape(8)
+    features = apply_homography(G, outer_xy).reshape(8)
     if not np.all(np.isfinite(features)):
         return fail("the fitted homography puts an outer corner at infinity", G, inliers, residual, spread)
     reason = ""

@@ -20,9 +20,21 @@ import numpy as np  # noqa: E402
 _COLORS = {"nf": "tab:blue", "ibvs": "tab:orange", "pbvs": "tab:green", "2.5d": "tab:red"}
 
 
+def _groups(rows, controllers):
+    """(label, colour, line style, rows) per controller, and per variant when there are variants."""
+    variants = sorted({r.get("variant", "") for r in rows} - {""})
+    styles = ["-", "--", ":", "-."]
+    if not variants:
+        return [(c, _COLORS.get(c), "-", [r for r in rows if r["controller"] == c]) for c in controllers]
+    palette = plt.get_cmap("tab10").colors  # a colour per variant, a line style per controller
+    return [(f"{v} {c}", palette[i % len(palette)], styles[j % len(styles)],
+             [r for r in rows if r["controller"] == c and r.get("variant") == v])
+            for i, v in enumerate(variants) for j, c in enumerate(controllers)]
+
+
 def _binned_success(ax, rows, controllers, key, bins, interval, xlabel, title):
-    for j, c in enumerate(controllers):
-        mine = [r for r in rows if r["controller"] == c]
+    groups = _groups(rows, controllers)
+    for j, (label, color, style, mine) in enumerate(groups):
         x = np.array([float(r[key]) for r in mine])
         ok = np.array([r["success"] == "1" for r in mine])
         centres, rates, lows, highs = [], [], [], []
@@ -34,13 +46,12 @@ def _binned_success(ax, rows, controllers, key, bins, interval, xlabel, title):
             k = int(ok[inside].sum())
             a, b = interval(k, n)
             width = hi - lo
-            centres.append(lo + width * (0.5 + 0.06 * (j - (len(controllers) - 1) / 2)))
+            centres.append(lo + width * (0.5 + 0.06 * (j - (len(groups) - 1) / 2)))
             rates.append(100 * k / n)
             lows.append(max(0.0, 100 * (k / n - a)))  # ≥ 0 also under round-off
             highs.append(max(0.0, 100 * (b - k / n)))
         if centres:
-            ax.errorbar(centres, rates, yerr=[lows, highs], fmt="o-", capsize=3, ms=4,
-                        color=_COLORS.get(c), label=c)
+            ax.errorbar(centres, rates, yerr=[lows, highs], fmt="o" + style, capsize=3, ms=4, color=color, label=label)
     ax.set_xlabel(xlabel)
     ax.set_ylabel("success rate [%] (95 % Wilson interval)")
     ax.set_ylim(-3, 103)
@@ -113,10 +124,10 @@ def save_campaign_figures(name: str, rows: list[dict], controllers: list[str], o
         plt.close(fig)
         written.append(out / fname)
     fig, ax = plt.subplots(figsize=(7, 4.5))
-    for c in controllers:
-        m = np.sort([float(r["min_margin_px"]) for r in rows if r["controller"] == c and r["min_margin_px"] != ""])
+    for label, color, style, mine in _groups(rows, controllers):
+        m = np.sort([float(r["min_margin_px"]) for r in mine if r["min_margin_px"] != ""])
         if m.size:
-            ax.step(m, np.arange(1, m.size + 1) / m.size * 100, where="post", color=_COLORS.get(c), label=c)
+            ax.step(m, np.arange(1, m.size + 1) / m.size * 100, where="post", color=color, ls=style, label=label)
     ax.axvline(0.0, color="gray", ls="--", lw=1, label="image border")
     ax.set_xlabel("minimum border margin over the run [px] (< 0: a feature left the image)")
     ax.set_ylabel("runs with a smaller margin [%]")

@@ -19,6 +19,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
 
 from .builtins import builtin_scenarios
+from .lab_checks import board_points_conflict
 from .schema import Scenario, ScenarioError
 from .validation import validate
 from .yaml_fields import check_yaml_fields
@@ -63,6 +64,9 @@ def load_scenario(path_or_text: str | Path) -> Scenario:
         resolve_relative_files(s, p.parent)
     else:
         s = _load(str(path_or_text), None, Scenario(), "scenario text")
+    conflict = board_points_conflict(s)
+    if conflict:
+        raise ScenarioError(f"scenario '{s.name}': {conflict}")
     return validate(s)
 
 

@@ -61,12 +61,24 @@ def check_target_kind(s: Scenario) -> str | None:
     ids = b.layout().ids
     if min(ids) < 0 or max(ids) >= 587:
         return f"target.board ids must be in 0..586 (the tag36h11 family), got {min(ids)}..{max(ids)}"
-    corners = b.layout().outer_corners().tolist()
-    if t.points != _DEFAULT_POINTS and not np.allclose(t.points, corners, atol=1e-9):
-        return ("target.points is derived from target.board for kind apriltag_board (its outer corners); "
-                "remove target.points from the scenario")
-    t.points = corners
+    t.points = b.layout().outer_corners().tolist()  # derived (a scenario file may not contradict it: io.py)
     return None
+
+
+def board_points_conflict(s: Scenario) -> str | None:
+    """For a scenario as read from a file: a board whose file also lists ``target.points``
+    that are not its outer corners (a file written by ``dump_scenario`` lists exactly those)."""
+    t = s.target
+    if str(t.kind) != TargetKind.APRILTAG_BOARD.value or t.points == _DEFAULT_POINTS:
+        return None
+    try:
+        corners = t.board.layout().outer_corners()
+        if np.allclose(np.asarray(t.points, dtype=float), corners, atol=1e-9):
+            return None
+    except (TypeError, ValueError):
+        return None  # validate() words a malformed board
+    return ("target.points is derived from target.board for kind apriltag_board (its outer corners); "
+            "remove target.points from the scenario")
 
 
 def check_lens(s: Scenario) -> str | None:
@@ -97,4 +109,4 @@ def check_lens(s: Scenario) -> str | None:
     return None
 
 
-__all__ = ["apply_files", "check_lens", "check_target_kind"]
+__all__ = ["apply_files", "board_points_conflict", "check_lens", "check_target_kind"]

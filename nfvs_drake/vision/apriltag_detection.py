@@ -25,7 +25,7 @@ import cv2
 import numpy as np
 import pupil_apriltags
 
-from ..core.corner_homography import CornerFit, CornerFitSettings, fit_board_homography, hull_area
+from ..core.corner_homography import CornerFit, CornerFitSettings, fit_board_homography
 from ..core.lens_distortion import is_identity
 from ..core.tag_board import TagBoardLayout
 from .undistortion import undistort_pixels
@@ -73,12 +73,12 @@ class TagBoardDetector:
 
     def detect(self, rgb: np.ndarray) -> TagBoardDetection:
         rgb = np.asarray(rgb)
-        if rgb.ndim == 3 and rgb.shape[2] >= 3:
-            gray = cv2.cvtColor(np.ascontiguousarray(rgb[:, :, :3]), cv2.COLOR_RGB2GRAY)
+        if rgb.ndim == 3 and rgb.shape[2] in (3, 4):  # RgbdSensor's RGBA converts in place of a copy
+            gray = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGBA2GRAY if rgb.shape[2] == 4 else cv2.COLOR_RGB2GRAY)
         elif rgb.ndim == 2:
             gray = rgb
         else:
-            raise ValueError(f"AprilTag detection needs an H×W grey or H×W×3 (×4) image, got shape {rgb.shape}")
+            raise ValueError(f"AprilTag detection needs an H×W grey or H×W×3 (or ×4) image, got shape {rgb.shape}")
         gray = np.ascontiguousarray(gray, dtype=np.uint8)
         H, W = gray.shape
         n = 4 * self.layout.count
@@ -95,7 +95,8 @@ class TagBoardDetector:
                 continue
             pixels[4 * k:4 * k + 4] = c
             seen[k] = True
-            areas[k] = hull_area(c)
+            x, y = c[:, 0], c[:, 1]  # the tag's area (its 4 corners in order): shoelace
+            areas[k] = 0.5 * abs(float(x @ y[[1, 2, 3, 0]] - y @ x[[1, 2, 3, 0]]))
         if self.d is not None and seen.any():
             pixels = undistort_pixels(self.A, self.d, pixels)
         detected = np.repeat(seen, 4)

@@ -58,3 +58,24 @@ def test_the_filter_reduces_noise_and_follows_a_moving_camera_without_lag():
     assert bias < 0.05  # the twist-driven prediction: no lag behind the moving features
     est2, var2 = f.step(est, var, twist, twist, np.full(8, np.nan), False)  # an invalid frame: predict only
     assert np.all(np.isfinite(est2)) and var2 > var
+
+
+def test_in_the_loop_the_filter_lowers_the_noisy_steady_state_error():
+    """A noisy board run (σ = 0.5 px per corner, 5 % focal error) with and without the filter:
+    the true error over the last 3 s is smaller with it (the campaign's figures: docs)."""
+    from nfvs_drake.runs import run
+    from nfvs_drake.scenarios import apply_overlay
+
+    tails = {}
+    for kind in ("none", "kalman"):
+        s = apply_overlay(get_scenario("task4"), "{gains: {k2: 4.0e-05}, speed_limits: {planner_v_max_mps: 0.15, "
+                          "planner_omega_max_radps: 0.4, z1_star_max_m: 0.6, twist_v_max_mps: 0.3, "
+                          "twist_omega_max_radps: 0.8}, target: {kind: apriltag_board}}")
+        s.camera.pixel_noise_px, s.camera.noise_seed = 0.5, 4
+        s.calibration.focal_length_error = [0.05, 0.05]
+        s.measurement_filter.kind = kind
+        s.duration_s = 12.0
+        r = run(s, progress=False)
+        t, e = r.logs["t"], np.abs(r.logs["features"] - s.goal_features()).max(axis=1)
+        tails[kind] = float(np.median(e[t > 9.0]))
+    assert tails["kalman"] < 0.6 * tails["none"], tails

@@ -59,3 +59,16 @@ def test_the_printable_target_is_at_true_scale_with_the_scenarios_tags(tmp_path,
     assert found[0].center[0] < found[1].center[0] and found[0].center[1] < found[2].center[1]  # row-major from top left
     assert main(["target", "lab_board", "--out", str(tmp_path / "board.txt")]) == 2
     assert "--out" in capsys.readouterr().err
+
+
+def test_board_points_are_derived_and_a_contradicting_file_is_refused():
+    from nfvs_drake.scenarios import ScenarioError, dump_scenario, load_scenario, validate
+
+    s = get_scenario("apriltag_free")
+    assert load_scenario(dump_scenario(s)).target.points == s.target.points  # a dumped board reloads
+    s.target.board.tag_size_m = 0.03  # in Python the points follow the board
+    validate(s)
+    np.testing.assert_allclose(np.abs(s.target.points)[:, :2], 0.0348)
+    with pytest.raises(ScenarioError, match="remove target.points"):
+        load_scenario("target: {kind: apriltag_board, points: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]]}\n"
+                      "goal_camera_pose: {translation: [0, 0, 0.4], rotation: !Rpy {deg: [180, 0, 0]}}\n")
