@@ -18,7 +18,7 @@ def _legend(draw, size, t: float, valid: bool) -> None:
     w, h = size
     big = _font(max(14, h // 28))
     draw.rectangle([(0, 0), (w, h // 14)], fill=(255, 255, 255))
-    state = "all 4 markers detected" if valid else "MARKER LOST"
+    state = "all 4 features measured" if valid else "FEATURES LOST"
     draw.text((8, 4), f"t = {t:5.2f} s   {state}", fill=(0, 0, 0) if valid else (200, 0, 0), font=big)
     y = h - h // 14
     draw.rectangle([(0, y), (w, h)], fill=(255, 255, 255))
