@@ -32,6 +32,19 @@ def apply_files(s: Scenario) -> str | None:
     return None
 
 
+def check_image_bounds(s: Scenario) -> str | None:
+    """The visibility set D (image_bounds) inside the camera's image. Left at its default (the
+    paper's 512 × 512 image) for a camera of another size — a calibration file's — it becomes
+    that camera's whole image."""
+    b, c = s.image_bounds, s.camera
+    if (b.u_min, b.u_max, b.v_min, b.v_max) == (0.0, 512.0, 0.0, 512.0) and (c.width, c.height) != (512, 512):
+        b.u_max, b.v_max = float(c.width), float(c.height)
+    if b.u_min < 0 or b.v_min < 0 or b.u_max > c.width or b.v_max > c.height:
+        return (f"image_bounds (u {b.u_min:g}..{b.u_max:g}, v {b.v_min:g}..{b.v_max:g} px) exceed the camera's "
+                f"{c.width}×{c.height} image; set them inside it (e.g. u_max: {c.width}, v_max: {c.height})")
+    return None
+
+
 def check_target_kind(s: Scenario) -> str | None:
     """``target.kind`` and, for a board, its fields; sets ``target.points`` to its outer corners."""
     t = s.target
@@ -109,4 +122,4 @@ def check_lens(s: Scenario) -> str | None:
     return None
 
 
-__all__ = ["apply_files", "board_points_conflict", "check_lens", "check_target_kind"]
+__all__ = ["apply_files", "board_points_conflict", "check_image_bounds", "check_lens", "check_target_kind"]

@@ -18,7 +18,7 @@ from ..core.camera_model import project_points
 from ..core.homography import estimate_projective_homography
 from ..kinds import CameraKind, ControllerKind, IbvsDepth, IbvsInteraction, KindError, RobotKind, parse_kind
 from ..robot.iiwa_model import RobotModelError, model_url_from
-from .lab_checks import apply_files, check_lens, check_target_kind
+from .lab_checks import apply_files, check_image_bounds, check_lens, check_target_kind
 from .schema import Scenario, ScenarioError
 
 
@@ -28,7 +28,8 @@ def validate(s: Scenario) -> Scenario:
         raise ScenarioError(f"scenario '{s.name}': {msg}")
 
     with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
-        for check in (apply_files, _check_numbers, _check_kinds, check_target_kind, check_lens, _check_target,
+        for check in (apply_files, _check_numbers, check_image_bounds, _check_kinds, check_target_kind, check_lens,
+                      _check_target,
                       _check_camera, _check_gains, _check_run,
                       _check_baseline, _check_robot, _check_views):
             message = check(s)

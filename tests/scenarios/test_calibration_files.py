@@ -125,3 +125,16 @@ def test_a_missing_file_and_a_bad_mount(tmp_path, capsys):
     with pytest.raises(CalibrationFileError, match="missing field 'translation'"):
         read_camera_mount(f)
     assert math.isfinite(read_camera_calibration(CAL / "lab_camera_ros.yaml").fx)
+
+
+def test_the_visibility_set_follows_the_calibrated_image_unless_given(capsys):
+    s = get_scenario("task4")
+    s.camera.calibration_file = str(CAL / "lab_camera_ros.yaml")
+    validate(s)
+    assert (s.image_bounds.u_max, s.image_bounds.v_max) == (640.0, 480.0)  # the default D: the whole image
+    s = get_scenario("task4")
+    s.image_bounds.u_max = 600.0
+    with pytest.raises(ScenarioError, match="image_bounds .* exceed the camera's 512×512 image"):
+        validate(s)
+    assert main(["run", "task4", "--set", "image_bounds.v_max: 700", "--quiet", "--dry-run"]) == 2
+    assert "exceed the camera's 512×512 image" in capsys.readouterr().err
