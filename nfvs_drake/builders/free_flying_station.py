@@ -12,7 +12,6 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from ..core.lens_distortion import full_coefficients
 from ..kinds import TargetKind
 from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FrameSampleHold, MarkerFeatureDetector
@@ -66,7 +65,7 @@ def ideal_camera_measurement(s: Scenario) -> FrameMeasurement:
     tag dropout."""
     c = s.camera
     board = s.target.board.layout() if s.target.kind == TargetKind.APRILTAG_BOARD else None
-    return FrameMeasurement(s.A(), s.A_estimated(), full_coefficients(c.distortion_model, c.distortion_coefficients),
+    return FrameMeasurement(s.A(), s.A_estimated(), c.distortion(),
                             undistort=c.undistort, sigma_px=c.pixel_noise_px, seed=c.noise_seed, board=board,
                             tag_dropout=c.tag_dropout)
 

@@ -9,7 +9,7 @@ import dataclasses
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.sensors import RgbdSensor
 
-from ..core.lens_distortion import full_coefficients, is_identity
+from ..core.lens_distortion import is_identity
 from ..kinds import TargetKind
 from ..scenarios import Scenario
 from ..systems import LensWarp, MarkerFeatureDetector
@@ -31,7 +31,7 @@ class RenderedCamera:
 
 def make_frame_detector(s: Scenario):
     """The per-frame detector for ``s.target`` with the scenario's undistortion."""
-    d = full_coefficients(s.camera.distortion_model, s.camera.distortion_coefficients)
+    d = s.camera.distortion()
     undistorting = s.camera.undistort and not is_identity(d)
     A_cal = s.A_estimated()  # the calibration the lab measured
     if s.target.kind == TargetKind.APRILTAG_BOARD:
@@ -47,7 +47,7 @@ def add_rendered_camera(builder: DiagramBuilder, scene_graph, frame_id, X_PC, s:
     detector's other outputs as ``camera.<name>``."""
     sensor = add_rgbd_sensor(builder, scene_graph, frame_id, X_PC, s.A(), s.camera.width, s.camera.height)
     image = sensor.color_image_output_port()
-    d = full_coefficients(s.camera.distortion_model, s.camera.distortion_coefficients)
+    d = s.camera.distortion()
     warp = None
     if not is_identity(d):
         warp = builder.AddSystem(LensWarp(DistortionWarp(s.A(), d, s.camera.width, s.camera.height)))

@@ -26,13 +26,12 @@ import math
 
 import numpy as np
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.common.schema import Transform
-from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import DiagramBuilder
 
 from ..builders.arm_plant import initial_posture, make_arm_plants
 from ..kinds import RobotKind, TargetKind
-from ..scenarios import Scenario, ScenarioError, dump_scenario, load_scenario, transform_from_xyz_rpy
+from ..scenarios import Scenario, ScenarioError, dump_scenario, load_scenario, transform_from_rigid
 from .spec import AxisDistribution, CampaignSpec, PoseMode
 from .spec_io import CampaignSpecError
 
@@ -65,11 +64,6 @@ class SampleParameters:
 class Sample:
     parameters: SampleParameters
     scenario_yaml: str  # the complete scenario (controller: the spec's first)
-
-
-def _transform(X: RigidTransform) -> Transform:
-    rpy = RollPitchYaw(X.rotation()).vector()
-    return transform_from_xyz_rpy([float(v) for v in X.translation()], [math.degrees(float(a)) for a in rpy])
 
 
 def _uniform(rng, r) -> float:
@@ -121,14 +115,14 @@ def _draw(rng, spec: CampaignSpec, base: Scenario, index: int, attempt: int) -> 
         X_WT = s.target.pose.GetDeterministicValue()
         c = np.mean(np.asarray(s.target.points, dtype=float), axis=0)
         R = RotationMatrix(AngleAxis(math.radians(tilt), [math.cos(tilt_azimuth), math.sin(tilt_azimuth), 0.0]))
-        s.target.pose = _transform(X_WT.multiply(RigidTransform(R, c - R.multiply(c))))
+        s.target.pose = transform_from_rigid(X_WT.multiply(RigidTransform(R, c - R.multiply(c))))
     R_GC = RotationMatrix(AngleAxis(math.radians(angle), axis))
     if p.mode == PoseMode.ORBIT:
         centroid = s.points_in_camera(s.X_WG()).mean(axis=0)  # in the goal camera frame
         position = centroid - R_GC.multiply(centroid) + offset
     else:
         position = offset
-    s.initial_camera_in_goal = _transform(RigidTransform(R_GC, position))
+    s.initial_camera_in_goal = transform_from_rigid(RigidTransform(R_GC, position))
     s.camera.pixel_noise_px = sigma
     s.camera.noise_seed = noise_seed
     s.camera.sampled = spec.is_sampled()

@@ -25,7 +25,7 @@ import dataclasses
 
 import numpy as np
 
-from .homography import dlt_matrix
+from .homography import _normalising_transform, dlt_matrix
 
 
 @dataclasses.dataclass(frozen=True)
@@ -55,16 +55,10 @@ class CornerFit:
     reason: str
 
 
-def _normaliser(p: np.ndarray) -> np.ndarray:
-    c = p.sum(axis=0) / len(p)
-    d = float(np.sqrt(((p - c) ** 2).sum(axis=1)).sum()) / len(p)
-    s = np.sqrt(2.0) / d if d > 0 else 1.0
-    return np.array([[s, 0.0, -s * c[0]], [0.0, s, -s * c[1]], [0.0, 0.0, 1.0]])
-
-
 def weighted_dlt(board_xy: np.ndarray, pixels: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """G (‖G‖_F = 1) minimising Σ w_i² ‖algebraic error_i‖² in normalised coordinates."""
-    Tb, Tp = _normaliser(board_xy), _normaliser(pixels)
+    """G (‖G‖_F = 1) minimising Σ w_i² ‖algebraic error_i‖² in normalised coordinates
+    (Hartley's normalisation of both point sets); ValueError when a set's points coincide."""
+    Tb, Tp = _normalising_transform(board_xy), _normalising_transform(pixels)
     xb = np.column_stack([board_xy, np.ones(len(board_xy))]) @ Tb.T
     xp = np.column_stack([pixels, np.ones(len(pixels))]) @ Tp.T
     M = dlt_matrix(xb, xp) * np.repeat(weights, 2)[:, None]
@@ -129,7 +123,10 @@ def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerF
     if len(idx) < n_all and hull_area(bxy) < 1e-6 * board_area:
         return fail("the detected corners are (nearly) collinear")
     w = np.ones(len(idx))
-    G = weighted_dlt(bxy, px, w)
+    try:
+        G = weighted_dlt(bxy, px, w)
+    except ValueError as err:  # every detected pixel at one place: not a view of the board
+        return fail(f"the detected corners are degenerate ({err})")
     r = np.sqrt(((apply_homography(G, bxy) - px) ** 2).sum(axis=1))
     scale = settings.robust_scale_px
     if settings.robust and np.any(r > scale):

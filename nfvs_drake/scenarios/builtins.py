@@ -7,10 +7,11 @@ fields that differ from the schema's defaults.
 """
 
 import copy
+import math
 
 import numpy as np
 from pydrake.common.schema import Rotation, Transform
-from pydrake.math import RollPitchYaw
+from pydrake.math import RigidTransform, RollPitchYaw
 
 from ..kinds import RobotKind
 from .lab_builtins import lab_scenarios
@@ -29,6 +30,12 @@ def _goal_pose() -> Transform:
 def transform_from_xyz_rpy(xyz, rpy_deg) -> Transform:
     """A schema Transform from a translation (m) and roll-pitch-yaw angles (deg)."""
     return Transform(translation=list(map(float, xyz)), rotation=Rotation(value=Rotation.Rpy(deg=list(map(float, rpy_deg)))))
+
+
+def transform_from_rigid(X: RigidTransform) -> Transform:
+    """The schema Transform (translation m, roll-pitch-yaw deg) of a RigidTransform."""
+    rpy = RollPitchYaw(X.rotation()).vector()
+    return transform_from_xyz_rpy([float(v) for v in X.translation()], [math.degrees(float(a)) for a in rpy])
 
 
 def _task(name, description, X_GC0: Transform, k1, k2, K, duration) -> Scenario:
@@ -146,4 +153,4 @@ def iiwa_variant(t: Scenario) -> Scenario:
 
 
 __all__ = ["GOAL_DEPTH_M", "builtin_scenarios", "iiwa_variant", "max_y_rotation_deg", "stress_scenarios",
-           "transform_from_xyz_rpy"]
+           "transform_from_rigid", "transform_from_xyz_rpy"]

@@ -22,6 +22,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 
 from ..core.lens_distortion import COEFFICIENT_COUNTS
 from ..kinds import DistortionModel, KindError, parse_kind
+from .builtins import transform_from_rigid
 
 OPENCV_PIXEL_CENTER_PX = 0.5  # the project's u minus OpenCV's u for the same point
 
@@ -182,18 +183,18 @@ def read_camera_mount(path) -> Transform:
             if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
                 _fail(path, f"{key}: the upper-left 3×3 block is not a rotation matrix (orthonormality error "
                             f"{np.abs(R.T @ R - np.eye(3)).max():.1e})")
-            return _transform(RigidTransform(RotationMatrix(_orthonormal(R)), X[:3, 3]))
+            return transform_from_rigid(RigidTransform(RotationMatrix(_orthonormal(R)), X[:3, 3]))
     if "translation" not in data:
         _fail(path, "missing field 'translation' (m), or a 4×4 'X_FC' / 'T_flange_camera' matrix")
     p = _matrix(path, data, "translation", 3, None)
     rot = data.get("rotation")
     if rot is None:
-        return _transform(RigidTransform(p))
+        return transform_from_rigid(RigidTransform(p))
     if isinstance(rot, dict) and "matrix" in rot:
         R = _matrix(path, rot, "matrix", 3, 3)
         if np.abs(R.T @ R - np.eye(3)).max() > 1e-6 or np.linalg.det(R) < 0:
             _fail(path, "rotation.matrix is not a rotation matrix")
-        return _transform(RigidTransform(RotationMatrix(_orthonormal(R)), p))
+        return transform_from_rigid(RigidTransform(RotationMatrix(_orthonormal(R)), p))
     if isinstance(rot, dict) and ("deg" in rot or "rpy_deg" in rot):
         rpy = _matrix(path, rot, "deg" if "deg" in rot else "rpy_deg", 3, None)
         return Transform(translation=p.tolist(), rotation=Rotation(value=Rotation.Rpy(deg=rpy.tolist())))
@@ -203,12 +204,6 @@ def read_camera_mount(path) -> Transform:
 def _orthonormal(R):
     U, _, Vt = np.linalg.svd(R)
     return U @ Vt
-
-
-def _transform(X: RigidTransform) -> Transform:
-    rpy = RotationMatrix(X.rotation()).ToRollPitchYaw().vector()
-    return Transform(translation=X.translation().tolist(),
-                     rotation=Rotation(value=Rotation.Rpy(deg=np.degrees(rpy).tolist())))
 
 
 __all__ = ["CalibrationFileError", "CameraCalibration", "apply_camera_calibration", "read_camera_calibration",

@@ -5,13 +5,16 @@ each returns a message naming the field, or None."""
 
 from __future__ import annotations
 
+import copy
+import functools
 import math
+from pathlib import Path
 
 import numpy as np
 
-from ..core.lens_distortion import full_coefficients
 from ..core.tag_board import TAG36H11_CELLS
-from ..kinds import DistortionModel, FilterKind, KindError, TargetKind, parse_kind
+from ..kinds import FilterKind, TargetKind
+from ..vision.tag_images import TAG_FAMILY_SIZE
 from .calibration_files import CalibrationFileError, apply_camera_calibration, read_camera_calibration, read_camera_mount
 from .schema import Scenario
 from .sections import TargetConfig
@@ -20,38 +23,37 @@ SUPPORTED_FAMILIES = ("tag36h11",)
 _DEFAULT_POINTS = TargetConfig().points
 
 
+@functools.lru_cache(maxsize=32)
+def _read_cached(reader, path: str, mtime_ns: int, size: int):
+    return reader(path)
+
+
+def _read_once(reader, path: str):
+    """``reader(path)``, read once per version of the file: validate() runs at every build
+    step, and a campaign validates every sample with the same file."""
+    try:
+        st = Path(path).stat()
+    except OSError:
+        return reader(path)  # the reader words the missing or unreadable file
+    return _read_cached(reader, str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+
+
 def apply_files(s: Scenario) -> str | None:
     """Read ``camera.calibration_file`` and ``robot.camera_mount_file`` into their sections."""
     try:
         if s.camera.calibration_file:
-            apply_camera_calibration(s.camera, read_camera_calibration(s.camera.calibration_file))
+            apply_camera_calibration(s.camera, _read_once(read_camera_calibration, s.camera.calibration_file))
         if s.robot.camera_mount_file:
-            s.robot.camera_mount = read_camera_mount(s.robot.camera_mount_file)
+            s.robot.camera_mount = copy.deepcopy(_read_once(read_camera_mount, s.robot.camera_mount_file))
     except CalibrationFileError as err:
         return str(err)
     return None
 
 
-def check_image_bounds(s: Scenario) -> str | None:
-    """The visibility set D (image_bounds) inside the camera's image. Left at its default (the
-    paper's 512 × 512 image) for a camera of another size — a calibration file's — it becomes
-    that camera's whole image."""
-    b, c = s.image_bounds, s.camera
-    if (b.u_min, b.u_max, b.v_min, b.v_max) == (0.0, 512.0, 0.0, 512.0) and (c.width, c.height) != (512, 512):
-        b.u_max, b.v_max = float(c.width), float(c.height)
-    if b.u_min < 0 or b.v_min < 0 or b.u_max > c.width or b.v_max > c.height:
-        return (f"image_bounds (u {b.u_min:g}..{b.u_max:g}, v {b.v_min:g}..{b.v_max:g} px) exceed the camera's "
-                f"{c.width}×{c.height} image; set them inside it (e.g. u_max: {c.width}, v_max: {c.height})")
-    return None
-
-
-def check_target_kind(s: Scenario) -> str | None:
-    """``target.kind`` and, for a board, its fields; sets ``target.points`` to its outer corners."""
+def check_board(s: Scenario) -> str | None:
+    """For ``target.kind: apriltag_board`` (normalised by ``_check_kinds``), the board's fields;
+    sets ``target.points`` to its outer corners."""
     t = s.target
-    try:
-        t.kind = parse_kind(TargetKind, t.kind, "target.kind").value
-    except KindError as err:
-        return str(err)
     if t.kind != TargetKind.APRILTAG_BOARD:
         return None
     b = t.board
@@ -71,10 +73,11 @@ def check_target_kind(s: Scenario) -> str | None:
         return f"target.board.family must be one of {', '.join(SUPPORTED_FAMILIES)}; got {b.family!r}"
     if b.ids and (len(b.ids) != b.rows * b.cols or len(set(b.ids)) != len(b.ids)):
         return f"target.board.ids must list rows × cols = {b.rows * b.cols} different ids (or be empty)"
-    ids = b.layout().ids
-    if min(ids) < 0 or max(ids) >= 587:
-        return f"target.board ids must be in 0..586 (the tag36h11 family), got {min(ids)}..{max(ids)}"
-    t.points = b.layout().outer_corners().tolist()  # derived (a scenario file may not contradict it: io.py)
+    layout = b.layout()
+    if min(layout.ids) < 0 or max(layout.ids) >= TAG_FAMILY_SIZE:
+        return (f"target.board ids must be in 0..{TAG_FAMILY_SIZE - 1} (the tag36h11 family), got "
+                f"{min(layout.ids)}..{max(layout.ids)}")
+    t.points = layout.outer_corners().tolist()  # derived (a scenario file may not contradict it: io.py)
     return None
 
 
@@ -98,19 +101,14 @@ def check_lens(s: Scenario) -> str | None:
     """Distortion model and coefficients, and the ideal camera's tag dropout."""
     c = s.camera
     try:
-        c.distortion_model = parse_kind(DistortionModel, c.distortion_model, "camera.distortion_model").value
-        full_coefficients(c.distortion_model, c.distortion_coefficients)
-    except (KindError, ValueError) as err:
-        return f"camera.distortion_coefficients: {err}" if not isinstance(err, KindError) else str(err)
+        c.distortion()
+    except ValueError as err:
+        return f"camera.distortion_coefficients: {err}"
     if not (0.0 <= c.tag_dropout < 1.0):
         return f"camera.tag_dropout must be a probability in [0, 1), got {c.tag_dropout!r}"
     if c.tag_dropout > 0 and s.target.kind != TargetKind.APRILTAG_BOARD:
         return "camera.tag_dropout applies to target.kind apriltag_board (a tag missed); set it to 0"
     f = s.measurement_filter
-    try:
-        f.kind = parse_kind(FilterKind, f.kind, "measurement_filter.kind").value
-    except KindError as err:
-        return str(err)
     if f.kind != FilterKind.NONE:
         if not (math.isfinite(f.process_noise_px2_per_s) and f.process_noise_px2_per_s > 0
                 and math.isfinite(f.measurement_noise_px) and f.measurement_noise_px > 0):
@@ -122,4 +120,4 @@ def check_lens(s: Scenario) -> str | None:
     return None
 
 
-__all__ = ["apply_files", "board_points_conflict", "check_image_bounds", "check_lens", "check_target_kind"]
+__all__ = ["apply_files", "board_points_conflict", "check_board", "check_lens"]

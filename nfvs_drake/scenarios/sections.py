@@ -12,6 +12,7 @@ import numpy as np
 from pydrake.common.schema import Rotation, Transform
 
 from ..core.camera_model import intrinsic_matrix
+from ..core.lens_distortion import full_coefficients
 from ..core.tag_board import TagBoardLayout
 from ..core.time_scaling import SpeedLimits
 from ..kinds import CameraKind, DistortionModel, FilterKind, IbvsDepth, IbvsInteraction, RobotKind, TargetKind
@@ -70,6 +71,10 @@ class CameraConfig:
     # Ideal camera with an AprilTag board: probability that a tag is missed in a frame
     # (independently per tag and frame, drawn from the frame's noise generator), -.
     tag_dropout: float = 0.0
+
+    def distortion(self) -> np.ndarray:
+        """The lens's 8 OpenCV coefficients (zeros for ``none``); ValueError for a bad model or count."""
+        return full_coefficients(self.distortion_model, self.distortion_coefficients)
 
     def intrinsic_matrix(self) -> np.ndarray:
         return intrinsic_matrix(self.focal_length_mm, self.ku_px_per_mm, self.kv_px_per_mm, self.u0_px,

@@ -16,9 +16,21 @@ from pydrake.systems.analysis import GetIntegrationSchemes
 
 from ..core.camera_model import project_points
 from ..core.homography import estimate_projective_homography
-from ..kinds import CameraKind, ControllerKind, IbvsDepth, IbvsInteraction, KindError, RobotKind, parse_kind
+from ..core.navigation_function import ImageBounds
+from ..kinds import (
+    CameraKind,
+    ControllerKind,
+    DistortionModel,
+    FilterKind,
+    IbvsDepth,
+    IbvsInteraction,
+    KindError,
+    RobotKind,
+    TargetKind,
+    parse_kind,
+)
 from ..robot.iiwa_model import RobotModelError, model_url_from
-from .lab_checks import apply_files, check_image_bounds, check_lens, check_target_kind
+from .lab_checks import apply_files, check_board, check_lens
 from .schema import Scenario, ScenarioError
 
 
@@ -28,10 +40,8 @@ def validate(s: Scenario) -> Scenario:
         raise ScenarioError(f"scenario '{s.name}': {msg}")
 
     with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
-        for check in (apply_files, _check_numbers, check_image_bounds, _check_kinds, check_target_kind, check_lens,
-                      _check_target,
-                      _check_camera, _check_gains, _check_run,
-                      _check_baseline, _check_robot, _check_views):
+        for check in (apply_files, _check_numbers, _check_kinds, check_board, check_lens, _check_target,
+                      _check_camera, _check_gains, _check_run, _check_baseline, _check_robot, _check_views):
             message = check(s)
             if message:
                 fail(message)
@@ -97,6 +107,10 @@ def _check_kinds(s: Scenario) -> str | None:
         s.baseline.ibvs_interaction = parse_kind(IbvsInteraction, s.baseline.ibvs_interaction,
                                                  "baseline.ibvs_interaction").value
         s.baseline.ibvs_depth = parse_kind(IbvsDepth, s.baseline.ibvs_depth, "baseline.ibvs_depth").value
+        s.target.kind = parse_kind(TargetKind, s.target.kind, "target.kind").value
+        s.camera.distortion_model = parse_kind(DistortionModel, s.camera.distortion_model,
+                                               "camera.distortion_model").value
+        s.measurement_filter.kind = parse_kind(FilterKind, s.measurement_filter.kind, "measurement_filter.kind").value
     except KindError as err:
         return str(err)
     return None
@@ -129,10 +143,16 @@ def _check_camera(s: Scenario) -> str | None:
         s.A()
     except ValueError as err:
         return f"camera: {err}"
-    b = s.image_bounds
+    b, c = s.image_bounds, s.camera
     if not (b.u_max > b.u_min and b.v_max > b.v_min):
         return "image_bounds must satisfy u_max > u_min and v_max > v_min"
-    c = s.camera
+    # Left at its default (the paper's 512 × 512 image) for a camera of another size — a
+    # calibration file's — the visibility set D becomes that camera's whole image.
+    if b == ImageBounds() and (b.u_max, b.v_max) != (c.width, c.height):
+        b.u_max, b.v_max = float(c.width), float(c.height)
+    if b.u_min < 0 or b.v_min < 0 or b.u_max > c.width or b.v_max > c.height:
+        return (f"image_bounds (u {b.u_min:g}..{b.u_max:g}, v {b.v_min:g}..{b.v_max:g} px) exceed the camera's "
+                f"{c.width}×{c.height} image; set them inside it (e.g. u_max: {c.width}, v_max: {c.height})")
     if not (c.frame_rate_hz > 0 and c.features_lost_hold_s >= 0):
         return "camera.frame_rate_hz must be positive and camera.features_lost_hold_s >= 0"
     if not c.pixel_noise_px >= 0:

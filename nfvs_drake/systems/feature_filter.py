@@ -88,8 +88,8 @@ class FeatureKalmanFilter(LeafSystem):
 
     def step(self, estimate, variance, last_twist, twist, z, valid):
         """One frame: (estimate, variance) after predicting with the twists and correcting with z."""
-        rate = self.feature_rate(estimate, last_twist) + self.feature_rate(estimate, twist)
-        predicted = estimate + 0.5 * self.period * rate
+        # ṗ̄ is linear in the twist: one interaction matrix (and one depth fit) for both ends
+        predicted = estimate + 0.5 * self.period * self.feature_rate(estimate, np.add(last_twist, twist))
         p_minus = variance + self.q * self.period
         if not valid:
             return predicted, p_minus
