@@ -105,6 +105,24 @@ def logged_signals(station: Station) -> list[tuple[str, str, str]]:
     return signals
 
 
+def insert_measurement_filter(builder: DiagramBuilder, s: Scenario, features, valid, servo_sys):
+    """camera ─► FeatureKalmanFilter ─► servo when ``s.measurement_filter.kind`` is ``kalman``
+    (driven by the servo's commanded twist, exported as ``filter.features``); returns the
+    (features, valid) output ports the servo reads."""
+    if s.measurement_filter.kind != FilterKind.KALMAN:
+        return features, valid
+    f = s.measurement_filter
+    feature_filter = builder.AddSystem(FeatureKalmanFilter(s.A_estimated(), np.asarray(s.target.points)[:, :2],
+                                                           s.camera.frame_rate_hz, f.process_noise_px2_per_s,
+                                                           f.measurement_noise_px))
+    feature_filter.set_name("feature_filter")
+    builder.Connect(features, feature_filter.GetInputPort("features"))
+    builder.Connect(valid, feature_filter.GetInputPort("valid"))
+    builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), feature_filter.GetInputPort("camera_twist"))
+    builder.ExportOutput(feature_filter.GetOutputPort("features"), "filter.features")
+    return feature_filter.GetOutputPort("features"), feature_filter.GetOutputPort("valid")
+
+
 def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_every: int = 0) -> ServoLoop:
     """The closed loop of the module docstring. ``log``: add the loggers (every integrator
     step when ``scenario.log_period_s`` is 0); ``meshcat`` / ``record_every``: see
@@ -116,18 +134,7 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
     station_sys = builder.AddSystem(station.diagram)
     servo_sys = builder.AddSystem(servo.diagram)
     features, valid = station_sys.GetOutputPort(ports.FEATURES), station_sys.GetOutputPort(ports.FEATURES_VALID)
-    feature_filter = None
-    if s.measurement_filter.kind == FilterKind.KALMAN:  # camera ─► filter ─► servo, driven by the commanded twist
-        f = s.measurement_filter
-        feature_filter = builder.AddSystem(FeatureKalmanFilter(s.A_estimated(), np.asarray(s.target.points)[:, :2],
-                                                               frame_rate_of(s), f.process_noise_px2_per_s,
-                                                               f.measurement_noise_px))
-        feature_filter.set_name("feature_filter")
-        builder.Connect(features, feature_filter.GetInputPort("features"))
-        builder.Connect(valid, feature_filter.GetInputPort("valid"))
-        builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), feature_filter.GetInputPort("camera_twist"))
-        features, valid = feature_filter.GetOutputPort("features"), feature_filter.GetOutputPort("valid")
-        builder.ExportOutput(features, "filter.features")
+    features, valid = insert_measurement_filter(builder, s, features, valid, servo_sys)
     builder.Connect(features, servo_sys.GetInputPort(ports.SERVO_FEATURES))
     builder.Connect(valid, servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
     if servo_sys.HasInputPort(ports.SERVO_POINT_DEPTHS):  # IBVS with true depths: a ground-truth check
@@ -144,7 +151,7 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
     owners = {"station": station_sys, "servo": servo_sys}
     loggers = {}
     if log:
-        loggers = _add_loggers(builder, logged_signals(station), owners, servo, s.log_period_s)
+        loggers = add_loggers(builder, logged_signals(station), owners, servo, s.log_period_s)
     diagram = builder.Build()
     diagram.set_name(f"{s.robot.kind}_{s.name}")
     return ServoLoop(diagram=diagram, station=station, servo=servo, loggers=loggers, scenario=s)
@@ -177,7 +184,7 @@ class RecordFieldLogger:
         return RecordFieldLog(self.sink.FindLog(context), self.rows)
 
 
-def _add_loggers(builder, signals, owners, servo: ServoController, period: float) -> dict:
+def add_loggers(builder, signals, owners, servo: ServoController, period: float) -> dict:
     """A sink per logged signal, except the servo signals its planner and controller hold in
     their ``log_record`` ports: one sink per record, split into the signals' names."""
     loggers, records = {}, {}
@@ -200,4 +207,5 @@ def _add_loggers(builder, signals, owners, servo: ServoController, period: float
     return loggers
 
 
-__all__ = ["RecordFieldLogger", "ServoLoop", "build_loop", "build_station", "logged_signals"]
+__all__ = ["RecordFieldLogger", "ServoLoop", "add_loggers", "build_loop", "build_station", "insert_measurement_filter",
+           "logged_signals"]

@@ -28,6 +28,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from pydrake.multibody.tree import JacobianWrtVariable
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +40,15 @@ class JointVelocitySolution:
     task_scale: float
     requested: np.ndarray
     method: str
+
+
+def camera_jacobian(plant, plant_context, camera_frame, q) -> np.ndarray:
+    """J (6×n) of ``camera_frame`` at the posture ``q`` (rad), rows [v; ω] in the camera frame
+    (the paper's order; Drake's ``CalcJacobianSpatialVelocity`` w.r.t. v gives [ω; v])."""
+    plant.SetPositions(plant_context, q)
+    J = plant.CalcJacobianSpatialVelocity(plant_context, JacobianWrtVariable.kV, camera_frame, np.zeros(3),
+                                          plant.world_frame(), camera_frame)
+    return np.vstack([J[3:], J[:3]])
 
 
 def damped_pseudoinverse_solve(J: np.ndarray, V: np.ndarray, epsilon: float = 0.02, lambda_max: float = 0.05):
@@ -115,4 +125,5 @@ def solve_joint_velocity(J, V, lo, hi, epsilon: float = 0.02, lambda_max: float 
     return JointVelocitySolution(np.clip(s * qd0, lo, hi), s, qd0, "scaled")
 
 
-__all__ = ["JointVelocitySolution", "damped_pseudoinverse_solve", "joint_velocity_bounds", "solve_joint_velocity"]
+__all__ = ["JointVelocitySolution", "camera_jacobian", "damped_pseudoinverse_solve", "joint_velocity_bounds",
+           "solve_joint_velocity"]

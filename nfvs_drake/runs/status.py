@@ -19,6 +19,7 @@ class RunStatus(StrKind):
 
     INTERRUPTED = "interrupted"  # stopped by SIGINT (Ctrl-C) or SIGTERM; the partial results are kept
     ERROR = "error"  # an unexpected exception inside a system; the message says which, and when
+    HARDWARE_TIMEOUT = "hardware_timeout"  # the robot's status stopped (or never came): the arm was told to hold
     DIVERGED = "diverged"  # a target point got farther than divergence_depth_factor × z1*
     WORKSPACE_EXCEEDED = "workspace_exceeded"  # the camera left the workspace bound around the goal
     SELF_OCCLUSION = "self_occlusion"  # the desired or actual camera reached the target plane (γ → 0, eq. 55)
@@ -38,6 +39,24 @@ class InterruptedEvent:
 
     def message(self) -> str:
         return f"interrupted by {self.signal} at t = {self.time_s:.3f} s; the results up to then are kept"
+
+
+@dataclasses.dataclass
+class HardwareTimeoutEvent:
+    """The robot driver's status stopped arriving (or never arrived): the controller commanded
+    a hold at the last measured position and ended."""
+
+    time_s: float  # controller time when the watchdog fired (or the wait for the first status ended)
+    channel: str
+    status_age_s: float  # age of the newest status when it fired, s (inf: none ever arrived)
+    timeout_s: float  # the watchdog's limit, s
+
+    def message(self) -> str:
+        if self.status_age_s == math.inf:
+            return (f"no status on {self.channel} within {self.timeout_s:g} s: is the robot driver (or "
+                    "`nfvs-drake hardware-sim`) running on this LCM bus?")
+        return (f"the robot's status on {self.channel} stopped: the newest was {1e3 * self.status_age_s:.1f} ms old "
+                f"(limit {1e3 * self.timeout_s:.1f} ms) at t = {self.time_s:.3f} s; the arm was told to hold")
 
 
 @dataclasses.dataclass
@@ -131,6 +150,7 @@ class RunEvents:
 
     interrupted: InterruptedEvent | None = None
     error: str | None = None  # "ExceptionType: message at t = … s"
+    hardware_timeout: HardwareTimeoutEvent | None = None
     diverged: DivergedEvent | None = None
     workspace_exceeded: WorkspaceExceededEvent | None = None
     self_occlusion: SelfOcclusionEvent | None = None
@@ -159,6 +179,8 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
         return RunStatus.INTERRUPTED, events.interrupted.message()
     if events.error is not None:
         return RunStatus.ERROR, events.error
+    if events.hardware_timeout is not None:
+        return RunStatus.HARDWARE_TIMEOUT, events.hardware_timeout.message()
     if events.diverged is not None:
         return RunStatus.DIVERGED, events.diverged.message()
     if events.workspace_exceeded is not None:
@@ -181,5 +203,6 @@ def classify_run(events: RunEvents, convergence: ConvergenceCheck, duration_s: f
     return RunStatus.TIMEOUT, f"feature error {convergence.final_error_px:.3g} px after {duration_s:g} s"
 
 
-__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "InterruptedEvent",
-           "PlannerStallEvent", "RunEvents", "RunStatus", "SelfOcclusionEvent", "WorkspaceExceededEvent", "classify_run"]
+__all__ = ["ConvergenceCheck", "DivergedEvent", "FeaturesLostEvent", "FovExitEvent", "HardwareTimeoutEvent",
+           "InterruptedEvent", "PlannerStallEvent", "RunEvents", "RunStatus", "SelfOcclusionEvent",
+           "WorkspaceExceededEvent", "classify_run"]

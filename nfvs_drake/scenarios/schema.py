@@ -36,6 +36,7 @@ from .sections import (
     CalibrationErrorConfig,
     CameraConfig,
     GainsConfig,
+    HardwareConfig,
     MeasurementFilterConfig,
     RobotConfig,
     SpeedLimitsConfig,
@@ -85,6 +86,8 @@ class Scenario:
     speed_limits: SpeedLimitsConfig = dc.field(default_factory=SpeedLimitsConfig)
     # What carries the camera (free-flying or the iiwa arm).
     robot: RobotConfig = dc.field(default_factory=RobotConfig)
+    # The LCM interface to a real (or rehearsal) robot and camera: ``run --hardware``, ``hardware-sim``.
+    hardware: HardwareConfig = dc.field(default_factory=HardwareConfig)
     # ``nf``: the paper's planner + adaptive controller; ``ibvs``, ``pbvs``, ``2.5d``: the
     # baselines of nfvs_drake.core.baseline_laws, regulating straight to the goal image.
     controller: str = ControllerKind.NF.value
@@ -171,5 +174,6 @@ class ScenarioError(ValueError):
     """A scenario that cannot be simulated; the message says what to change."""
 
 
-__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "RobotConfig", "Scenario",
+__all__ = ["BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig", "HardwareConfig", "RobotConfig",
+           "Scenario",
            "ScenarioError", "SpeedLimitsConfig", "TargetConfig"]

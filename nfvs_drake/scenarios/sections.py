@@ -247,5 +247,38 @@ class RobotConfig:
     ik_seed_deg: list[float] = dc.field(default_factory=lambda: [0.0, 30.0, 0.0, -90.0, 0.0, 60.0, 0.0])
 
 
+@dc.dataclass
+class HardwareConfig:
+    """The LCM interface of ``run --hardware`` and ``hardware-sim`` (drake-iiwa-driver, a camera driver)."""
+
+    # LCM bus; ``memq://`` only within one process (``--lcm`` overrides it).
+    lcm_url: str = "udpm://239.241.129.92:20185?ttl=0"
+    # drake-iiwa-driver's channels (lcmt_iiwa_status in, lcmt_iiwa_command out, position mode).
+    status_channel: str = "IIWA_STATUS"
+    command_channel: str = "IIWA_COMMAND"
+    # The camera driver's lcmt_image_array channel (realsense2-lcm-driver: DRAKE_RGBD_CAMERA_IMAGES_<serial>).
+    image_channel: str = "DRAKE_RGBD_CAMERA_IMAGES_nfvs"
+    # Period of the commands and of the driver's status (drake-iiwa-driver: FRI at 200 Hz), s;
+    # the control period of the hardware loop (robot.control_period_s is the simulated arm's).
+    command_period_s: float = 0.005
+    # No command within this long of the first status (drake-iiwa-driver aborts within 0.25 s), s.
+    start_guard_s: float = 0.3
+    # Watchdog: a status older than this many control periods ends the run (hardware_timeout).
+    status_timeout_periods: float = 3.0
+    # Watchdog: an image older than this many frame periods ends the run (features_lost).
+    image_timeout_frames: float = 3.0
+    # A command is at most this many control periods of the velocity limit from the measured
+    # position. 2: the status is up to one period old when read and the command applies over
+    # the next one; 1 caps the joints near 2/3 of their limits (the arm lags its command by
+    # about 1.5 periods) and roughly doubles iiwa_task4's time to converge.
+    command_reach_periods: float = 2.0
+    # Joint acceleration limit of the commanded positions, rad/s^2 (all joints).
+    joint_acceleration_limit_radps2: float = 10.0
+    # How long to wait for the first status and the first valid image before giving up, s.
+    first_message_timeout_s: float = 10.0
+    # Larger image messages are counted as oversized and dropped, bytes.
+    max_image_bytes: int = 16_000_000
+
+
 __all__ = ["AprilTagBoardConfig", "BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig",
-           "MeasurementFilterConfig", "RobotConfig", "SpeedLimitsConfig", "TargetConfig"]
+           "HardwareConfig", "MeasurementFilterConfig", "RobotConfig", "SpeedLimitsConfig", "TargetConfig"]

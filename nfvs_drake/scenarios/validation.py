@@ -30,6 +30,7 @@ from ..kinds import (
     parse_kind,
 )
 from ..robot.iiwa_model import RobotModelError, model_url_from
+from .hardware_checks import check_hardware
 from .lab_checks import apply_files, check_board, check_lens
 from .schema import Scenario, ScenarioError
 
@@ -41,7 +42,8 @@ def validate(s: Scenario) -> Scenario:
 
     with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
         for check in (apply_files, _check_numbers, _check_kinds, check_board, check_lens, _check_target,
-                      _check_camera, _check_gains, _check_run, _check_baseline, _check_robot, _check_views):
+                      _check_camera, _check_gains, _check_run, _check_baseline, _check_robot, check_hardware,
+                      _check_views):
             message = check(s)
             if message:
                 fail(message)

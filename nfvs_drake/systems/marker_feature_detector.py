@@ -63,30 +63,40 @@ class MarkerFeatureDetector(LeafSystem):
     State: discrete groups ``features`` (8), ``valid`` (1), ``marker_valid`` (4),
     ``marker_pixel_counts`` (4), ``frame_time`` (1), ``frames`` (1: frames processed), then
     one per extra output.
+    With ``stamped`` (frames that arrive from a camera driver, e.g. over LCM) the update runs
+    every ``poll_period_s`` instead and detects only when the extra input ``frame_stamp``
+    (1, s: the capture time of the frame on ``color_image``, < 0 while there is none) has
+    changed; state group and output ``frame_stamp`` hold the processed frame's stamp, and
+    before the first frame the outputs are the initial features, not valid.
     Per-context log (:meth:`FindLog`, a :class:`DetectorLog`): marker-loss events with
     their reasons, render/detect wall times, and every ``record_every``-th frame (0 = none).
     """
 
     def __init__(self, detector: MarkerDetector | TagBoardDetector, frame_rate_hz: float, initial_features, *,
-                 record_every: int = 0):
+                 record_every: int = 0, stamped: bool = False, poll_period_s: float = 0.005):
         super().__init__()
         if not frame_rate_hz > 0:
             raise ValueError("frame_rate_hz must be positive")
         self.detector = detector
-        self.period = 1.0 / float(frame_rate_hz)
+        self.period = float(poll_period_s) if stamped else 1.0 / float(frame_rate_hz)
+        self.stamped = bool(stamped)
         self.record_every = int(record_every)
         self._image = self.DeclareAbstractInputPort("color_image", AbstractValue.Make(ImageRgba8U()))
         initial = {"features": np.asarray(initial_features, dtype=float).reshape(8), "valid": [0.0],
                    "marker_valid": np.zeros(4), "marker_pixel_counts": np.zeros(4), "frame_time": [0.0],
                    "frames": [0.0]}
+        if self.stamped:
+            self._stamp_in = self.DeclareVectorInputPort("frame_stamp", 1)
+            initial["frame_stamp"] = [-1.0]
         self.extra_outputs = dict(getattr(detector, "extra_outputs", {}))
         initial.update({name: np.zeros(size) for name, size in self.extra_outputs.items()})
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float)))
                         for name, v in initial.items()}
         self._log = declare_context_log(self, "detector log", DetectorLog)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
-        deps = {self.xd_ticket(), self._image.ticket()}
-        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time", *self.extra_outputs):
+        deps = {self.xd_ticket(), self._image.ticket()} | ({self._stamp_in.ticket()} if self.stamped else set())
+        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time", *self.extra_outputs,
+                     *(["frame_stamp"] if self.stamped else [])):
             self.DeclareVectorOutputPort(name, len(initial[name]), self._make_output(name), prerequisites_of_calc=deps)
 
     def FindLog(self, context) -> DetectorLog:
@@ -100,10 +110,13 @@ class MarkerFeatureDetector(LeafSystem):
     def _make_output(self, name):
         def calc(context, output):
             x = self.state(context)
-            if x["frames"][0] == 0:  # no frame processed yet: detect in the current image
+            if x["frames"][0] == 0 and self._has_frame(context):  # none processed yet: detect in the current image
                 x = self._detect(context, x, context.get_time(), record=False)
             output.SetFromVector(x[name])
         return calc
+
+    def _has_frame(self, context) -> bool:
+        return not self.stamped or self._stamp_in.Eval(context)[0] >= 0
 
     def _detect(self, context, x: dict, t: float, record: bool = True) -> dict:
         t0 = time.perf_counter()
@@ -122,6 +135,8 @@ class MarkerFeatureDetector(LeafSystem):
         x["marker_pixel_counts"] = det.pixel_counts
         x["frame_time"] = [t]
         x["frames"] = [x["frames"][0] + 1]
+        if self.stamped:
+            x["frame_stamp"] = [float(self._stamp_in.Eval(context)[0])]
         for name in self.extra_outputs:
             x[name] = det.extra[name]
         if not det.valid and (not log.loss_events or log.loss_events[-1].time_s != t):
@@ -132,7 +147,10 @@ class MarkerFeatureDetector(LeafSystem):
         return x
 
     def _update(self, context, discrete_state):
-        x = self._detect(context, self.state(context), context.get_time())
+        x = self.state(context)
+        if self.stamped and not (self._has_frame(context) and self._stamp_in.Eval(context)[0] != x["frame_stamp"][0]):
+            return  # no new frame since the last one processed
+        x = self._detect(context, x, context.get_time())
         for name, index in self._groups.items():
             discrete_state.get_mutable_vector(index).SetFromVector(x[name])
 

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..robot.iiwa_model import JointLimits
-from ..robot.joint_velocity import joint_velocity_bounds, solve_joint_velocity
+from ..robot.joint_velocity import camera_jacobian, joint_velocity_bounds, solve_joint_velocity
 
 
 class CameraTwistToJointVelocity(LeafSystem):
@@ -90,10 +89,7 @@ class CameraTwistToJointVelocity(LeafSystem):
 
     def camera_jacobian(self, q) -> np.ndarray:
         """J (6×7) with rows [v; ω] of the camera frame in C (paper order)."""
-        self.plant.SetPositions(self._plant_context, q)
-        J = self.plant.CalcJacobianSpatialVelocity(self._plant_context, JacobianWrtVariable.kV, self.frame,
-                                                   np.zeros(3), self.plant.world_frame(), self.frame)
-        return np.vstack([J[3:], J[:3]])
+        return camera_jacobian(self.plant, self._plant_context, self.frame, q)
 
     def _reference(self, x: dict, t):
         """(q_d, q̇_d) at time t from the state groups ``x`` (first-order hold)."""

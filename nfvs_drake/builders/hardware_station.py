@@ -1,0 +1,159 @@
+"""The hardware-interface station: the iiwa station's ports, served by a real robot and camera over LCM.
+
+As the manipulation course's ``MakeHardwareStation(..., hardware=True)`` swaps the
+simulated station for an LCM interface with the same port names, this station exports the
+simulated iiwa station's camera and arm ports (``camera.features``,
+``camera.features_valid``, ``iiwa.state``, …) without any ground truth:
+
+    IIWA_STATUS ─► LcmInbox ─iiwa_status─► IiwaStatusReceiver ─► iiwa.state
+       image    ─►  (checks, ─image_array─► LcmImageArrayToImages ─► MarkerFeatureDetector ─► camera.features
+      channel       counts)                    (markers or AprilTag board, undistorted; a new frame each stamp)
+    camera_twist ─► IiwaPositionCommander (start guard, limits, watchdogs) ─► IiwaCommandSender (position)
+                        ─► CommandPublisher ─► IIWA_COMMAND (every control period, only when armed)
+
+Every message is checked before use (``systems/lcm_messages.py``); the latencies of the
+link are measured from the driver's echo of the commanded position in its status.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+from pydrake.manipulation import IiwaCommandSender, IiwaControlMode, IiwaStatusReceiver
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Multiplexer
+from pydrake.systems.sensors import LcmImageArrayToImages
+
+from ..robot.camera_pose_ik import UnreachablePoseError, solve_camera_pose
+from ..robot.iiwa_model import JointLimits, add_iiwa, joint_limits
+from ..scenarios import Scenario, validate
+from ..systems import MarkerFeatureDetector
+from ..systems.command_publisher import CommandPublisher
+from ..systems.iiwa_position_commander import IiwaPositionCommander
+from ..systems.lcm_inbox import LcmInbox
+from . import ports
+from .rendered_camera import make_frame_detector
+
+
+class CommandLatency:
+    """Command → status latency: for each command sent, the first status whose
+    ``joint_position_commanded`` echoes it (clock times, s)."""
+
+    def __init__(self):
+        self._sent: dict[tuple, float] = {}
+        self.latencies_s: list[float] = []
+
+    def on_publish(self, at: float, positions: tuple) -> None:
+        self._sent.setdefault(positions, at)
+        if len(self._sent) > 4000:  # keep the recent ones only
+            for key in list(self._sent)[:2000]:
+                del self._sent[key]
+
+    def on_status(self, accepted) -> None:
+        sent = self._sent.pop(tuple(accepted.message.joint_position_commanded), None)
+        if sent is not None:
+            self.latencies_s.append(accepted.received_at - sent)
+
+
+@dataclasses.dataclass
+class HardwareStation:
+    """The interface Diagram and its handles (no ground truth: ``camera`` is None)."""
+
+    diagram: Diagram
+    inbox: LcmInbox
+    commander: IiwaPositionCommander
+    publisher: CommandPublisher
+    detector: MarkerFeatureDetector
+    control_plant: MultibodyPlant
+    limits: JointLimits
+    latency: CommandLatency
+    frame_rate_hz: float
+    q_nominal: np.ndarray | None  # rad, the goal camera pose's posture (IK), for the null-space pull
+    camera: None = None
+
+
+def goal_posture(s: Scenario, control_plant, arm) -> np.ndarray | None:
+    """The posture of the goal camera pose (IK), or None where the scenario's goal is not reachable."""
+    lim = joint_limits(control_plant, arm.model)
+    try:
+        return solve_camera_pose(control_plant, arm.camera_frame, s.X_WG(), lim, np.radians(s.robot.ik_seed_deg),
+                                 margin_rad=2 * s.robot.joint_limit_margin_rad, label="goal camera")
+    except UnreachablePoseError:
+        return None
+
+
+def build_hardware_station(scenario: Scenario, lcm, *, clock, armed: bool) -> HardwareStation:
+    """The station of the module docstring on ``lcm`` (a ``pydrake.lcm.DrakeLcm``); ``clock()``
+    stamps arrivals and runs the watchdogs; ``armed``: commands are published (else only
+    computed and counted)."""
+    s = validate(scenario)
+    h, r = s.hardware, s.robot
+    period = h.command_period_s
+    builder = DiagramBuilder()
+    control_plant = MultibodyPlant(0.0)
+    arm = add_iiwa(control_plant, model_url=r.model_url, X_L7C=r.camera_mount.GetDeterministicValue(),
+                   extra_packages=dict(r.packages))
+    control_plant.Finalize()
+    limits = joint_limits(control_plant, arm.model)
+    q_nominal = goal_posture(s, control_plant, arm)
+    latency = CommandLatency()
+
+    inbox = builder.AddSystem(LcmInbox(lcm, h.status_channel, h.image_channel, s.camera.width, s.camera.height,
+                                       h.max_image_bytes, clock, period, on_status=latency.on_status))
+    inbox.set_name("lcm_inbox")
+    receiver = builder.AddSystem(IiwaStatusReceiver(7))
+    receiver.set_name("iiwa_status_receiver")
+    builder.Connect(inbox.GetOutputPort("iiwa_status"), receiver.get_input_port())
+    state = builder.AddSystem(Multiplexer([7, 7]))
+    builder.Connect(receiver.get_position_measured_output_port(), state.get_input_port(0))
+    builder.Connect(receiver.get_velocity_estimated_output_port(), state.get_input_port(1))
+
+    to_images = builder.AddSystem(LcmImageArrayToImages())
+    to_images.set_name("lcm_image_array_to_images")
+    builder.Connect(inbox.GetOutputPort("image_array"), to_images.image_array_t_input_port())
+    detector = builder.AddSystem(MarkerFeatureDetector(make_frame_detector(s), s.camera.frame_rate_hz,
+                                                       s.initial_features(), stamped=True, poll_period_s=period))
+    detector.set_name("apriltag_detector" if s.target.kind != "points" else "marker_detector")
+    builder.Connect(to_images.color_image_output_port(), detector.GetInputPort("color_image"))
+    builder.Connect(inbox.GetOutputPort("frame_stamp"), detector.GetInputPort("frame_stamp"))
+
+    commander = builder.AddSystem(IiwaPositionCommander(
+        control_plant, arm.camera_frame, limits, period_s=period, clock=clock, start_guard_s=h.start_guard_s,
+        status_timeout_s=h.status_timeout_periods * period, image_timeout_s=h.image_timeout_frames / s.camera.frame_rate_hz,
+        acceleration_limit=h.joint_acceleration_limit_radps2, reach_periods=h.command_reach_periods,
+        velocity_fraction=r.joint_velocity_fraction,
+        margin_rad=r.joint_limit_margin_rad, q_nominal=q_nominal, posture_gain=r.posture_gain))
+    commander.set_name("iiwa_position_commander")
+    builder.Connect(receiver.get_position_measured_output_port(), commander.GetInputPort("position_measured"))
+    builder.Connect(inbox.GetOutputPort("link"), commander.GetInputPort("link"))
+    sender = builder.AddSystem(IiwaCommandSender(7, IiwaControlMode.kPositionOnly))
+    sender.set_name("iiwa_command_sender")
+    builder.Connect(commander.GetOutputPort("position"), sender.get_position_input_port())
+    publisher = builder.AddSystem(CommandPublisher(lcm, h.command_channel, period, armed=armed, clock=clock,
+                                                   on_publish=latency.on_publish))
+    publisher.set_name("iiwa_command_publisher")
+    builder.Connect(sender.get_output_port(), publisher.GetInputPort("lcmt_iiwa_command"))
+    builder.Connect(commander.GetOutputPort("publish"), publisher.GetInputPort("publish"))
+
+    builder.ExportInput(commander.GetInputPort("camera_twist"), ports.CAMERA_TWIST)
+    builder.ExportOutput(detector.GetOutputPort("features"), ports.FEATURES)
+    builder.ExportOutput(detector.GetOutputPort("valid"), ports.FEATURES_VALID)
+    builder.ExportOutput(to_images.color_image_output_port(), "camera.rgb_image")
+    for name in ("marker_valid", "marker_pixel_counts", "frame_time", "frame_stamp", *detector.extra_outputs):
+        builder.ExportOutput(detector.GetOutputPort(name), f"camera.{name}")
+    builder.ExportOutput(state.get_output_port(), "iiwa.state")
+    builder.ExportOutput(commander.GetOutputPort("position"), "iiwa.position_command")
+    builder.ExportOutput(commander.GetOutputPort("joint_velocity_command"), "iiwa.joint_velocity_command")
+    builder.ExportOutput(inbox.GetOutputPort("link"), "hardware.link")
+    for name in ("mode", "hold_reason", "clamped"):
+        builder.ExportOutput(commander.GetOutputPort(name), f"hardware.{name}")
+    diagram = builder.Build()
+    diagram.set_name("hardware_station")
+    return HardwareStation(diagram=diagram, inbox=inbox, commander=commander, publisher=publisher, detector=detector,
+                           control_plant=control_plant, limits=limits, latency=latency,
+                           frame_rate_hz=s.camera.frame_rate_hz, q_nominal=q_nominal)
+
+
+__all__ = ["CommandLatency", "HardwareStation", "build_hardware_station", "goal_posture"]

@@ -1,0 +1,213 @@
+"""``run --hardware``: the servo controller against a robot and a camera over LCM.
+
+1. **Wait** for the first status and the first image in which the target is detected,
+   and for the driver's start guard (``hardware.start_guard_s`` after the first status);
+   nothing is commanded meanwhile. No status within ``hardware.first_message_timeout_s`` →
+   ``hardware_timeout``; no usable image → ``features_lost``.
+2. **Servo** at real time (``Simulator`` paced at rate 1, the watchdogs on
+   ``time.monotonic``), or in lockstep with a robot simulator in the same process
+   (``peer``: the two advance one control period at a time; the watchdogs run on the
+   robot's clock).
+3. **Hold**: however the run ends (converged, a watchdog, SIGINT/SIGTERM, an error), a
+   hold command at the last measured position goes out (armed only), then the results are
+   computed from what was measured, joined with the simulator's ground truth when there is one.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+
+import numpy as np
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorStatus
+
+from ..builders import ports
+from ..builders.hardware_loop import build_hardware_loop
+from ..core.kernels import warm_up
+from ..scenarios import Scenario, validate
+from .hardware_metrics import HardwareRecord, hardware_metrics, join_truth
+from .hardware_monitor import HardwareMonitor
+from .interruption import StopRequest, stop_signals
+from .simulation import RunResult, collect_logs
+from .status import ConvergenceCheck, FeaturesLostEvent, HardwareTimeoutEvent, InterruptedEvent, RunEvents, classify_run
+
+HOLD_COMMANDS = 3  # hold commands sent at the end, one control period apart (UDP may drop one)
+
+
+def publishes(lcm_url: str, armed: bool) -> bool:
+    """Whether commands go out: always on ``memq://`` (one process), elsewhere only with ``--arm``."""
+    return armed or lcm_url.startswith("memq://")
+
+
+class _Link:
+    """The clock and the LCM pump of a run: real time, or lockstep with ``peer``."""
+
+    def __init__(self, lcm, peer, period: float):
+        self.lcm, self.peer, self.period = lcm, peer, period
+        self.clock = peer.time if peer is not None else time.monotonic
+
+    def pump(self) -> None:
+        """One control period of waiting: the peer advances, or the bus is polled."""
+        if self.peer is not None:
+            self.peer.advance_to(self.peer.time() + self.period)
+            self.lcm.HandleSubscriptions(0)
+        else:
+            self.lcm.HandleSubscriptions(max(1, int(round(self.period * 1e3))))
+
+
+def wait_for_first_messages(loop, context, link: _Link, stop: StopRequest) -> object | None:
+    """Step 1 of the module docstring; None when ready, else the event that ends the run."""
+    s = loop.scenario
+    inbox, h = loop.station.inbox, s.hardware
+    valid = loop.diagram.GetOutputPort(ports.FEATURES_VALID)
+    deadline = link.clock() + h.first_message_timeout_s
+    images_tried, reasons = 0, []
+    while True:
+        link.pump()
+        if stop.requested:
+            return InterruptedEvent(time_s=0.0, signal=stop.signal_name)
+        status, image = inbox.status, inbox.images
+        if status.latest is not None and image.latest is not None and image.accepted != images_tried:
+            images_tried = image.accepted
+            inbox.latch(context)
+            if valid.Eval(context)[0] > 0.5:
+                if link.clock() - status.first_received_at >= h.start_guard_s:
+                    return None
+            else:
+                reasons = [r for r in loop.detector.detector.detect(_rgb(loop, context)).reasons if r]
+        if link.clock() > deadline:
+            break
+    if inbox.status.latest is None:
+        return HardwareTimeoutEvent(time_s=0.0, channel=h.status_channel, status_age_s=math.inf,
+                                    timeout_s=h.first_message_timeout_s)
+    why = ([f"no image on {h.image_channel} within {h.first_message_timeout_s:g} s"
+            + (f" ({inbox.images.last_rejection})" if inbox.images.last_rejection else "")]
+           if inbox.images.latest is None else [f"the target is not detected in the camera's images: {reasons}"])
+    return FeaturesLostEvent(time_s=0.0, missing_markers=[0, 1, 2, 3], reasons=why, hold_s=0.0)
+
+
+def _rgb(loop, context) -> np.ndarray:
+    return loop.diagram.GetOutputPort("camera.rgb_image").Eval(context).data
+
+
+def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, armed: bool = False, peer=None,
+                 duration: float | None = None, progress: bool = True, catch_signals: bool = True,
+                 truth=None) -> RunResult:
+    """The run of the module docstring. ``lcm``: a DrakeLcm (else one on ``lcm_url``,
+    default ``hardware.lcm_url``); ``peer``: a lockstep robot simulator (``time()``,
+    ``advance_to(t)``, ``truth()``), sharing ``lcm``; ``truth``: a callable giving the
+    simulator's ground truth (dict of arrays) at the end, for a hardware-sim in another
+    process. Never raises for a failing run: the status says how it ended."""
+    s = validate(scenario)
+    url = lcm_url or s.hardware.lcm_url
+    lcm = lcm if lcm is not None else DrakeLcm(url)
+    sends = publishes(url, armed)
+    warm_up()
+    h = s.hardware.command_period_s
+    link = _Link(lcm, peer, h)
+    loop = build_hardware_loop(s, lcm, clock=link.clock, armed=sends)
+    duration = s.duration_s if duration is None else float(duration)
+    simulator = Simulator(loop.diagram)
+    ApplySimulatorConfig(s.simulator, simulator)
+    if peer is None:
+        simulator.set_target_realtime_rate(1.0)
+    context = simulator.get_mutable_context()
+    t0 = time.perf_counter()
+    events = RunEvents()
+    with stop_signals(catch_signals) as stop:
+        monitor = HardwareMonitor(loop, duration, progress, stop, link.clock)
+        try:
+            first = wait_for_first_messages(loop, context, link, stop)
+            if first is not None:
+                _record(events, first)
+            else:
+                events = monitor.events
+                simulator.set_monitor(monitor)
+                simulator.Initialize()
+                _advance(simulator, link, duration, context)
+        except KeyboardInterrupt:
+            events.interrupted = InterruptedEvent(time_s=context.get_time(), signal=stop.signal_name or "SIGINT")
+        except Exception as err:  # an unexpected failure inside a system: report, hold, do not crash
+            events.error = f"{type(err).__name__}: {err} (at t = {context.get_time():.3f} s)"
+        finally:
+            _hold(loop, link)
+    return _result(s, loop, simulator, events, link, url, sends, time.perf_counter() - t0, duration,
+                   peer.truth() if peer is not None else (truth() if truth is not None else None))
+
+
+def _record(events: RunEvents, event) -> None:
+    name = {HardwareTimeoutEvent: "hardware_timeout", FeaturesLostEvent: "features_lost",
+            InterruptedEvent: "interrupted"}[type(event)]
+    setattr(events, name, event)
+
+
+def _advance(simulator, link: _Link, duration: float, context) -> None:
+    if link.peer is None:
+        simulator.AdvanceTo(duration)
+        return
+    offset = link.peer.time() - context.get_time()
+    k = 0
+    while context.get_time() < duration - 1e-9:
+        k += 1
+        t_next = min(k * link.period, duration)
+        link.peer.advance_to(offset + t_next)
+        status = simulator.AdvanceTo(t_next)
+        if status.reason() == SimulatorStatus.ReturnReason.kReachedTerminationCondition:
+            return
+
+
+def _hold(loop, link: _Link) -> None:
+    """Hold commands at the last measured position (nothing when no status ever came)."""
+    latest = loop.station.inbox.status.latest
+    if latest is None:
+        return
+    for _ in range(HOLD_COMMANDS):
+        loop.station.publisher.publish_hold(latest.message.joint_position_measured, latest.utime)
+        try:
+            link.pump()
+        except Exception:  # the bus may be gone; the hold was sent
+            return
+
+
+def event_dicts(events: RunEvents) -> dict:
+    """The events that happened, as JSON-safe dicts (a non-finite number becomes None)."""
+    out = {}
+    for f in dataclasses.fields(events):
+        value = getattr(events, f.name)
+        if value is None:
+            continue
+        if dataclasses.is_dataclass(value):
+            value = {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+                     for k, v in dataclasses.asdict(value).items()}
+        out[f.name] = value
+    return out
+
+
+def _result(s, loop, simulator, events, link, url, sends, wall, duration, truth) -> RunResult:
+    context = simulator.get_context()
+    logs = collect_logs(loop, context) if loop.loggers else {}
+    if truth is not None and len(logs.get("t", [])):
+        logs["true_features"] = join_truth(logs, truth)
+    st = loop.station
+    record = HardwareRecord(
+        wall_time_s=wall, sim_time_s=context.get_time(), lcm_url=url, armed=sends,
+        command_times_s=list(st.publisher.record.published_at), latencies_s=list(st.latency.latencies_s),
+        message_counts=st.inbox.counts(), commands_withheld=st.publisher.record.withheld,
+        hold_commands=len(st.publisher.record.hold_at),
+        clamped=int(loop.diagram.GetOutputPort("hardware.clamped").Eval(context)[0]),
+        control_period_s=s.hardware.command_period_s, clock="lockstep" if link.peer is not None else "monotonic")
+    metrics = hardware_metrics(s, logs, record)
+    metrics["events"] = event_dicts(events)
+    status, message = classify_run(events, ConvergenceCheck(
+        final_error_px=metrics["final_feature_error_px"], time_to_converge_s=metrics["time_to_converge_s"],
+        threshold_px=s.convergence_threshold_px, min_border_margin_px=1.0), duration)
+    metrics.update(status=status.value, message=message, converged=status.value == "converged")
+    if len(logs.get("t", [])):  # the figures' "features": the truth when known, else what was measured
+        logs["features"] = logs["true_features"] if "true_features" in logs else logs["measured_features"]
+    return RunResult(scenario=s, status=status, message=message, metrics=metrics, logs=logs, events=events, loop=loop,
+                     detector_log=loop.detector.FindLog(context))
+
+
+__all__ = ["event_dicts", "publishes", "run_hardware", "wait_for_first_messages"]

@@ -1,0 +1,230 @@
+"""``nfvs-drake hardware-sim``: a simulated iiwa and camera that speak only LCM, and its ground truth.
+
+Two ways to run it:
+- :class:`LockstepRobot`, in the controller's process on ``memq://``: the controller
+  advances it one control period at a time (``run_hardware(peer=...)``), deterministic;
+- :func:`serve_hardware_sim`, stand-alone at real time (``Simulator`` paced at rate 1):
+  the robot (200 Hz status) in this process, the camera in a child process
+  (:func:`camera_process_main`: it renders the arm at the posture of the newest status, so
+  a 20 ms render never delays a 5 ms status), until ``duration`` or SIGINT / SIGTERM.
+
+The ground truth (true features, camera pose, point depths, joint state every
+``TRUTH_PERIOD_S``, and every command received) is written to ``DIR/truth.npz`` every
+half second and at the end (atomically), with ``DIR/truth.json`` saying how it ended, so
+a rehearsal can be judged even when the simulator is killed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import multiprocessing
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+from drake import lcmt_iiwa_command
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import EventStatus
+
+from ..builders.hardware_sim import CameraRig, build_hardware_sim
+from ..scenarios import Scenario, dump_scenario, load_scenario, validate
+from ..systems.lcm_messages import Rejected, check_status, decode
+from .interruption import stop_signals
+
+TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
+CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
+
+
+class CommandLog:
+    """Every well-formed command received: robot time (s) and positions (rad)."""
+
+    def __init__(self, lcm, channel: str, clock):
+        self.t, self.q, self.rejected = [], [], 0
+        self._clock = clock
+        lcm.Subscribe(channel, self._handle)
+
+    def _handle(self, data: bytes) -> None:
+        try:
+            msg = decode(lcmt_iiwa_command, bytes(data))
+        except Rejected:
+            self.rejected += 1
+            return
+        if msg.num_joints == 7:
+            self.t.append(self._clock())
+            self.q.append(list(msg.joint_position))
+
+    def arrays(self) -> dict:
+        return {"command_t": np.asarray(self.t, dtype=float), "command_q": np.asarray(self.q, dtype=float).reshape(-1, 7)}
+
+
+class LockstepRobot:
+    """The hardware simulator in this process, advanced by the caller (the lockstep peer of
+    :func:`~nfvs_drake.runs.hardware_run.run_hardware`)."""
+
+    def __init__(self, scenario: Scenario, lcm):
+        self.sim = build_hardware_sim(scenario, lcm)
+        self.simulator = Simulator(self.sim.diagram)
+        self.simulator.Initialize()
+        self.commands = CommandLog(lcm, scenario.hardware.command_channel, self.time)
+
+    def time(self) -> float:
+        return self.simulator.get_context().get_time()
+
+    def advance_to(self, t: float) -> None:
+        self.simulator.AdvanceTo(t)
+
+    def truth(self) -> dict:
+        return {**truth_arrays(self.sim, self.simulator.get_context()), **self.commands.arrays()}
+
+
+def truth_arrays(sim, context) -> dict:
+    """The logged ground truth: ``t`` (N,) robot time, s, and (N, n) per signal."""
+    out = {}
+    for name, sink in sim.truth.items():
+        log = sink.FindLog(context)
+        out.setdefault("t", log.sample_times().copy())
+        out[name] = log.data().T.copy()
+    return out
+
+
+def write_truth(out: Path, truth: dict, info: dict) -> None:
+    """``truth.npz`` and ``truth.json`` in ``out``, each replaced atomically."""
+    tmp = out / "truth.npz.partial"
+    with open(tmp, "wb") as fh:
+        np.savez_compressed(fh, **truth)
+    os.replace(tmp, out / "truth.npz")
+    tmp = out / "truth.json.partial"
+    tmp.write_text(json.dumps(info, indent=2) + "\n")
+    os.replace(tmp, out / "truth.json")
+
+
+def load_truth(folder: Path) -> dict:
+    """The arrays of ``folder/truth.npz`` (written by ``hardware-sim --out folder``)."""
+    path = Path(folder) / "truth.npz"
+    if not path.exists():
+        raise FileNotFoundError(f"no ground truth at '{path}': pass the --out folder of `nfvs-drake hardware-sim`")
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
+@dataclasses.dataclass
+class HardwareSimResult:
+    ended: str  # "duration" or "stopped"
+    signal: str | None
+    sim_time_s: float
+    wall_time_s: float
+    commands_received: int
+    statuses_late: int  # status periods the real-time simulator missed by more than one period
+
+    def info(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["realtime_factor"] = self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else None
+        return d
+
+
+def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration: float | None = None,
+                       progress: bool = True, stop_images_at: float | None = None,
+                       catch_signals: bool = True) -> HardwareSimResult:
+    """The stand-alone real-time hardware simulator of the module docstring; writes
+    ``out/scenario.yaml`` (for the camera process), ``truth.npz`` and ``truth.json``."""
+    s = validate(scenario)
+    out = Path(out)
+    lcm = DrakeLcm(lcm_url)
+    in_process_camera = lcm_url.startswith("memq://")  # memq does not cross processes
+    if in_process_camera and stop_images_at is not None:
+        raise ValueError("stop_images_at needs the camera process: a bus other than memq://")
+    sim = build_hardware_sim(s, lcm, camera=in_process_camera)
+    simulator = Simulator(sim.diagram)
+    simulator.set_target_realtime_rate(1.0)
+    context = simulator.get_context()
+    commands = CommandLog(lcm, s.hardware.command_channel, context.get_time)
+    camera = None
+    if not in_process_camera:
+        (out / "scenario.yaml").write_text(dump_scenario(s, header="The hardware simulator's scenario."))
+        stop_event = multiprocessing.get_context("spawn").Event()
+        camera = multiprocessing.get_context("spawn").Process(
+            target=camera_process_main, args=(str(out / "scenario.yaml"), lcm_url, stop_event, stop_images_at,
+                                              os.getpid()), daemon=True, name="nfvs-camera")
+        camera.start()
+    t_wall = time.perf_counter()
+    ended, signal_name = "duration", None
+    late = [0]
+    with stop_signals(catch_signals) as stop:
+        def monitor(ctx):
+            if stop.requested:
+                return EventStatus.ReachedTermination(sim.diagram, "stopped")
+            late[0] += int(simulator.get_actual_realtime_rate() < 0.5 and ctx.get_time() > 1.0)
+            return EventStatus.Succeeded()
+        simulator.set_monitor(monitor)
+        simulator.Initialize()
+        t = 0.0
+        try:
+            while duration is None or t < duration - 1e-9:
+                t = t + TRUTH_FLUSH_S if duration is None else min(t + TRUTH_FLUSH_S, duration)
+                simulator.AdvanceTo(t)
+                if stop.requested:
+                    break
+                write_truth(out, {**truth_arrays(sim, context), **commands.arrays()},
+                            {"ended": "running", "sim_time_s": context.get_time()})
+                if progress:
+                    print(f"[hardware-sim {s.name}] t = {context.get_time():7.2f} s  commands received "
+                          f"{len(commands.t)}", file=sys.stderr, flush=True)
+        except KeyboardInterrupt:
+            pass
+        if stop.requested:
+            ended, signal_name = "stopped", stop.signal_name
+    if camera is not None:
+        stop_event.set()
+        camera.join(timeout=3.0)
+        if camera.is_alive():
+            camera.terminate()
+    result = HardwareSimResult(ended=ended, signal=signal_name, sim_time_s=context.get_time(),
+                               wall_time_s=time.perf_counter() - t_wall, commands_received=len(commands.t),
+                               statuses_late=late[0])
+    write_truth(out, {**truth_arrays(sim, context), **commands.arrays()}, result.info())
+    return result
+
+
+def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_images_at: float | None,
+                        parent_pid: int) -> None:
+    """The camera of :func:`serve_hardware_sim`: every frame period, when a newer status has
+    arrived, render the arm at its measured posture and publish the frame with the status's
+    utime; ends on ``stop_event``, when the parent is gone, or after CAMERA_GIVES_UP_S
+    without a new status; from robot time ``stop_images_at`` on (a rehearsed camera fault)
+    it publishes nothing."""
+    s = load_scenario(scenario_path)
+    rig = CameraRig(s)
+    lcm = DrakeLcm(lcm_url)
+    latest: dict = {}
+
+    def on_status(data: bytes) -> None:
+        try:
+            latest["status"] = check_status(bytes(data))
+        except Rejected:
+            pass
+    lcm.Subscribe(s.hardware.status_channel, on_status)
+    period = 1.0 / s.camera.frame_rate_hz
+    next_frame, last_utime, last_new = time.monotonic(), None, time.monotonic()
+    while not stop_event.is_set() and os.getppid() == parent_pid:
+        lcm.HandleSubscriptions(max(1, int(1e3 * min(period, max(0.0, next_frame - time.monotonic())))))
+        now = time.monotonic()
+        status = latest.get("status")
+        if status is not None and status.utime != last_utime:
+            last_new = now
+        if now - last_new > CAMERA_GIVES_UP_S and last_utime is not None:
+            return
+        if now < next_frame or status is None or status.utime == last_utime:
+            continue
+        next_frame = max(next_frame + period, now - period)
+        last_utime = status.utime
+        if stop_images_at is not None and status.utime * 1e-6 >= stop_images_at:
+            continue
+        lcm.Publish(s.hardware.image_channel, rig.image_message(status.joint_position_measured, status.utime))
+
+
+__all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth",
+           "serve_hardware_sim", "truth_arrays", "write_truth"]

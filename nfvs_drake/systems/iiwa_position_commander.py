@@ -1,0 +1,178 @@
+"""IiwaPositionCommander: commanded camera twist → safe joint position commands for a real iiwa."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..kinds import StrKind
+from ..robot.iiwa_model import JointLimits
+from ..robot.joint_velocity import camera_jacobian, joint_velocity_bounds, solve_joint_velocity
+from .lcm_inbox import LINK
+
+
+class CommanderMode(StrKind):
+    WAITING = "waiting"  # no status yet: nothing is commanded
+    START_GUARD = "start_guard"  # statuses arrive; no command within the driver's start guard
+    RUNNING = "running"  # commands follow the twist
+    HOLDING = "holding"  # commands hold the last measured position; the run ends
+
+
+class HoldReason(StrKind):
+    NONE = "none"
+    STATUS_TIMEOUT = "status_timeout"  # no status for status_timeout_s: hardware_timeout
+    IMAGE_TIMEOUT = "image_timeout"  # no image for image_timeout_s: features_lost
+    STOP_REQUESTED = "stop_requested"  # SIGINT / SIGTERM, or the run's end
+
+
+MODES = list(CommanderMode)
+REASONS = list(HoldReason)
+
+
+class IiwaPositionCommander(LeafSystem):
+    """Every control period h (``period_s``) turns the commanded camera twist into the next
+    joint position command, with the safety rules a real arm needs:
+
+    - nothing is commanded before the first status, nor within ``start_guard_s`` of it
+      (drake-iiwa-driver aborts on a command within 250 ms); the first command is the
+      measured position;
+    - q̇ solves J(q) q̇ = s V (J: the camera frame's Jacobian at the commanded posture,
+      paper order [v; ω]) within the joint-velocity limits × ``velocity_fraction`` and the
+      position limits shrunk by ``margin_rad`` (as CameraTwistToJointVelocity), with the
+      null-space pull to ``q_nominal``; the change of q̇ is then scaled uniformly to
+      |Δq̇_i| ≤ ``acceleration_limit`` · h;
+    - the command q_k+1 = q_k + h q̇ stays within ``reach_periods`` × h × the model's
+      velocity limit of the measured position (default 2: the measurement is up to one
+      period old when it is read, and the command takes one period to apply — so the command
+      is one period of the velocity limit beyond where the arm can be): that bound is part of the solver's box (the camera then moves in
+      the commanded direction, slower), and a final clamp (counted in ``clamped``) and the
+      position limits guarantee it whatever the acceleration limit did;
+    - watchdogs: a status older than ``status_timeout_s`` or an image older than
+      ``image_timeout_s`` (arrival times from the inbox's ``link``, against ``clock()``), or
+      :meth:`request_hold`, switch to HOLDING: the command becomes the last measured
+      position and stays there, ``hold_reason`` says why.
+
+    Ports:
+      inputs ``camera_twist`` (6: v_c m/s, ω_c rad/s), ``position_measured`` (7, rad, from
+      IiwaStatusReceiver), ``link`` (8, the LcmInbox's).
+      outputs ``position`` (7, rad: the command), ``publish`` (1: 1 once commands may be
+      sent), ``mode`` (1: index in MODES), ``hold_reason`` (1: index in REASONS),
+      ``joint_velocity_command`` (7, rad/s), ``clamped`` (1: commands limited by the
+      measured-position clamp so far).
+    State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
+    ``first_status_at`` (1, s of ``clock``), ``clamped`` (1).
+    """
+
+    def __init__(self, control_plant, camera_frame, limits: JointLimits, *, period_s: float, clock,
+                 start_guard_s: float, status_timeout_s: float, image_timeout_s: float, acceleration_limit: float,
+                 reach_periods: float = 2.0, velocity_fraction: float = 1.0, margin_rad: float = 0.05, q_nominal=None,
+                 posture_gain: float = 1.0):
+        super().__init__()
+        self.plant, self.frame, self.limits, self.clock = control_plant, camera_frame, limits, clock
+        self._plant_context = control_plant.CreateDefaultContext()
+        self.h = float(period_s)
+        self.start_guard_s, self.status_timeout_s, self.image_timeout_s = start_guard_s, status_timeout_s, image_timeout_s
+        self.a_max = float(acceleration_limit)
+        self.reach_periods = float(reach_periods)
+        self.v_max = limits.velocity_radps * float(velocity_fraction)
+        self.margin = float(margin_rad)
+        self.q_nominal = None if q_nominal is None else np.asarray(q_nominal, dtype=float).reshape(7)
+        self.posture_gain = float(posture_gain)
+        self._hold_request: HoldReason | None = None
+        self._twist = self.DeclareVectorInputPort("camera_twist", 6)
+        self._q_measured = self.DeclareVectorInputPort("position_measured", 7)
+        self._link = self.DeclareVectorInputPort("link", len(LINK))
+        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
+                        for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
+                                            ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0])]}
+        self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
+        xd = {self.xd_ticket()}
+        for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
+                            ("joint_velocity_command", "qdot"), ("clamped", "clamped")]:
+            self.DeclareVectorOutputPort(name, len(self._group_default(group)),
+                                         lambda c, o, g=group: o.SetFromVector(self._value(c, g)),
+                                         prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("publish", 1, lambda c, o: o.SetFromVector(
+            [1.0 if self._value(c, "mode")[0] >= MODES.index(CommanderMode.RUNNING) else 0.0]),
+            prerequisites_of_calc=xd)
+
+    def _group_default(self, name):
+        return self.AllocateDiscreteVariables().get_vector(self._groups[name]).value()
+
+    def _value(self, context, name) -> np.ndarray:
+        return context.get_discrete_state(self._groups[name]).value()
+
+    def state(self, context) -> dict:
+        """The discrete state by group name (copies), with ``mode`` / ``hold_reason`` as names."""
+        x = {name: self._value(context, name).copy() for name in self._groups}
+        x["mode"], x["hold_reason"] = MODES[int(x["mode"][0])], REASONS[int(x["hold_reason"][0])]
+        return x
+
+    def request_hold(self, reason: HoldReason = HoldReason.STOP_REQUESTED) -> None:
+        """Hold at the next control period (thread- and signal-safe: only sets a flag)."""
+        self._hold_request = HoldReason(reason)
+
+    def _update(self, context, discrete_state):
+        x = {name: self._value(context, name).copy() for name in self._groups}
+        link = self._link.Eval(context)
+        mode = MODES[int(x["mode"][0])]
+        now = self.clock()
+        if mode == CommanderMode.HOLDING:
+            return  # the hold command stays
+        if link[LINK["status_count"]] < 1:
+            return  # WAITING: nothing to command from
+        q_meas = np.array(self._q_measured.Eval(context), dtype=float)
+        if mode == CommanderMode.WAITING:
+            x["first_status_at"] = [link[LINK["first_status_at"]]]
+            mode = CommanderMode.START_GUARD
+        reason = self._watchdog(link, now) if mode == CommanderMode.RUNNING else None
+        if mode == CommanderMode.START_GUARD:
+            x["q_command"], x["qdot"] = q_meas, np.zeros(7)
+            if now - x["first_status_at"][0] >= self.start_guard_s:
+                mode = CommanderMode.RUNNING  # this period's command is the measured position
+        elif reason is not None:
+            mode, x["hold_reason"] = CommanderMode.HOLDING, [REASONS.index(reason)]
+            x["q_command"], x["qdot"] = q_meas, np.zeros(7)
+        else:
+            x["q_command"], x["qdot"], clamped = self._step(x["q_command"], x["qdot"], q_meas,
+                                                           self._twist.Eval(context))
+            x["clamped"] = x["clamped"] + (1.0 if clamped else 0.0)
+        x["mode"] = [MODES.index(mode)]
+        for name, index in self._groups.items():
+            discrete_state.get_mutable_vector(index).SetFromVector(x[name])
+
+    def _watchdog(self, link, now: float) -> HoldReason | None:
+        if self._hold_request is not None:
+            return self._hold_request
+        if now - link[LINK["status_received_at"]] > self.status_timeout_s:
+            return HoldReason.STATUS_TIMEOUT
+        if link[LINK["image_count"]] < 1 or now - link[LINK["image_received_at"]] > self.image_timeout_s:
+            return HoldReason.IMAGE_TIMEOUT
+        return None
+
+    def _step(self, q, qdot_previous, q_meas, V):
+        """(q_next, q̇, clamped) of one control period (see the class docstring)."""
+        lim = self.limits
+        lo, hi = joint_velocity_bounds(q, lim.lower_rad, lim.upper_rad, self.v_max, self.margin, 0.25)
+        # The reach rule as a velocity box, so that the solver keeps the twist's direction (it
+        # scales the whole motion down) rather than a clip bending it joint by joint.
+        reach = lim.velocity_radps * self.h * self.reach_periods
+        lo_reach, hi_reach = (q_meas - reach - q) / self.h, (q_meas + reach - q) / self.h
+        if np.all(lo_reach <= 0.0) and np.all(hi_reach >= 0.0):  # 0 stays inside: the solver's premise
+            lo, hi = np.maximum(lo, lo_reach), np.minimum(hi, hi_reach)
+        moving = bool(np.any(V != 0.0))
+        null = self.posture_gain * (self.q_nominal - q) if self.q_nominal is not None and moving else None
+        sol = solve_joint_velocity(camera_jacobian(self.plant, self._plant_context, self.frame, q), V, lo, hi,
+                                   qdot_null=null)
+        change = sol.qdot - qdot_previous
+        worst = float(np.max(np.abs(change)))
+        step = min(1.0, self.a_max * self.h / worst) if worst > 0 else 1.0
+        q_next = q + self.h * (qdot_previous + step * change)
+        inside = np.clip(q_next, lim.lower_rad + self.margin, lim.upper_rad - self.margin)
+        bounded = np.clip(inside, q_meas - reach, q_meas + reach)
+        clamped = bool(np.any(bounded != inside))
+        q_next = np.clip(bounded, lim.lower_rad, lim.upper_rad)  # never beyond a limit, whatever was measured
+        return q_next, (q_next - q) / self.h, clamped
+
+
+__all__ = ["CommanderMode", "HoldReason", "IiwaPositionCommander", "MODES", "REASONS"]
