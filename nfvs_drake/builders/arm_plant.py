@@ -22,7 +22,7 @@ from .scene_target import add_scenario_target
 class ArmPlants:
     """What :func:`make_arm_plants` built."""
 
-    plant: MultibodyPlant  # simulated, in the builder, continuous (time_step = 0)
+    plant: MultibodyPlant  # simulated, in the builder (continuous by default)
     scene_graph: SceneGraph
     arm: ArmHandles  # in ``plant``
     control_plant: MultibodyPlant  # stand-alone, finalised: for Jacobians, IK and the ID controller
@@ -36,12 +36,12 @@ def _camera_visual(plant: MultibodyPlant, arm: ArmHandles) -> None:
                                  "camera_housing", np.array([0.1, 0.1, 0.12, 1.0]))
 
 
-def make_arm_plants(s: Scenario, builder: DiagramBuilder) -> ArmPlants:
+def make_arm_plants(s: Scenario, builder: DiagramBuilder, time_step: float = 0.0) -> ArmPlants:
     """The scenario's robot model in ``builder`` (with the target board) and a separate
-    finalised control plant."""
+    finalised control plant. ``time_step`` > 0: a discrete plant (s)."""
     X_L7C = s.robot.camera_mount.GetDeterministicValue()
     kwargs = dict(model_url=s.robot.model_url, X_L7C=X_L7C, extra_packages=dict(s.robot.packages))
-    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+    plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=time_step)
     arm = add_iiwa(plant, **kwargs)
     add_scenario_target(plant, s)
     _camera_visual(plant, arm)

@@ -5,7 +5,9 @@
          └──────────────────────────── camera_twist ◄────────────────────────────┘
 
 The servo controller is the one :func:`~nfvs_drake.builders.loop.build_loop` uses (same
-planner, controller and time scaling), fed by what the camera driver's images show. Logged
+planner, controller and time scaling), fed by what the camera driver's images show; each
+frame is compared with Υ_d at its capture time (``camera.image_stamp``, ``camera.capture_age``:
+a real camera's frame is tens of ms old when it arrives). Logged
 every control period: the servo's signals, what the camera measured (``measured_features``,
 ``features_valid``, ``frame_stamp``), the arm (``joint_state``, ``joint_position_command``)
 and the link (``link``, ``mode``, ``hold_reason``).
@@ -69,7 +71,7 @@ def build_hardware_loop(scenario: Scenario, lcm, *, clock, armed: bool) -> Hardw
     s = validate(scenario)
     builder = DiagramBuilder()
     station = build_hardware_station(s, lcm, clock=clock, armed=armed)
-    servo = build_servo_controller(s, frame_rate_hz=s.camera.frame_rate_hz)
+    servo = build_servo_controller(s, capture_period_s=s.hardware.command_period_s)
     station_sys = builder.AddSystem(station.diagram)
     servo_sys = builder.AddSystem(servo.diagram)
     features, valid = insert_measurement_filter(builder, s, station_sys.GetOutputPort(ports.FEATURES),
@@ -77,6 +79,8 @@ def build_hardware_loop(scenario: Scenario, lcm, *, clock, armed: bool) -> Hardw
     builder.Connect(features, servo_sys.GetInputPort(ports.SERVO_FEATURES))
     builder.Connect(valid, servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
     builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), station_sys.GetInputPort(ports.CAMERA_TWIST))
+    builder.Connect(station_sys.GetOutputPort("camera.image_stamp"), servo_sys.GetInputPort("frame_stamp"))
+    builder.Connect(station_sys.GetOutputPort("camera.capture_age"), servo_sys.GetInputPort("capture_age"))
     for i in range(station_sys.num_output_ports()):
         port = station_sys.get_output_port(i)
         builder.ExportOutput(port, port.get_name())

@@ -39,6 +39,7 @@ from . import ports
 from .arm_plant import initial_posture, make_arm_plants
 
 TRUTH_PERIOD_S = 0.01  # s, the ground truth's log period
+PLANT_TIME_STEP_S = 0.001  # s: a discrete plant, as Drake's hardware_sim (cheap, regular steps at real time)
 
 
 @dataclasses.dataclass
@@ -57,17 +58,18 @@ class HardwareSim:
     truth: dict  # name -> VectorLogSink of the ground truth
 
 
-def build_hardware_sim(scenario: Scenario, lcm, *, camera: bool = True) -> HardwareSim:
+def build_hardware_sim(scenario: Scenario, lcm, *, camera: bool = True, image_channel: str | None = None) -> HardwareSim:
     """The Diagram of the module docstring on the ``pydrake.lcm.DrakeLcm`` ``lcm`` (its own
     ``LcmInterfaceSystem`` polls it, as Drake's hardware_sim does). ``camera=False``: no
     image publisher (a :class:`CameraRig` in another process renders instead, so that a
     20 ms render never delays a 5 ms status). The truth is logged every TRUTH_PERIOD_S in
-    ``truth`` (VectorLogSinks: ``features``, ``camera_pose``, ``point_depths``, ``joint_state``)."""
+    ``truth`` (VectorLogSinks: ``features``, ``camera_pose``, ``point_depths``, ``joint_state``).
+    ``image_channel``: publish the frames there instead of ``hardware.image_channel``."""
     s = validate(scenario)
     h = s.hardware
     builder = DiagramBuilder()
     builder.AddSystem(LcmInterfaceSystem(lcm))
-    plants = make_arm_plants(s, builder)
+    plants = make_arm_plants(s, builder, time_step=PLANT_TIME_STEP_S)
     plant, arm = plants.plant, plants.arm
     plant.set_name("iiwa_plant")
     _, q0 = initial_posture(s, plants.control_plant, plants.control_arm)
@@ -86,7 +88,7 @@ def build_hardware_sim(scenario: Scenario, lcm, *, camera: bool = True) -> Hardw
     sensor, to_lcm = add_lcm_camera(builder, plants.scene_graph, plant.GetBodyFrameIdOrThrow(body.index()), X_BC, s)
     publisher = None
     if camera:
-        publisher = builder.AddSystem(LcmPublisherSystem.Make(h.image_channel, lcmt_image_array, lcm,
+        publisher = builder.AddSystem(LcmPublisherSystem.Make(image_channel or h.image_channel, lcmt_image_array, lcm,
                                                               publish_period=1.0 / s.camera.frame_rate_hz,
                                                               use_cpp_serializer=True))
         publisher.set_name("image_publisher")
@@ -119,7 +121,7 @@ def add_lcm_camera(builder: DiagramBuilder, scene_graph, frame_id, X_PC, s: Scen
         warp.set_name("lens_warp")
         builder.Connect(image, warp.GetInputPort("color_image"))
         image = warp.GetOutputPort("color_image")
-    to_lcm = builder.AddSystem(ImageToLcmImageArrayT())
+    to_lcm = builder.AddSystem(ImageToLcmImageArrayT(do_compress=True))  # zlib: ~1 MB -> tens of kB a frame
     to_lcm.set_name("image_to_lcm")
     builder.Connect(image, to_lcm.DeclareImageInputPort[PixelType.kRgba8U]("color"))
     return sensor, to_lcm

@@ -67,6 +67,7 @@ class HardwareStation:
     publisher: CommandPublisher
     detector: MarkerFeatureDetector
     control_plant: MultibodyPlant
+    camera_frame: object  # the camera frame in control_plant
     limits: JointLimits
     latency: CommandLatency
     frame_rate_hz: float
@@ -123,6 +124,7 @@ def build_hardware_station(scenario: Scenario, lcm, *, clock, armed: bool) -> Ha
         control_plant, arm.camera_frame, limits, period_s=period, clock=clock, start_guard_s=h.start_guard_s,
         status_timeout_s=h.status_timeout_periods * period, image_timeout_s=h.image_timeout_frames / s.camera.frame_rate_hz,
         acceleration_limit=h.joint_acceleration_limit_radps2, reach_periods=h.command_reach_periods,
+        solve_every=int(round(r.control_period_s / period)),
         velocity_fraction=r.joint_velocity_fraction,
         margin_rad=r.joint_limit_margin_rad, q_nominal=q_nominal, posture_gain=r.posture_gain))
     commander.set_name("iiwa_position_commander")
@@ -147,12 +149,14 @@ def build_hardware_station(scenario: Scenario, lcm, *, clock, armed: bool) -> Ha
     builder.ExportOutput(commander.GetOutputPort("position"), "iiwa.position_command")
     builder.ExportOutput(commander.GetOutputPort("joint_velocity_command"), "iiwa.joint_velocity_command")
     builder.ExportOutput(inbox.GetOutputPort("link"), "hardware.link")
+    builder.ExportOutput(inbox.GetOutputPort("frame_stamp"), "camera.image_stamp")
+    builder.ExportOutput(inbox.GetOutputPort("capture_age"), "camera.capture_age")
     for name in ("mode", "hold_reason", "clamped"):
         builder.ExportOutput(commander.GetOutputPort(name), f"hardware.{name}")
     diagram = builder.Build()
     diagram.set_name("hardware_station")
     return HardwareStation(diagram=diagram, inbox=inbox, commander=commander, publisher=publisher, detector=detector,
-                           control_plant=control_plant, limits=limits, latency=latency,
+                           control_plant=control_plant, camera_frame=arm.camera_frame, limits=limits, latency=latency,
                            frame_rate_hz=s.camera.frame_rate_hz, q_nominal=q_nominal)
 
 

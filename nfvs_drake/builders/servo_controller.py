@@ -33,6 +33,7 @@ from ..systems import (
     NavigationFunctionPlanner,
     TwistHold,
 )
+from ..systems.reference_at_capture import ReferenceAtCapture
 from . import ports
 
 
@@ -44,8 +45,9 @@ class ServoController:
     planner: LeafSystem  # NavigationFunctionPlanner, or GoalReference for a baseline
     controller: LeafSystem  # AdaptiveHomographyController or BaselineController
     twist_hold: TwistHold
-    # Υ_d sampled at the camera's frame times (frame-based cameras only), else None.
-    upsilon_d_hold: FrameSampleHold | None = None
+    # Υ_d sampled at the camera's frame times (frame-based cameras only; at the capture times
+    # for a camera driver's frames), else None.
+    upsilon_d_hold: FrameSampleHold | ReferenceAtCapture | None = None
 
 
 def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> LeafSystem:
@@ -87,10 +89,15 @@ def frame_rate_of(s: Scenario) -> float | None:
     return s.camera.frame_rate_hz if s.measures_at_frame_rate() else None
 
 
-def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = None) -> ServoController:
+def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = None,
+                           capture_period_s: float | None = None) -> ServoController:
     """The servo controller of the module docstring for ``scenario``. ``frame_rate_hz``:
     the camera's frame rate when features arrive frame by frame (Υ_d is then sampled at
-    the same instants, so each frame is compared with the desired pose of its own time)."""
+    the same instants, so each frame is compared with the desired pose of its own time).
+    ``capture_period_s``: frames from a camera driver instead, with their latency — Υ_d is
+    recorded every ``capture_period_s`` and taken at each frame's capture time
+    (:class:`~nfvs_drake.systems.reference_at_capture.ReferenceAtCapture`; extra inputs
+    ``frame_stamp`` and ``capture_age``, 1 each, s)."""
     s = validate(scenario)
     builder = DiagramBuilder()
     planner = builder.AddSystem(make_planner(s))
@@ -103,7 +110,14 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
     if controller.HasInputPort("point_depths"):
         builder.ExportInput(controller.GetInputPort("point_depths"), ports.SERVO_POINT_DEPTHS)
     upsilon_d_hold = None
-    if frame_rate_hz is not None:
+    if capture_period_s is not None:
+        upsilon_d_hold = builder.AddSystem(ReferenceAtCapture(6, capture_period_s))
+        upsilon_d_hold.set_name("upsilon_d_at_capture")
+        builder.Connect(planner.GetOutputPort("upsilon_d"), upsilon_d_hold.GetInputPort("u"))
+        builder.Connect(upsilon_d_hold.GetOutputPort("y"), controller.GetInputPort("upsilon_d"))
+        for name in ("frame_stamp", "capture_age"):
+            builder.ExportInput(upsilon_d_hold.GetInputPort(name), name)
+    elif frame_rate_hz is not None:
         upsilon_d_hold = builder.AddSystem(FrameSampleHold(6, frame_rate_hz))
         upsilon_d_hold.set_name("upsilon_d_at_frame")
         builder.Connect(planner.GetOutputPort("upsilon_d"), upsilon_d_hold.GetInputPort("u"))

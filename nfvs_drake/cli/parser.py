@@ -9,6 +9,7 @@ from ..kinds import CameraKind, ControllerKind, KindError, RobotKind, parse_kind
 from ..report.comparison import DEFAULT_SCENARIOS
 from ..scenarios import builtin_scenarios
 from . import exit_codes
+from .hardware_parser import HARDWARE_EPILOG, add_hardware_run_flags, add_hardware_sim
 
 DESCRIPTION = """Navigation-function-based visual servo control (Chen, Dawson, Dixon, Chitrakaran,
 Automatica 2007) simulated with Drake. `nfvs-drake COMMAND --help` shows the options of a
@@ -75,7 +76,7 @@ def _add_run(sub) -> None:
     names = ", ".join(builtin_scenarios())
     p = sub.add_parser("run", help="simulate a scenario and write metrics, log and figures", formatter_class=_formatter,
                        description="Simulate one scenario and write metrics.json, log.npz, scenario.yaml and the "
-                                   "figures to the output folder.", epilog=RUN_EPILOG + "\n\n" + exit_codes.HELP)
+                                   "figures to the output folder.", epilog=RUN_EPILOG + "\n\n" + exit_codes.HELP + "\n\n" + HARDWARE_EPILOG)
     p.add_argument("scenario", help=f"a built-in scenario ({names}) or a scenario YAML file")
     p.add_argument("--out", metavar="DIR", help="output folder (default: out/SCENARIO[_rendered][_CONTROLLER])")
     p.add_argument("--duration", type=positive_finite("--duration"), metavar="S",
@@ -108,6 +109,7 @@ def _add_run(sub) -> None:
     p.add_argument("--modular", action="store_true",
                    help="simulate the modular diagram (station + servo controller) even where the fused free-flying "
                         "loop stands for it (same results, about 1.8x slower)")
+    add_hardware_run_flags(p)
     p.set_defaults(command_name="run")
 
 
@@ -158,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
     p.set_defaults(command_name="compare")
     _add_montecarlo(sub)
+    add_hardware_sim(sub, _formatter, positive_finite)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)",
                        formatter_class=_DefaultsFormatter, description="Export the block diagrams of the free-flying, "
                        "iiwa, rendered-iiwa, rendered AprilTag and filtered loops as Graphviz .dot (and .svg when "

@@ -131,6 +131,12 @@ def _px(value) -> str:
     return "n/a" if value is None else f"{value:.3g} px"
 
 
+def dry_run(scenario) -> int:
+    """--dry-run: print the scenario with every overlay applied."""
+    print(dump_scenario(scenario, header=f"Scenario '{scenario.name}' with every overlay applied (--dry-run)"), end="")
+    return exit_codes.CONVERGED
+
+
 def run_command(args) -> int:
     scenario = scenario_for_run(args)
     if args.video and scenario.camera.kind != CameraKind.RENDERED:
@@ -138,9 +144,7 @@ def run_command(args) -> int:
     if args.html and scenario.robot.kind != RobotKind.IIWA:
         raise UserError("--html records the arm with Meshcat; use it with robot kind 'iiwa' (--robot iiwa)")
     if args.dry_run:
-        print(dump_scenario(scenario, header=f"Scenario '{scenario.name}' with every overlay applied (--dry-run)"),
-              end="")
-        return exit_codes.CONVERGED
+        return dry_run(scenario)
     suffix = ("_rendered" if scenario.camera.kind == CameraKind.RENDERED else "") + \
         (f"_{scenario.controller}" if scenario.controller != ControllerKind.NF else "")
     out = Path(args.out or f"out/{scenario.name}{suffix}")
@@ -156,7 +160,7 @@ def run_command(args) -> int:
     except BaseException:  # nothing was simulated: leave no empty folder behind
         remove_if_empty(out, created)
         raise
-    code = _write_results(scenario, result, out)
+    code = write_results(scenario, result, out)
     code = max(code, _write_optional(args, scenario, result, meshcat))
     if result.status == RunStatus.INTERRUPTED:
         print(f"  interrupted: the partial results are in {out}/", file=sys.stderr)
@@ -166,7 +170,7 @@ def run_command(args) -> int:
     return exit_codes.CONVERGED if result.status == RunStatus.CONVERGED else exit_codes.NOT_CONVERGED
 
 
-def _write_results(scenario, result, out: Path) -> int:
+def write_results(scenario, result, out: Path) -> int:
     """metrics.json, log.npz, scenario.yaml and the figures; 0, or BAD_INPUT if one failed."""
     code = 0
     m = result.metrics
@@ -225,4 +229,4 @@ def _write_optional(args, scenario, result, meshcat) -> int:
     return code
 
 
-__all__ = ["prepare_output_folder", "remove_if_empty", "run_command", "scenario_for_run"]
+__all__ = ["dry_run", "prepare_output_folder", "remove_if_empty", "run_command", "scenario_for_run", "write_results"]

@@ -1,7 +1,8 @@
 """``run --hardware``: the servo controller against a robot and a camera over LCM.
 
-1. **Wait** for the first status and the first image in which the target is detected,
-   and for the driver's start guard (``hardware.start_guard_s`` after the first status);
+1. **Wait** for the first status, for the camera to stream (STREAMING_FRAMES frames in a
+   row, each within the image watchdog's limit of the previous) with the target detected
+   in the newest, and for the driver's start guard (``hardware.start_guard_s`` after the first status);
    nothing is commanded meanwhile. No status within ``hardware.first_message_timeout_s`` →
    ``hardware_timeout``; no usable image → ``features_lost``.
 2. **Servo** at real time (``Simulator`` paced at rate 1, the watchdogs on
@@ -26,13 +27,16 @@ from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorS
 from ..builders import ports
 from ..builders.hardware_loop import build_hardware_loop
 from ..core.kernels import warm_up
+from ..robot.joint_velocity import camera_jacobian
 from ..scenarios import Scenario, validate
+from ..systems.lcm_messages import drain
 from .hardware_metrics import HardwareRecord, hardware_metrics, join_truth
 from .hardware_monitor import HardwareMonitor
 from .interruption import StopRequest, stop_signals
 from .simulation import RunResult, collect_logs
 from .status import ConvergenceCheck, FeaturesLostEvent, HardwareTimeoutEvent, InterruptedEvent, RunEvents, classify_run
 
+STREAMING_FRAMES = 5  # the camera streams: this many frames in a row, each within the image watchdog's limit
 HOLD_COMMANDS = 3  # hold commands sent at the end, one control period apart (UDP may drop one)
 
 
@@ -52,9 +56,9 @@ class _Link:
         """One control period of waiting: the peer advances, or the bus is polled."""
         if self.peer is not None:
             self.peer.advance_to(self.peer.time() + self.period)
-            self.lcm.HandleSubscriptions(0)
+            drain(self.lcm)
         else:
-            self.lcm.HandleSubscriptions(max(1, int(round(self.period * 1e3))))
+            drain(self.lcm, max(1, int(round(self.period * 1e3))))
 
 
 def wait_for_first_messages(loop, context, link: _Link, stop: StopRequest) -> object | None:
@@ -63,7 +67,8 @@ def wait_for_first_messages(loop, context, link: _Link, stop: StopRequest) -> ob
     inbox, h = loop.station.inbox, s.hardware
     valid = loop.diagram.GetOutputPort(ports.FEATURES_VALID)
     deadline = link.clock() + h.first_message_timeout_s
-    images_tried, reasons = 0, []
+    image_timeout = h.image_timeout_frames / s.camera.frame_rate_hz
+    images_tried, reasons, arrivals = 0, [], []
     while True:
         link.pump()
         if stop.requested:
@@ -71,9 +76,11 @@ def wait_for_first_messages(loop, context, link: _Link, stop: StopRequest) -> ob
         status, image = inbox.status, inbox.images
         if status.latest is not None and image.latest is not None and image.accepted != images_tried:
             images_tried = image.accepted
+            arrivals = (arrivals + [image.latest.received_at])[-STREAMING_FRAMES:]
             inbox.latch(context)
             if valid.Eval(context)[0] > 0.5:
-                if link.clock() - status.first_received_at >= h.start_guard_s:
+                streaming = len(arrivals) == STREAMING_FRAMES and max(np.diff(arrivals)) <= image_timeout
+                if streaming and link.clock() - status.first_received_at >= h.start_guard_s:
                     return None
             else:
                 reasons = [r for r in loop.detector.detector.detect(_rgb(loop, context)).reasons if r]
@@ -116,6 +123,7 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
     context = simulator.get_mutable_context()
     t0 = time.perf_counter()
     events = RunEvents()
+    cpu = None  # the servo loop's CPU time per wall second (1 = one core)
     with stop_signals(catch_signals) as stop:
         monitor = HardwareMonitor(loop, duration, progress, stop, link.clock)
         try:
@@ -126,15 +134,21 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
                 events = monitor.events
                 simulator.set_monitor(monitor)
                 simulator.Initialize()
+                if peer is None:
+                    loop.station.publisher.set_pacing(time.monotonic() - context.get_time())
+                cpu0, wall0 = time.process_time(), time.perf_counter()
                 _advance(simulator, link, duration, context)
+                cpu = (time.process_time() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
         except KeyboardInterrupt:
             events.interrupted = InterruptedEvent(time_s=context.get_time(), signal=stop.signal_name or "SIGINT")
         except Exception as err:  # an unexpected failure inside a system: report, hold, do not crash
             events.error = f"{type(err).__name__}: {err} (at t = {context.get_time():.3f} s)"
         finally:
             _hold(loop, link)
-    return _result(s, loop, simulator, events, link, url, sends, time.perf_counter() - t0, duration,
-                   peer.truth() if peer is not None else (truth() if truth is not None else None))
+    result = _result(s, loop, simulator, events, link, url, sends, time.perf_counter() - t0, duration,
+                     peer.truth() if peer is not None else (truth() if truth is not None else None))
+    result.metrics["loop_cpu_fraction"] = cpu
+    return result
 
 
 def _record(events: RunEvents, event) -> None:
@@ -169,6 +183,14 @@ def _hold(loop, link: _Link) -> None:
             link.pump()
         except Exception:  # the bus may be gone; the hold was sent
             return
+
+
+def realised_twist(station, joint_state) -> np.ndarray:
+    """The camera twist the arm realised (N, 6: v m/s, ω rad/s in the camera frame): J(q) q̇
+    of the measured joint states (the status's positions and velocity estimates)."""
+    plant = station.control_plant
+    context = plant.CreateDefaultContext()
+    return np.array([camera_jacobian(plant, context, station.camera_frame, x[:7]) @ x[7:14] for x in joint_state])
 
 
 def event_dicts(events: RunEvents) -> dict:
@@ -206,6 +228,7 @@ def _result(s, loop, simulator, events, link, url, sends, wall, duration, truth)
     metrics.update(status=status.value, message=message, converged=status.value == "converged")
     if len(logs.get("t", [])):  # the figures' "features": the truth when known, else what was measured
         logs["features"] = logs["true_features"] if "true_features" in logs else logs["measured_features"]
+        logs["realised_camera_twist"] = realised_twist(st, logs["joint_state"])
     return RunResult(scenario=s, status=status, message=message, metrics=metrics, logs=logs, events=events, loop=loop,
                      detector_log=loop.detector.FindLog(context))
 

@@ -32,10 +32,11 @@ from pydrake.systems.framework import EventStatus
 
 from ..builders.hardware_sim import CameraRig, build_hardware_sim
 from ..scenarios import Scenario, dump_scenario, load_scenario, validate
-from ..systems.lcm_messages import Rejected, check_status, decode
+from ..systems.lcm_messages import Rejected, check_status, decode, drain
 from .interruption import stop_signals
 
 TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
+CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's 200 Hz loop
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
 
@@ -63,19 +64,37 @@ class CommandLog:
 
 class LockstepRobot:
     """The hardware simulator in this process, advanced by the caller (the lockstep peer of
-    :func:`~nfvs_drake.runs.hardware_run.run_hardware`)."""
+    :func:`~nfvs_drake.runs.hardware_run.run_hardware`). Rehearsed faults, in robot time:
+    ``images_until`` — the camera stops publishing then (its frames go to a private channel
+    and are forwarded until then); ``alive_until`` — the whole robot stops (no status, no
+    image: the process died). ``after_step(robot)`` is called after every advance (tests
+    inject messages with it)."""
 
-    def __init__(self, scenario: Scenario, lcm):
-        self.sim = build_hardware_sim(scenario, lcm)
+    def __init__(self, scenario: Scenario, lcm, *, images_until: float | None = None,
+                 alive_until: float | None = None, after_step=None):
+        h = scenario.hardware
+        private = f"{h.image_channel}_LOCKSTEP" if images_until is not None else None
+        self.sim = build_hardware_sim(scenario, lcm, image_channel=private)
         self.simulator = Simulator(self.sim.diagram)
         self.simulator.Initialize()
-        self.commands = CommandLog(lcm, scenario.hardware.command_channel, self.time)
+        self._now = 0.0
+        self.commands = CommandLog(lcm, h.command_channel, self.time)
+        self.lcm, self.alive_until, self.after_step = lcm, alive_until, after_step
+        if private is not None:
+            lcm.Subscribe(private, lambda data: lcm.Publish(h.image_channel, data) if self.time() < images_until else None)
 
     def time(self) -> float:
-        return self.simulator.get_context().get_time()
+        """The lockstep clock (s): the robot's time — which goes on after the robot died."""
+        return self._now
 
     def advance_to(self, t: float) -> None:
-        self.simulator.AdvanceTo(t)
+        self._now = max(self._now, t)
+        if self.alive_until is not None:
+            t = min(t, self.alive_until)
+        if t > self.simulator.get_context().get_time():
+            self.simulator.AdvanceTo(t)
+        if self.after_step is not None:
+            self.after_step(self)
 
     def truth(self) -> dict:
         return {**truth_arrays(self.sim, self.simulator.get_context()), **self.commands.arrays()}
@@ -195,7 +214,12 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
     arrived, render the arm at its measured posture and publish the frame with the status's
     utime; ends on ``stop_event``, when the parent is gone, or after CAMERA_GIVES_UP_S
     without a new status; from robot time ``stop_images_at`` on (a rehearsed camera fault)
-    it publishes nothing."""
+    it publishes nothing. It runs at niceness CAMERA_NICENESS."""
+    try:  # rendering may wait; the robot's 5 ms status and the controller must not
+        os.nice(CAMERA_NICENESS)
+    except OSError:
+        pass
+    os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe: render on one core, not on all of them
     s = load_scenario(scenario_path)
     rig = CameraRig(s)
     lcm = DrakeLcm(lcm_url)
@@ -210,7 +234,7 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
     period = 1.0 / s.camera.frame_rate_hz
     next_frame, last_utime, last_new = time.monotonic(), None, time.monotonic()
     while not stop_event.is_set() and os.getppid() == parent_pid:
-        lcm.HandleSubscriptions(max(1, int(1e3 * min(period, max(0.0, next_frame - time.monotonic())))))
+        drain(lcm, max(1, int(1e3 * min(period, max(0.0, next_frame - time.monotonic())))))
         now = time.monotonic()
         status = latest.get("status")
         if status is not None and status.utime != last_utime:
@@ -220,6 +244,11 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         if now < next_frame or status is None or status.utime == last_utime:
             continue
         next_frame = max(next_frame + period, now - period)
+        # DrakeLcm keeps the OLDEST waiting message of a channel (a queue of one): after a
+        # render that one is a render old. The queue was just emptied, so the next status is
+        # fresh: wait for it (at most two status periods) and render from it.
+        lcm.HandleSubscriptions(int(2e3 * s.hardware.command_period_s) + 1)
+        status = latest["status"]
         last_utime = status.utime
         if stop_images_at is not None and status.utime * 1e-6 >= stop_images_at:
             continue

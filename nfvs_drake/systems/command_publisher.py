@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import time
 
 import numpy as np
 from drake import lcmt_iiwa_command
@@ -23,7 +24,8 @@ class CommandRecord:
 
 class CommandPublisher(LeafSystem):
     """A periodic publish event every ``period_s`` serialises the ``lcmt_iiwa_command`` input
-    (from Drake's IiwaCommandSender) and publishes it on ``channel`` when the ``publish``
+    (from Drake's IiwaCommandSender) — the command computed in the previous period, since a
+    publish event at t runs before the updates at t — and publishes it on ``channel`` when the ``publish``
     input is 1 and the publisher is ``armed``; disarmed, it counts the commands it withholds.
     :meth:`publish_hold` sends a hold command (a given position) outside the simulation —
     after the loop ended, or on SIGINT/SIGTERM. Each send is recorded with ``clock()``
@@ -34,6 +36,7 @@ class CommandPublisher(LeafSystem):
 
     def __init__(self, lcm, channel: str, period_s: float, *, armed: bool, clock, on_publish=None):
         super().__init__()
+        self.wall_origin: float | None = None  # set_pacing(): send each command at wall time origin + t
         self.lcm, self.channel, self.armed, self.clock, self.on_publish = lcm, channel, bool(armed), clock, on_publish
         self._serializer = _Serializer_[lcmt_iiwa_command]()
         self._command = self.DeclareAbstractInputPort("lcmt_iiwa_command", self._serializer.CreateDefaultValue())
@@ -41,7 +44,18 @@ class CommandPublisher(LeafSystem):
         self.record = CommandRecord()
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._on_period)
 
+    def set_pacing(self, wall_origin: float | None) -> None:
+        """Real time: hold each command until ``time.monotonic()`` reaches ``wall_origin`` + its
+        simulated time, so commands leave at the control period's wall ticks rather than when
+        the computation of the period happens to finish (Drake's real-time pacing only keeps
+        the simulation from running ahead on average). None: send at once (lockstep)."""
+        self.wall_origin = wall_origin
+
     def _on_period(self, context):
+        if self.wall_origin is not None:
+            wait = self.wall_origin + context.get_time() - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
         if self._publish.Eval(context)[0] < 0.5:
             return
         if not self.armed:

@@ -41,12 +41,16 @@ class IiwaPositionCommander(LeafSystem):
       position limits shrunk by ``margin_rad`` (as CameraTwistToJointVelocity), with the
       null-space pull to ``q_nominal``; the change of q̇ is then scaled uniformly to
       |Δq̇_i| ≤ ``acceleration_limit`` · h;
-    - the command q_k+1 = q_k + h q̇ stays within ``reach_periods`` × h × the model's
+    - the command q_k+1 = q_k + Δt q̇ (Δt: the clock time since the previous command, h
+      when on time, at most 3h) stays within ``reach_periods`` × h × the model's
       velocity limit of the measured position (default 2: the measurement is up to one
       period old when it is read, and the command takes one period to apply — so the command
       is one period of the velocity limit beyond where the arm can be): that bound is part of the solver's box (the camera then moves in
       the commanded direction, slower), and a final clamp (counted in ``clamped``) and the
       position limits guarantee it whatever the acceleration limit did;
+    - q̇ is solved every ``solve_every``-th period (the scenario's ``robot.control_period_s``,
+      as the simulated station converts the twist) and held in between; the clamps and the
+      watchdogs run every period;
     - watchdogs: a status older than ``status_timeout_s`` or an image older than
       ``image_timeout_s`` (arrival times from the inbox's ``link``, against ``clock()``), or
       :meth:`request_hold`, switch to HOLDING: the command becomes the last measured
@@ -60,12 +64,13 @@ class IiwaPositionCommander(LeafSystem):
       ``joint_velocity_command`` (7, rad/s), ``clamped`` (1: commands limited by the
       measured-position clamp so far).
     State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
-    ``first_status_at`` (1, s of ``clock``), ``clamped`` (1).
+    ``first_status_at`` (1, s of ``clock``), ``clamped`` (1), ``ticks`` (1: running periods),
+    ``last_at`` (1, s of ``clock``: the last running period).
     """
 
     def __init__(self, control_plant, camera_frame, limits: JointLimits, *, period_s: float, clock,
                  start_guard_s: float, status_timeout_s: float, image_timeout_s: float, acceleration_limit: float,
-                 reach_periods: float = 2.0, velocity_fraction: float = 1.0, margin_rad: float = 0.05, q_nominal=None,
+                 reach_periods: float = 2.0, solve_every: int = 1, velocity_fraction: float = 1.0, margin_rad: float = 0.05, q_nominal=None,
                  posture_gain: float = 1.0):
         super().__init__()
         self.plant, self.frame, self.limits, self.clock = control_plant, camera_frame, limits, clock
@@ -74,6 +79,7 @@ class IiwaPositionCommander(LeafSystem):
         self.start_guard_s, self.status_timeout_s, self.image_timeout_s = start_guard_s, status_timeout_s, image_timeout_s
         self.a_max = float(acceleration_limit)
         self.reach_periods = float(reach_periods)
+        self.solve_every = max(1, int(solve_every))
         self.v_max = limits.velocity_radps * float(velocity_fraction)
         self.margin = float(margin_rad)
         self.q_nominal = None if q_nominal is None else np.asarray(q_nominal, dtype=float).reshape(7)
@@ -84,7 +90,8 @@ class IiwaPositionCommander(LeafSystem):
         self._link = self.DeclareVectorInputPort("link", len(LINK))
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
                         for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
-                                            ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0])]}
+                                            ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0]),
+                                            ("ticks", [0.0]), ("last_at", [-1.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
         xd = {self.xd_ticket()}
         for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
@@ -130,33 +137,46 @@ class IiwaPositionCommander(LeafSystem):
             x["q_command"], x["qdot"] = q_meas, np.zeros(7)
             if now - x["first_status_at"][0] >= self.start_guard_s:
                 mode = CommanderMode.RUNNING  # this period's command is the measured position
+                x["last_at"] = [now]
         elif reason is not None:
             mode, x["hold_reason"] = CommanderMode.HOLDING, [REASONS.index(reason)]
             x["q_command"], x["qdot"] = q_meas, np.zeros(7)
         else:
+            solve = int(x["ticks"][0]) % self.solve_every == 0
+            # The command advances by the clock time since the last one (h when on time): a
+            # late period (a slow computation) then neither stalls the arm nor, followed by a
+            # quick catch-up, sends it several periods' motion at once.
+            dt = float(np.clip(now - x["last_at"][0], 0.0, 3 * self.h)) if x["last_at"][0] >= 0 else self.h
             x["q_command"], x["qdot"], clamped = self._step(x["q_command"], x["qdot"], q_meas,
-                                                           self._twist.Eval(context))
+                                                           self._twist.Eval(context) if solve else None, dt)
             x["clamped"] = x["clamped"] + (1.0 if clamped else 0.0)
+            x["ticks"], x["last_at"] = x["ticks"] + 1.0, [now]
         x["mode"] = [MODES.index(mode)]
         for name, index in self._groups.items():
             discrete_state.get_mutable_vector(index).SetFromVector(x[name])
 
     def _watchdog(self, link, now: float) -> HoldReason | None:
+        # Ages at the latch, when the inbox had just drained the bus: a late computation in
+        # this process (between the latch and this update) is not the robot falling silent.
+        latched = link[LINK["latched_at"]]
         if self._hold_request is not None:
             return self._hold_request
-        if now - link[LINK["status_received_at"]] > self.status_timeout_s:
+        if latched - link[LINK["status_received_at"]] > self.status_timeout_s:
             return HoldReason.STATUS_TIMEOUT
-        if link[LINK["image_count"]] < 1 or now - link[LINK["image_received_at"]] > self.image_timeout_s:
+        if link[LINK["image_count"]] < 1 or latched - link[LINK["image_received_at"]] > self.image_timeout_s:
             return HoldReason.IMAGE_TIMEOUT
         return None
 
-    def _step(self, q, qdot_previous, q_meas, V):
-        """(q_next, q̇, clamped) of one control period (see the class docstring)."""
+    def _step(self, q, qdot_previous, q_meas, V, dt: float):
+        """(q_next, q̇, clamped) of one control period of clock time ``dt`` (see the class
+        docstring); ``V`` None: keep q̇ (between solves), only the clamps apply."""
         lim = self.limits
+        reach = lim.velocity_radps * self.h * self.reach_periods
+        if V is None:
+            return self._clamp(q, q + dt * qdot_previous, q_meas, reach, dt)
         lo, hi = joint_velocity_bounds(q, lim.lower_rad, lim.upper_rad, self.v_max, self.margin, 0.25)
         # The reach rule as a velocity box, so that the solver keeps the twist's direction (it
         # scales the whole motion down) rather than a clip bending it joint by joint.
-        reach = lim.velocity_radps * self.h * self.reach_periods
         lo_reach, hi_reach = (q_meas - reach - q) / self.h, (q_meas + reach - q) / self.h
         if np.all(lo_reach <= 0.0) and np.all(hi_reach >= 0.0):  # 0 stays inside: the solver's premise
             lo, hi = np.maximum(lo, lo_reach), np.minimum(hi, hi_reach)
@@ -167,12 +187,15 @@ class IiwaPositionCommander(LeafSystem):
         change = sol.qdot - qdot_previous
         worst = float(np.max(np.abs(change)))
         step = min(1.0, self.a_max * self.h / worst) if worst > 0 else 1.0
-        q_next = q + self.h * (qdot_previous + step * change)
+        return self._clamp(q, q + dt * (qdot_previous + step * change), q_meas, reach, dt)
+
+    def _clamp(self, q, q_next, q_meas, reach, dt: float):
+        lim = self.limits
         inside = np.clip(q_next, lim.lower_rad + self.margin, lim.upper_rad - self.margin)
         bounded = np.clip(inside, q_meas - reach, q_meas + reach)
         clamped = bool(np.any(bounded != inside))
         q_next = np.clip(bounded, lim.lower_rad, lim.upper_rad)  # never beyond a limit, whatever was measured
-        return q_next, (q_next - q) / self.h, clamped
+        return q_next, (q_next - q) / dt if dt > 0 else np.zeros_like(q), clamped
 
 
 __all__ = ["CommanderMode", "HoldReason", "IiwaPositionCommander", "MODES", "REASONS"]

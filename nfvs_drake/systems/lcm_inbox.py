@@ -7,7 +7,7 @@ from drake import lcmt_iiwa_status, lcmt_image_array
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.lcm import _Serializer_
 
-from .lcm_messages import CheckedChannel, check_image_array, check_status
+from .lcm_messages import CheckedChannel, check_image_array, check_status, drain
 
 # Rows of the ``link`` output.
 LINK_FIELDS = ("latched_at", "status_utime_s", "status_received_at", "status_count", "image_utime_s",
@@ -16,7 +16,7 @@ LINK = {name: i for i, name in enumerate(LINK_FIELDS)}
 
 
 class LcmInbox(LeafSystem):
-    """Polls ``lcm`` every ``period_s`` (``HandleSubscriptions(0)``) and latches the newest
+    """Drains ``lcm`` every ``period_s`` (every waiting message) and latches the newest
     accepted ``lcmt_iiwa_status`` (channel ``status_channel``) and ``lcmt_image_array``
     (``image_channel``) that :class:`~nfvs_drake.systems.lcm_messages.CheckedChannel`
     accepted; every other message is counted and dropped.
@@ -27,7 +27,9 @@ class LcmInbox(LeafSystem):
     Ports:
       outputs ``iiwa_status`` (Drake's C++ lcmt_iiwa_status, for IiwaStatusReceiver),
       ``image_array`` (lcmt_image_array, for LcmImageArrayToImages), ``frame_stamp`` (1, s:
-      the latched image's header utime, −1 before the first) and ``link`` (7, s / counts:
+      the latched image's header utime, −1 before the first), ``capture_age`` (1, s: that
+      image's age at the latch on the robot's clock — the newest status's utime plus its age
+      — minus its utime; 0 before both) and ``link`` (8, s / counts:
       ``LINK_FIELDS`` — the clock at the latch, the status utime and arrival time, accepted
       statuses, the image utime and arrival time, accepted images; −1 where none yet).
     State: abstract status and image messages, discrete ``link`` (8), all updated by the
@@ -54,9 +56,16 @@ class LcmInbox(LeafSystem):
         self.DeclareStateOutputPort("image_array", self._image_index)
         self.DeclareStateOutputPort("link", self._link_index)
         self.DeclareVectorOutputPort("frame_stamp", 1, self._calc_stamp, prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("capture_age", 1, self._calc_age, prerequisites_of_calc={self.xd_ticket()})
 
     def _calc_stamp(self, context, output):
         output.SetFromVector([context.get_discrete_state(self._link_index).value()[LINK["image_utime_s"]]])
+
+    def _calc_age(self, context, output):
+        link = context.get_discrete_state(self._link_index).value()
+        robot_now = link[LINK["status_utime_s"]] + link[LINK["latched_at"]] - link[LINK["status_received_at"]]
+        known = link[LINK["image_count"]] > 0 and link[LINK["status_count"]] > 0
+        output.SetFromVector([robot_now - link[LINK["image_utime_s"]] if known else 0.0])
 
     def latch(self, context) -> None:
         """Latch the newest accepted messages into ``context`` now (before the simulator's
@@ -68,7 +77,7 @@ class LcmInbox(LeafSystem):
         return {self.status.channel: self.status.counts(), self.images.channel: self.images.counts()}
 
     def _latch(self, context, state):
-        self.lcm.HandleSubscriptions(0)
+        drain(self.lcm)
         self._write(state, self.clock())
 
     def _write(self, state, now: float) -> None:

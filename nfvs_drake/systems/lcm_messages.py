@@ -34,6 +34,23 @@ _COLOR_FORMATS = {lcmt_image.PIXEL_FORMAT_RGB: 3, lcmt_image.PIXEL_FORMAT_RGBA: 
 _COMPRESSIONS = (lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED, lcmt_image.COMPRESSION_METHOD_ZLIB)
 
 
+MAX_DRAIN = 10_000  # messages handled per drain at most (a flood must not stall the loop forever)
+
+
+def drain(lcm, timeout_ms: int = 0) -> int:
+    """Handle every message waiting on ``lcm``; returns how many. ``timeout_ms`` > 0: wait
+    that long for the first one. (On memq:// every published message waits; on udpm://
+    DrakeLcm keeps only the OLDEST waiting message per channel and drops the later ones —
+    measured with pydrake 1.51.1 — so a subscriber must poll at least as often as the
+    messages come, as LcmInbox does every control period.)"""
+    handled = lcm.HandleSubscriptions(timeout_ms)
+    total = handled
+    while handled > 0 and total < MAX_DRAIN:
+        handled = lcm.HandleSubscriptions(0)
+        total += handled
+    return total
+
+
 class Rejected(Exception):
     """A message failed a check; ``reason`` is one of REJECTION_REASONS."""
 
@@ -145,4 +162,4 @@ class CheckedChannel:
 
 
 __all__ = ["Accepted", "CheckedChannel", "REJECTION_REASONS", "Rejected", "check_image_array", "check_status",
-           "decode"]
+           "decode", "drain"]

@@ -108,11 +108,14 @@ class MarkerFeatureDetector(LeafSystem):
         return {name: context.get_discrete_state(i).value().copy() for name, i in self._groups.items()}
 
     def _make_output(self, name):
+        group, frames = self._groups[name], self._groups["frames"]
+
         def calc(context, output):
-            x = self.state(context)
-            if x["frames"][0] == 0 and self._has_frame(context):  # none processed yet: detect in the current image
-                x = self._detect(context, x, context.get_time(), record=False)
-            output.SetFromVector(x[name])
+            if context.get_discrete_state(frames).value()[0] == 0 and self._has_frame(context):
+                # none processed yet: detect in the current image
+                output.SetFromVector(self._detect(context, self.state(context), context.get_time(), record=False)[name])
+                return
+            output.SetFromVector(context.get_discrete_state(group).value())
         return calc
 
     def _has_frame(self, context) -> bool:

@@ -1,0 +1,112 @@
+"""``nfvs-drake run --hardware`` and ``nfvs-drake hardware-sim``."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from ..kinds import RobotKind
+from ..runs import RunStatus
+from ..runs.hardware_run import publishes, run_hardware
+from ..runs.hardware_sim_run import load_truth, serve_hardware_sim
+from ..scenarios import ScenarioError, apply_overlay, builtin_scenarios, get_scenario
+from . import exit_codes
+from .errors import UserError
+from .run_command import dry_run, prepare_output_folder, remove_if_empty, scenario_for_run, write_results
+
+STATUS_EXIT = {RunStatus.CONVERGED: exit_codes.CONVERGED, RunStatus.INTERRUPTED: exit_codes.INTERRUPTED,
+               RunStatus.HARDWARE_TIMEOUT: exit_codes.HARDWARE_TIMEOUT,
+               RunStatus.FEATURES_LOST: exit_codes.HARDWARE_FEATURES_LOST}
+
+
+def iiwa_scenario(scenario, command: str):
+    """``scenario`` on the iiwa: the built-in iiwa variant of a free-flying built-in, else a ScenarioError."""
+    if scenario.robot.kind == RobotKind.IIWA:
+        return scenario
+    if f"iiwa_{scenario.name}" in builtin_scenarios():
+        print(f"note: {command}: running 'iiwa_{scenario.name}' (the iiwa variant of '{scenario.name}')",
+              file=sys.stderr)
+        return get_scenario(f"iiwa_{scenario.name}")
+    raise ScenarioError(f"{command} drives a KUKA iiwa: scenario '{scenario.name}' has robot.kind "
+                        f"'{scenario.robot.kind}'; use an iiwa scenario (robot.kind: iiwa)")
+
+
+def _hardware_scenario(args, command: str):
+    scenario = scenario_for_run(args)
+    scenario = iiwa_scenario(scenario, command) if scenario.robot.kind != RobotKind.IIWA else scenario
+    if args.lcm:
+        scenario = apply_overlay(scenario, f"{{hardware: {{lcm_url: '{args.lcm}'}}}}", "--lcm")
+    return scenario
+
+
+def run_hardware_command(args) -> int:
+    """``run --hardware``: the servo controller against the robot and camera on the bus."""
+    if args.video or args.html or args.modular:
+        raise UserError("--video, --html and --modular are for simulated runs; a hardware run writes metrics.json, "
+                        "log.npz, scenario.yaml and the figures")
+    scenario = _hardware_scenario(args, "run --hardware")
+    url = scenario.hardware.lcm_url
+    if args.dry_run:
+        return dry_run(scenario)
+    out = Path(args.out or f"out/{scenario.name}_hardware")
+    truth = None
+    if args.truth is not None:
+        folder = Path(args.truth)
+        if not folder.is_dir():
+            raise UserError(f"--truth '{folder}' is not a folder: pass the --out folder of `nfvs-drake hardware-sim`")
+        truth = lambda: _truth_or_none(folder)  # noqa: E731 - read when the run ends
+    sends = publishes(url, args.arm)
+    print(f"run --hardware on {url}: " + ("commands are published (armed)" if sends else
+                                          "NOT ARMED: listening and computing, no command is published (add --arm "
+                                          "to move the robot)"), file=sys.stderr)
+    created = prepare_output_folder(out, "--out")
+    try:
+        result = run_hardware(scenario, lcm_url=url, armed=args.arm, progress=not args.quiet, truth=truth)
+    except BaseException:
+        remove_if_empty(out, created)
+        raise
+    code = write_results(scenario, result, out)
+    m = result.metrics
+    c = m["commands"]
+    print(f"  commands: {c['published']} published, {c['withheld']} withheld (not armed), {c['hold_commands']} hold; "
+          f"period {_ms(c['period_ms'])}; command→status latency {_ms(m['command_status_latency_ms'])}; "
+          f"image age {_ms(m['image_age_ms'])}; {m['messages_rejected']} messages rejected")
+    if "true_final_feature_error_px" in m:
+        print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
+    if result.status == RunStatus.INTERRUPTED:
+        print(f"  interrupted: a hold command was sent and the partial results are in {out}/", file=sys.stderr)
+    return code or STATUS_EXIT.get(result.status, exit_codes.NOT_CONVERGED)
+
+
+def _truth_or_none(folder: Path):
+    try:
+        return load_truth(folder)
+    except (OSError, ValueError) as err:
+        print(f"warning: --truth: {err}; the results have no ground truth", file=sys.stderr)
+        return None
+
+
+def _ms(stats) -> str:
+    return "n/a" if not stats else f"p50 {stats['p50']:.2f} / p99 {stats['p99']:.2f} ms"
+
+
+def hardware_sim_command(args) -> int:
+    """``hardware-sim``: the simulated robot and camera on the bus until stopped or --duration."""
+    scenario = _hardware_scenario(args, "hardware-sim")
+    url = scenario.hardware.lcm_url
+    if url.startswith("memq://"):
+        raise UserError("hardware-sim on memq:// would be alone on its bus (memq does not cross processes); use "
+                        "udpm://, or LockstepRobot in the same process (docs/hardware.md)")
+    out = Path(args.out or f"out/hardware_sim_{scenario.name}")
+    prepare_output_folder(out, "--out")
+    print(f"hardware-sim '{scenario.name}' on {url}: status on {scenario.hardware.status_channel}, images on "
+          f"{scenario.hardware.image_channel}; ground truth in {out}/ (Ctrl-C to stop)", file=sys.stderr)
+    result = serve_hardware_sim(scenario, lcm_url=url, out=out, duration=args.duration, progress=not args.quiet,
+                                stop_images_at=args.stop_images_at)
+    info = result.info()
+    print(f"hardware-sim: {result.ended} at t = {result.sim_time_s:.2f} s (real-time factor "
+          f"{info['realtime_factor']:.2f}), {result.commands_received} commands received; wrote {out}/truth.npz")
+    return exit_codes.INTERRUPTED if result.ended == "stopped" else exit_codes.CONVERGED
+
+
+__all__ = ["hardware_sim_command", "iiwa_scenario", "run_hardware_command"]

@@ -1,0 +1,76 @@
+"""ReferenceAtCapture: a reference signal at the capture time of each camera frame."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+
+class ReferenceAtCapture(LeafSystem):
+    """Holds, for each camera frame, the value the input had when the frame was captured.
+
+    A real camera's frame reaches the controller some tens of ms after it was captured. The
+    controller must compare its features with the desired pose Υ_d at the *capture* time,
+    as FrameSampleHold does for a simulated camera (where the frame is measured at its own
+    time): Υ_d(t) is up to the frame's age ahead, a spurious error of about Υ̇_d × age.
+
+    Every ``period_s`` the input ``u`` is recorded (a ring of ``history_s``); when the input
+    ``frame_stamp`` changes (a new frame latched, stamped by the camera's clock), the output
+    becomes u interpolated at t − ``capture_age`` (the frame's age when it was latched, s;
+    clipped to [0, history]) and is held until the next frame.
+
+    Ports: inputs ``u`` (n), ``frame_stamp`` (1, s, < 0: none yet), ``capture_age`` (1, s);
+    output ``y`` (n).
+    State: discrete ``times`` (m, s), ``values`` (m·n, the ring), ``next`` (1: write index),
+    ``held`` (n), ``stamp`` (1: the frame held), ``samples`` (1).
+    """
+
+    def __init__(self, size: int, period_s: float, history_s: float = 0.5):
+        super().__init__()
+        self.n, self.period = int(size), float(period_s)
+        self.m = max(2, int(np.ceil(history_s / period_s)) + 1)
+        self._u = self.DeclareVectorInputPort("u", self.n)
+        self._stamp = self.DeclareVectorInputPort("frame_stamp", 1)
+        self._age = self.DeclareVectorInputPort("capture_age", 1)
+        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float))) for name, v in [
+            ("times", np.full(self.m, -np.inf)), ("values", np.zeros(self.m * self.n)), ("next", [0.0]),
+            ("held", np.zeros(self.n)), ("stamp", [-1.0]), ("samples", [0.0])]}
+        self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
+        self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(), self._u.ticket()})
+
+    def _value(self, context, name):
+        return context.get_discrete_state(self._groups[name]).value()
+
+    def _calc(self, context, output):
+        if self._value(context, "samples")[0] == 0:  # before the first frame: the input itself
+            output.SetFromVector(self._u.Eval(context))
+        else:
+            output.SetFromVector(self._value(context, "held"))
+
+    def value_at(self, times, values, t: float) -> np.ndarray:
+        """The recorded signal at time ``t`` (linear interpolation; the ends outside)."""
+        order = np.argsort(times)
+        ts, vs = times[order], values.reshape(self.m, self.n)[order]
+        known = np.isfinite(ts)
+        ts, vs = ts[known], vs[known]
+        if len(ts) == 0:
+            return None
+        return np.array([np.interp(t, ts, vs[:, k]) for k in range(self.n)])
+
+    def _update(self, context, discrete_state):
+        t = context.get_time()
+        u = self._u.Eval(context)
+        times, values = self._value(context, "times").copy(), self._value(context, "values").copy()
+        i = int(self._value(context, "next")[0])
+        times[i], values[i * self.n:(i + 1) * self.n] = t, u
+        out = {"times": times, "values": values, "next": [(i + 1) % self.m]}
+        stamp = self._stamp.Eval(context)[0]
+        if stamp >= 0 and stamp != self._value(context, "stamp")[0]:
+            age = float(np.clip(self._age.Eval(context)[0], 0.0, (self.m - 1) * self.period))
+            out["held"] = self.value_at(times, values, t - age)
+            out["stamp"], out["samples"] = [stamp], self._value(context, "samples") + 1
+        for name, value in out.items():
+            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
+
+
+__all__ = ["ReferenceAtCapture"]

@@ -1,0 +1,246 @@
+"""The LCM interface's parts against independent truth: checked channels fuzzed with
+malformed / truncated / oversized / out-of-order messages, the position commander's safety
+rules, the capture-time reference (a ramp delayed by a known age)."""
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+from drake import lcmt_iiwa_status, lcmt_image, lcmt_image_array
+from hypothesis import example, given
+from hypothesis import strategies as st
+from pydrake.lcm import DrakeLcm
+from pydrake.multibody.plant import MultibodyPlant
+
+from nfvs_drake.robot.iiwa_model import add_iiwa, joint_limits
+from nfvs_drake.systems import IiwaPositionCommander, ReferenceAtCapture
+from nfvs_drake.systems.iiwa_position_commander import MODES, REASONS, CommanderMode, HoldReason
+from nfvs_drake.systems.lcm_inbox import LINK, LINK_FIELDS
+from nfvs_drake.systems.lcm_messages import (
+    MALFORMED,
+    NOT_FINITE,
+    OUT_OF_ORDER,
+    OVERSIZED,
+    TRUNCATED,
+    WRONG_SHAPE,
+    CheckedChannel,
+    Rejected,
+    check_image_array,
+    check_status,
+    drain,
+)
+
+
+def status_bytes(utime=1000, q=None, num_joints=7) -> bytes:
+    m = lcmt_iiwa_status()
+    m.utime, m.num_joints = utime, num_joints
+    q = list(np.linspace(-0.5, 0.5, num_joints) if q is None else q)
+    for name in ("joint_position_measured", "joint_velocity_estimated", "joint_position_commanded",
+                 "joint_position_ipo", "joint_torque_measured", "joint_torque_commanded", "joint_torque_external"):
+        setattr(m, name, list(q) if name != "joint_velocity_estimated" else [0.0] * num_joints)
+    return m.encode()
+
+
+def image_bytes(width=8, height=4, utime=5, channels=4, size=None) -> bytes:
+    im = lcmt_image()
+    im.header.utime = utime
+    im.width, im.height, im.row_stride = width, height, width * channels
+    im.pixel_format = lcmt_image.PIXEL_FORMAT_RGBA if channels == 4 else lcmt_image.PIXEL_FORMAT_RGB
+    im.channel_type = lcmt_image.CHANNEL_TYPE_UINT8
+    im.compression_method = lcmt_image.COMPRESSION_METHOD_NOT_COMPRESSED
+    im.data = bytes(width * height * channels) if size is None else bytes(size)
+    im.size = len(im.data)
+    im.bigendian = False
+    m = lcmt_image_array()
+    m.header.utime = utime
+    m.num_images, m.images = 1, [im]
+    return m.encode()
+
+
+def test_valid_messages_pass_and_each_defect_has_its_reason():
+    assert check_status(status_bytes()).num_joints == 7
+    assert check_image_array(image_bytes(), 8, 4, 10_000).images[0].width == 8
+    cases = [
+        (lambda: check_status(status_bytes()[:-9]), TRUNCATED),
+        (lambda: check_status(b"\x00" * 8 + status_bytes()[8:]), MALFORMED),  # wrong fingerprint
+        (lambda: check_status(status_bytes() + bytes(5000)), OVERSIZED),
+        (lambda: check_status(status_bytes(num_joints=6)), WRONG_SHAPE),
+        (lambda: check_status(status_bytes(q=[0.0] * 6 + [math.nan])), NOT_FINITE),
+        (lambda: check_image_array(image_bytes(width=9), 8, 4, 10_000), WRONG_SHAPE),
+        (lambda: check_image_array(image_bytes(), 8, 4, 100), OVERSIZED),
+        (lambda: check_image_array(image_bytes(size=10), 8, 4, 10_000), TRUNCATED),
+        (lambda: check_image_array(image_bytes()[:-20], 8, 4, 10_000), TRUNCATED),
+    ]
+    for check, reason in cases:
+        with pytest.raises(Rejected) as err:
+            check()
+        assert err.value.reason == reason, (reason, str(err.value))
+
+
+def _channel():
+    lcm = DrakeLcm("memq://")
+    ticks = itertools.count()
+    channel = CheckedChannel(lcm, "IIWA_STATUS", check_status, lambda m: m.utime, lambda: 0.001 * next(ticks))
+    return lcm, channel
+
+
+@given(st.lists(st.one_of(
+    st.binary(max_size=600),  # garbage
+    st.tuples(st.integers(1, 10_000), st.integers(0, 483)).map(lambda a: status_bytes(a[0])[:a[1]]),  # truncated
+    st.tuples(st.integers(1, 10_000), st.integers(0, 483), st.integers(0, 255)).map(  # one byte flipped
+        lambda a: status_bytes(a[0])[:a[1]] + bytes([a[2]]) + status_bytes(a[0])[a[1] + 1:]),
+    st.integers(1, 10_000).map(status_bytes),  # valid, in any order
+), max_size=40))
+@example([status_bytes(50), status_bytes(40), status_bytes(50), b"", b"\xff" * 5000])
+def test_fuzzed_status_channel_never_raises_and_accepts_only_newer_valid_messages(messages):
+    lcm, channel = _channel()
+    newest = -1
+    for data in messages:
+        lcm.Publish("IIWA_STATUS", data)
+        drain(lcm)
+        try:
+            utime = check_status(data).utime
+        except Rejected:
+            continue
+        if utime > newest:
+            newest = utime
+    counts = channel.counts()
+    assert counts["accepted"] + sum(v for k, v in counts.items() if k != "accepted") == len(messages)
+    assert (channel.latest.utime if channel.latest else -1) == newest
+    assert all(v >= 0 for v in counts.values())
+
+
+def test_out_of_order_and_duplicate_statuses_are_dropped():
+    lcm, channel = _channel()
+    for utime in (10, 30, 20, 30, 40):
+        lcm.Publish("IIWA_STATUS", status_bytes(utime))
+    drain(lcm)
+    assert channel.latest.utime == 40 and channel.counts()["accepted"] == 3
+    assert channel.counts()[OUT_OF_ORDER] == 2
+
+
+# ---- the position commander ----------------------------------------------------------------
+
+class Clock:
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        return self.now
+
+
+def _commander(**kw):
+    plant = MultibodyPlant(0.0)
+    arm = add_iiwa(plant)
+    plant.Finalize()
+    limits = joint_limits(plant, arm.model)
+    clock = Clock()
+    args = dict(period_s=0.005, clock=clock, start_guard_s=0.3, status_timeout_s=0.015, image_timeout_s=0.1,
+                acceleration_limit=10.0, velocity_fraction=0.95)
+    args.update(kw)
+    c = IiwaPositionCommander(plant, arm.camera_frame, limits, **args)
+    return c, clock, limits
+
+
+def _link(status_at, image_at, latched, first=0.0, count=1):
+    v = np.full(len(LINK_FIELDS), -1.0)
+    v[LINK["latched_at"]], v[LINK["status_received_at"]], v[LINK["status_count"]] = latched, status_at, count
+    v[LINK["image_received_at"]], v[LINK["image_count"]], v[LINK["first_status_at"]] = image_at, count, first
+    return v
+
+
+def _tick(c, context, clock, t, link, q_meas, twist):
+    clock.now = t
+    context.SetTime(t)
+    c.GetInputPort("link").FixValue(context, link)
+    c.GetInputPort("position_measured").FixValue(context, q_meas)
+    c.GetInputPort("camera_twist").FixValue(context, twist)
+    context.SetDiscreteState(c.EvalUniquePeriodicDiscreteUpdate(context).Clone())
+    return c.state(context)
+
+
+def test_commander_start_guard_first_command_limits_and_watchdogs():
+    c, clock, limits = _commander()
+    ctx = c.CreateDefaultContext()
+    q0 = np.array([0.1, 0.5, 0.0, -1.2, 0.3, 1.0, 0.2])
+    twist = np.array([0.05, -0.03, 0.02, 0.2, -0.1, 0.3])
+    # No status: nothing is commanded.
+    x = _tick(c, ctx, clock, 0.0, _link(-1, -1, 0.0, count=0), q0, twist)
+    assert x["mode"] == CommanderMode.WAITING and c.GetOutputPort("publish").Eval(ctx)[0] == 0
+    # Statuses within the start guard: still no command.
+    t = 0.0
+    while t < 0.29:
+        t += 0.005
+        x = _tick(c, ctx, clock, t, _link(t, t, t), q0, twist)
+        assert x["mode"] == CommanderMode.START_GUARD and c.GetOutputPort("publish").Eval(ctx)[0] == 0
+    # The guard ends: the first command is exactly the measured position.
+    t += 0.015
+    x = _tick(c, ctx, clock, t, _link(t, t, t), q0, twist)
+    assert x["mode"] == CommanderMode.RUNNING and np.array_equal(c.GetOutputPort("position").Eval(ctx), q0)
+    # Running: every command inside the limits and within reach of the measured position.
+    reach = limits.velocity_radps * 0.005 * 2.0
+    q_meas = q0.copy()
+    for _ in range(400):
+        t += 0.005
+        x = _tick(c, ctx, clock, t, _link(t, t, t), q_meas, twist)
+        q = c.GetOutputPort("position").Eval(ctx)
+        assert np.all(np.abs(q - q_meas) <= reach + 1e-12)
+        assert np.all(q >= limits.lower_rad) and np.all(q <= limits.upper_rad)
+        q_meas = q_meas + 0.6 * (q - q_meas)  # an arm that lags its command
+    assert x["mode"] == CommanderMode.RUNNING
+    # The status stops: hold at the last measured position, reason status_timeout.
+    last = t
+    t += 0.005
+    _tick(c, ctx, clock, t, _link(last, t, t), q_meas, twist)
+    t += 0.015
+    x = _tick(c, ctx, clock, t, _link(last, t, t), q_meas, twist)
+    assert x["mode"] == CommanderMode.HOLDING and x["hold_reason"] == HoldReason.STATUS_TIMEOUT
+    assert np.array_equal(c.GetOutputPort("position").Eval(ctx), q_meas)
+    # Holding stays holding whatever comes.
+    x = _tick(c, ctx, clock, t + 1.0, _link(t + 1.0, t + 1.0, t + 1.0), q_meas + 0.1, twist)
+    assert x["mode"] == CommanderMode.HOLDING and np.array_equal(c.GetOutputPort("position").Eval(ctx), q_meas)
+    assert MODES.index(CommanderMode.HOLDING) == c.GetOutputPort("mode").Eval(ctx)[0]
+    assert REASONS.index(HoldReason.STATUS_TIMEOUT) == c.GetOutputPort("hold_reason").Eval(ctx)[0]
+
+
+@pytest.mark.parametrize("fault", ["image_timeout", "hold_request"])
+def test_commander_holds_on_image_timeout_and_on_request(fault):
+    c, clock, _ = _commander()
+    ctx = c.CreateDefaultContext()
+    q0 = np.array([0.1, 0.5, 0.0, -1.2, 0.3, 1.0, 0.2])
+    twist = np.array([0.02, 0.0, 0.0, 0.0, 0.0, 0.1])
+    t = 0.0
+    for _ in range(80):
+        t += 0.005
+        x = _tick(c, ctx, clock, t, _link(t, t, t), q0, twist)
+    assert x["mode"] == CommanderMode.RUNNING
+    if fault == "hold_request":
+        c.request_hold()
+        x = _tick(c, ctx, clock, t + 0.005, _link(t, t, t + 0.005), q0, twist)
+        assert x["hold_reason"] == HoldReason.STOP_REQUESTED
+    else:
+        x = _tick(c, ctx, clock, t + 0.11, _link(t + 0.11, t, t + 0.11), q0, twist)
+        assert x["hold_reason"] == HoldReason.IMAGE_TIMEOUT
+    assert x["mode"] == CommanderMode.HOLDING and np.array_equal(c.GetOutputPort("position").Eval(ctx), q0)
+
+
+def test_reference_at_capture_is_the_input_at_the_capture_time():
+    """A ramp u(t) = a + b t recorded every 5 ms: the value held for a frame latched at t
+    with age τ is a + b (t − τ), exactly (linear interpolation of a linear signal)."""
+    r = ReferenceAtCapture(2, 0.005, history_s=0.5)
+    ctx = r.CreateDefaultContext()
+    a, b = np.array([1.0, -2.0]), np.array([0.5, 3.0])
+    stamp = -1.0
+    for k in range(200):
+        t = 0.005 * k
+        ctx.SetTime(t)
+        r.GetInputPort("u").FixValue(ctx, a + b * t)
+        age = 0.0371 if k % 7 == 3 else 0.0
+        if k % 7 == 3:
+            stamp = t - age
+        r.GetInputPort("frame_stamp").FixValue(ctx, [stamp])
+        r.GetInputPort("capture_age").FixValue(ctx, [age])
+        ctx.SetDiscreteState(r.EvalUniquePeriodicDiscreteUpdate(ctx).Clone())
+        if k % 7 == 3 and k > 10:
+            np.testing.assert_allclose(r.GetOutputPort("y").Eval(ctx), a + b * (t - 0.0371), rtol=0, atol=1e-12)
