@@ -8,8 +8,8 @@ lists them with units and the paper's equation numbers."""
 from .arm_camera import ArmCamera
 from .baseline_controller import BaselineController
 from .camera_frame_pose import CameraFramePose
-from .command_publisher import CommandPublisher
 from .camera_kinematics import CameraKinematics
+from .command_publisher import CommandPublisher
 from .controller import AdaptiveHomographyController
 from .feature_filter import FeatureKalmanFilter
 from .frame_sample_hold import FrameSampleHold, frame_noise
