@@ -23,6 +23,18 @@ settings.register_profile("hunt", database=None, deadline=None, derandomize=Fals
 settings.load_profile("hunt" if os.environ.get("NFVS_HYPOTHESIS_EXAMPLES") else "ci")
 
 
+def pytest_collection_modifyitems(config, items):
+    """``realtime`` tests (two processes at real time) run only when asked for with
+    ``-m realtime`` — the second phase of the README's test command, alone on the machine."""
+    if "realtime" in (config.option.markexpr or ""):
+        return
+    skip = pytest.mark.skip(reason="real-time two-process test: it runs alone in the second phase of the test "
+                                   "command (`pytest -m realtime -n 0`)")
+    for item in items:
+        if "realtime" in item.keywords:
+            item.add_marker(skip)
+
+
 @pytest.fixture
 def A():
     return intrinsic_matrix()

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import time
 
 import numpy as np
@@ -32,11 +33,13 @@ from ..scenarios import Scenario, validate
 from ..systems.lcm_messages import drain
 from .hardware_metrics import HardwareRecord, hardware_metrics, join_truth
 from .hardware_monitor import HardwareMonitor
+from .hardware_sim_run import raise_priority
 from .interruption import StopRequest, stop_signals
 from .simulation import RunResult, collect_logs
 from .status import ConvergenceCheck, FeaturesLostEvent, HardwareTimeoutEvent, InterruptedEvent, RunEvents, classify_run
 
 STREAMING_FRAMES = 5  # the camera streams: this many frames in a row, each within the image watchdog's limit
+CONTROLLER_NICENESS = -5  # real time: before other work on the machine (where the system allows it)
 HOLD_COMMANDS = 3  # hold commands sent at the end, one control period apart (UDP may drop one)
 
 
@@ -120,6 +123,9 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
     ApplySimulatorConfig(s.simulator, simulator)
     if peer is None:
         simulator.set_target_realtime_rate(1.0)
+        if not raise_priority(CONTROLLER_NICENESS) and progress:
+            print(f"note: could not raise the controller's priority (niceness {CONTROLLER_NICENESS}); on a loaded "
+                  "machine commands may leave late (run as a user with CAP_SYS_NICE)", file=sys.stderr)
     context = simulator.get_mutable_context()
     t0 = time.perf_counter()
     events = RunEvents()

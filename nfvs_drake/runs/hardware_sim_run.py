@@ -36,7 +36,8 @@ from ..systems.lcm_messages import Rejected, check_status, decode, drain
 from .interruption import stop_signals
 
 TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
-CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's 200 Hz loop
+ROBOT_NICENESS = -10  # the robot's 200 Hz loop first (where the system allows it)
+CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
 
@@ -152,6 +153,9 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
     ``out/scenario.yaml`` (for the camera process), ``truth.npz`` and ``truth.json``."""
     s = validate(scenario)
     out = Path(out)
+    if not raise_priority(ROBOT_NICENESS) and progress:
+        print(f"note: hardware-sim could not raise its priority (niceness {ROBOT_NICENESS}); on a loaded machine its "
+              "200 Hz status may come late (run as a user with CAP_SYS_NICE)", file=sys.stderr)
     lcm = DrakeLcm(lcm_url)
     in_process_camera = lcm_url.startswith("memq://")  # memq does not cross processes
     if in_process_camera and stop_images_at is not None:
@@ -208,6 +212,17 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
     return result
 
 
+def raise_priority(niceness: int) -> bool:
+    """Lower this process's niceness to ``niceness`` (< 0: more CPU than the other processes,
+    so a 5 ms period is kept on a loaded machine); False where the system does not allow it
+    (an unprivileged user: run with CAP_SYS_NICE, e.g. as root, or accept later messages)."""
+    try:
+        os.nice(niceness - os.nice(0))
+        return True
+    except OSError:
+        return False
+
+
 def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_images_at: float | None,
                         parent_pid: int) -> None:
     """The camera of :func:`serve_hardware_sim`: every frame period, when a newer status has
@@ -216,7 +231,7 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
     without a new status; from robot time ``stop_images_at`` on (a rehearsed camera fault)
     it publishes nothing. It runs at niceness CAMERA_NICENESS."""
     try:  # rendering may wait; the robot's 5 ms status and the controller must not
-        os.nice(CAMERA_NICENESS)
+        os.nice(CAMERA_NICENESS - os.nice(0))
     except OSError:
         pass
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe: render on one core, not on all of them
@@ -255,5 +270,5 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         lcm.Publish(s.hardware.image_channel, rig.image_message(status.joint_position_measured, status.utime))
 
 
-__all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth",
+__all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth", "raise_priority",
            "serve_hardware_sim", "truth_arrays", "write_truth"]

@@ -1,0 +1,197 @@
+"""Two processes over udpm:// at real time: `nfvs-drake hardware-sim` and `nfvs-drake run
+--hardware`, as a lab rehearses — convergence with the link's timing, and the faults (the
+simulator killed, the images stopped, malformed messages, SIGINT).
+
+Marked ``realtime``: they run in the second phase of the README's test command
+(`pytest -m realtime -n 0`), alone on the machine, since another test sharing the 2 CPUs
+would make the 5 ms periods late. They skip with the reason where the multicast group is
+not routed to ``lo``, and each checks with the interface counters that its traffic stayed
+on ``lo``. The rehearsal runs the 2-core CI machine can hold: commands and statuses at
+100 Hz and the camera at 15 frames/s (docs/hardware.md gives the budget)."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from pydrake.lcm import DrakeLcm
+
+pytestmark = pytest.mark.realtime
+
+GROUP = "239.241.129.92"
+URL = f"udpm://{GROUP}:20185?ttl=0"
+RIG = ["--set", "camera.frame_rate_hz: 15", "--set", "hardware.command_period_s: 0.01"]
+CLI = [sys.executable, "-m", "nfvs_drake.cli"]
+
+
+def loopback_route_or_skip():
+    route = subprocess.run(["ip", "route", "get", GROUP], capture_output=True, text=True)
+    flags = int(Path("/sys/class/net/lo/flags").read_text(), 16) if Path("/sys/class/net/lo/flags").exists() else 0
+    if route.returncode != 0 or " dev lo" not in route.stdout or not flags & 0x1000:
+        pytest.skip(f"the multicast group {GROUP} is not routed to lo (`ip route get {GROUP}`: "
+                    f"{route.stdout.strip() or route.stderr.strip()}); as root: `ip link set lo multicast on && ip route "
+                    "add 239.241.129.0/24 dev lo` (.ci/run does). These tests never send to another interface.")
+
+
+def tx_packets() -> dict:
+    return {p.name: int((p / "statistics" / "tx_packets").read_text()) for p in Path("/sys/class/net").iterdir()
+            if (p / "statistics" / "tx_packets").exists()}
+
+
+class Rehearsal:
+    """hardware-sim in the background, its ground truth in ``sim_dir``, the interface counters."""
+
+    def __init__(self, tmp: Path, sim_args=(), duration=40):
+        loopback_route_or_skip()
+        self.sim_dir, self.run_dir = tmp / "sim", tmp / "run"
+        self.before = tx_packets()
+        self.sim = subprocess.Popen(CLI + ["hardware-sim", "iiwa_task4", "--out", str(self.sim_dir), "--duration",
+                                           str(duration), "--quiet", *RIG, *sim_args], stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True, start_new_session=True)
+
+    def controller(self, *args, duration=10):
+        return subprocess.Popen(CLI + ["run", "iiwa_task4", "--hardware", "--arm", "--truth", str(self.sim_dir),
+                                       "--out", str(self.run_dir), "--duration", str(duration), "--quiet", *RIG, *args],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+    def metrics(self) -> dict:
+        return json.loads((self.run_dir / "metrics.json").read_text())
+
+    def truth(self) -> dict:
+        with np.load(self.sim_dir / "truth.npz") as d:
+            return {k: d[k] for k in d.files}
+
+    def stop(self):
+        if self.sim.poll() is None:
+            os.killpg(self.sim.pid, signal.SIGTERM)
+            self.sim.wait(timeout=20)
+
+    def traffic_stayed_on_lo(self):
+        after = tx_packets()
+        delta = {k: after[k] - self.before.get(k, 0) for k in after}
+        others = {k: v for k, v in delta.items() if k != "lo"}
+        assert delta["lo"] > 1000, delta
+        assert all(v < 50 for v in others.values()), f"traffic left lo: {delta}"
+
+
+@pytest.fixture
+def rehearsal(tmp_path):
+    made = []
+
+    def make(**kw):
+        made.append(Rehearsal(tmp_path, **kw))
+        return made[-1]
+    yield make
+    for r in made:
+        r.stop()
+
+
+def test_two_processes_converge_and_report_the_link(rehearsal):
+    r = rehearsal()
+    ctl = r.controller()
+    out, _ = ctl.communicate(timeout=120)
+    r.stop()
+    m = r.metrics()
+    print(out[-2000:])
+    print(json.dumps({k: m[k] for k in ("commands", "command_status_latency_ms", "image_age_ms", "status_age_ms",
+                                        "loop_cpu_fraction", "true_time_to_converge_s")}, indent=1))
+    assert ctl.returncode == 0, out[-2000:]
+    assert m["status"] == "converged" and m["true_final_feature_error_px"] <= 1.0
+    assert m["commands"]["published"] > 500 and m["messages_rejected"] == 0
+    r.traffic_stayed_on_lo()
+
+
+def _wait_for_commands(r, n, timeout=40):
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout:
+        try:
+            if r.truth()["command_t"].size >= n:
+                return
+        except (OSError, KeyError, ValueError):
+            pass
+        time.sleep(0.2)
+    raise AssertionError("the controller never commanded the simulator")
+
+
+def test_killing_hardware_sim_ends_the_run_with_hardware_timeout(rehearsal):
+    r = rehearsal()
+    ctl = r.controller(duration=30)
+    _wait_for_commands(r, 150)
+    os.killpg(r.sim.pid, signal.SIGKILL)
+    killed = time.monotonic()
+    out, _ = ctl.communicate(timeout=60)
+    m = r.metrics()
+    assert ctl.returncode == 3, out[-2000:]  # hardware_timeout
+    assert m["status"] == "hardware_timeout"
+    period = m["commands"]["control_period_ms"] * 1e-3
+    age = m["events"]["hardware_timeout"]["status_age_s"]
+    print(f"watchdog fired with the newest status {1e3 * age:.1f} ms old; the process ended "
+          f"{time.monotonic() - killed:.1f} s after the kill (results written)")
+    assert 3 * period < age <= 4 * period + 0.005
+    assert (r.run_dir / "log.npz").exists() and m["commands"]["hold_commands"] == 3
+    r.traffic_stayed_on_lo()
+
+
+def test_stopping_only_the_images_holds_the_arm_features_lost(rehearsal):
+    r = rehearsal(sim_args=["--stop-images-at", "4"])
+    ctl = r.controller(duration=30)
+    out, _ = ctl.communicate(timeout=120)
+    m = r.metrics()
+    assert ctl.returncode == 4, out[-2000:]  # features_lost
+    assert m["status"] == "features_lost" and "no image" in m["message"]
+    time.sleep(1.5)  # the simulator goes on; its truth is flushed every 0.5 s
+    truth = r.truth()
+    r.stop()
+    assert np.max(np.abs(truth["joint_state"][-1, 7:])) < 1e-2  # the arm stands
+    r.traffic_stayed_on_lo()
+
+
+def test_malformed_messages_are_counted_and_the_run_goes_on(rehearsal):
+    r = rehearsal()
+    stop = threading.Event()
+    sent = {"n": 0}
+
+    def junk():
+        lcm = DrakeLcm(URL)
+        while not stop.is_set():
+            for channel, data in (("IIWA_STATUS", os.urandom(300)), ("IIWA_STATUS", b"\x00"),
+                                  ("DRAKE_RGBD_CAMERA_IMAGES_nfvs", os.urandom(5000))):
+                lcm.Publish(channel, data)
+            sent["n"] += 1
+            time.sleep(0.02)
+    thread = threading.Thread(target=junk, daemon=True)
+    ctl = r.controller()
+    thread.start()
+    out, _ = ctl.communicate(timeout=120)
+    stop.set()
+    thread.join()
+    m = r.metrics()
+    assert m["status"] not in ("error", "hardware_timeout"), out[-2000:]
+    # a queue of one per channel on udpm: junk arriving together is partly dropped by LCM itself
+    assert m["messages_rejected"] >= 100 and sent["n"] >= 100
+    assert all(sum(v for k, v in c.items() if k != "accepted") > 0 for c in m["messages"].values())
+    print(f"{sent['n']} rounds of junk sent, {m['messages_rejected']} messages rejected: {m['messages']}")
+    r.traffic_stayed_on_lo()
+
+
+def test_sigint_sends_a_hold_command_then_exit_130(rehearsal):
+    r = rehearsal()
+    ctl = r.controller(duration=30)
+    _wait_for_commands(r, 150)
+    ctl.send_signal(signal.SIGINT)
+    out, _ = ctl.communicate(timeout=60)
+    assert ctl.returncode == 130, out[-2000:]
+    m = r.metrics()
+    assert m["status"] == "interrupted" and m["commands"]["hold_commands"] == 3
+    time.sleep(1.5)
+    truth = r.truth()
+    r.stop()
+    assert np.max(np.abs(truth["joint_state"][-1, 7:])) < 1e-2  # held
+    assert (r.run_dir / "log.npz").exists()
+    r.traffic_stayed_on_lo()
