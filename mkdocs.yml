@@ -25,6 +25,7 @@ nav:
       - Lab targets, calibration, noise: lab-measurement.md
       - Baselines and the comparison: baselines.md
       - Monte Carlo campaigns: campaigns.md
+      - Running on a real iiwa: hardware.md
       - Troubleshooting: troubleshooting.md
   - Developer guide:
       - Architecture: architecture.md

@@ -31,7 +31,8 @@ class LcmInbox(LeafSystem):
       image's age at the latch on the robot's clock — the newest status's utime plus its age
       — minus its utime; 0 before both) and ``link`` (8, s / counts:
       ``LINK_FIELDS`` — the clock at the latch, the status utime and arrival time, accepted
-      statuses, the image utime and arrival time, accepted images; −1 where none yet).
+      statuses, the image utime and arrival time, accepted images, the first status's arrival;
+      −1 where none yet).
     State: abstract status and image messages, discrete ``link`` (8), all updated by the
     periodic unrestricted update.
     """

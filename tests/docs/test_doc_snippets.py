@@ -53,7 +53,8 @@ def test_exit_codes_are_documented_in_help_and_the_manual(capsys):
     assert stop.value.code == 0
     out = capsys.readouterr().out
     page = (DOCS / "troubleshooting.md").read_text()
-    for value in (exit_codes.CONVERGED, exit_codes.NOT_CONVERGED, exit_codes.BAD_INPUT, exit_codes.INTERRUPTED):
+    for value in (exit_codes.CONVERGED, exit_codes.NOT_CONVERGED, exit_codes.BAD_INPUT, exit_codes.HARDWARE_TIMEOUT,
+                  exit_codes.HARDWARE_FEATURES_LOST, exit_codes.INTERRUPTED):
         assert f"\n  {value}" in out
         assert f"| {value} |" in page
 
@@ -64,7 +65,7 @@ def test_the_readme_is_short_and_starts_with_the_two_quick_start_commands():
     commands = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     assert commands[0].strip() == ("python3.11 -m venv .venv && . .venv/bin/activate && pip install -e . && "
                                    "nfvs-drake run task4 --out out/task4")
-    assert commands[1].strip() == "pip install -e '.[test,cluster]' && pytest"
+    assert commands[1].strip() == "pip install -e '.[test,cluster]' && pytest && pytest -m realtime -n 0"
 
 
 def test_the_tutorial_notebook_is_kept_without_outputs():
