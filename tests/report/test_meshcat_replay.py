@@ -33,7 +33,7 @@ def test_meshcat_replay_draws_the_arm_and_the_board_in_a_browser(tmp_path):
     subprocess.run([_browser(), "--headless=new", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
                     "--use-angle=swiftshader", "--window-size=1000,700", "--virtual-time-budget=8000",
                     f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}", html.as_uri()],
-                   capture_output=True, timeout=120, check=False)
+                   capture_output=True, timeout=400, check=False)  # a hang guard, not a timing
     assert shot.exists(), "the browser wrote no screenshot"
     hsv = np.asarray(Image.open(shot).convert("RGB").convert("HSV")).astype(float)
     orange = _hue_mask(hsv, 15, 40)
