@@ -81,7 +81,7 @@ def run_hardware_command(args) -> int:
 def _truth_or_none(folder: Path):
     try:
         return load_truth(folder)
-    except (OSError, ValueError) as err:
+    except Exception as err:  # a missing, partial or foreign file: the results go on without truth
         print(f"warning: --truth: {err}; the results have no ground truth", file=sys.stderr)
         return None
 

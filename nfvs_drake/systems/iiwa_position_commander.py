@@ -45,16 +45,18 @@ class IiwaPositionCommander(LeafSystem):
       when on time, at most 3h) stays within ``reach_periods`` × h × the model's
       velocity limit of the measured position (default 2: the measurement is up to one
       period old when it is read, and the command takes one period to apply — so the command
-      is one period of the velocity limit beyond where the arm can be): that bound is part of the solver's box (the camera then moves in
-      the commanded direction, slower), and a final clamp (counted in ``clamped``) and the
-      position limits guarantee it whatever the acceleration limit did;
+      is one period of the velocity limit beyond where the arm can be): that bound is part
+      of the solver's box (the camera then moves in the commanded direction, slower), and a
+      final clamp (counted in ``clamped``) and the position limits guarantee it whatever the
+      acceleration limit did;
     - q̇ is solved every ``solve_every``-th period (the scenario's ``robot.control_period_s``,
       as the simulated station converts the twist) and held in between; the clamps and the
       watchdogs run every period;
     - watchdogs: a status older than ``status_timeout_s`` or an image older than
-      ``image_timeout_s`` (arrival times from the inbox's ``link``, against ``clock()``), or
-      :meth:`request_hold`, switch to HOLDING: the command becomes the last measured
-      position and stays there, ``hold_reason`` says why.
+      ``image_timeout_s`` at the inbox's latch (arrival and latch times from its ``link``, on
+      ``clock()``: a slow computation between the latch and this update is not a silent
+      robot), or :meth:`request_hold`, switch to HOLDING: the command becomes the last
+      measured position and stays there, ``hold_reason`` says why.
 
     Ports:
       inputs ``camera_twist`` (6: v_c m/s, ω_c rad/s), ``position_measured`` (7, rad, from
@@ -70,8 +72,8 @@ class IiwaPositionCommander(LeafSystem):
 
     def __init__(self, control_plant, camera_frame, limits: JointLimits, *, period_s: float, clock,
                  start_guard_s: float, status_timeout_s: float, image_timeout_s: float, acceleration_limit: float,
-                 reach_periods: float = 2.0, solve_every: int = 1, velocity_fraction: float = 1.0, margin_rad: float = 0.05, q_nominal=None,
-                 posture_gain: float = 1.0):
+                 reach_periods: float = 2.0, solve_every: int = 1, velocity_fraction: float = 1.0,
+                 margin_rad: float = 0.05, q_nominal=None, posture_gain: float = 1.0):
         super().__init__()
         self.plant, self.frame, self.limits, self.clock = control_plant, camera_frame, limits, clock
         self._plant_context = control_plant.CreateDefaultContext()
