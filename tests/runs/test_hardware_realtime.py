@@ -26,9 +26,13 @@ pytestmark = pytest.mark.realtime
 
 GROUP = "239.241.129.92"
 URL = f"udpm://{GROUP}:20185?ttl=0"
-# (first_message_timeout_s: the simulator's camera process may take over 10 s to start on a loaded VM)
+# first_message_timeout_s: the simulator's camera process may take over 10 s to start on a loaded
+# VM; status_timeout_periods: the simulated robot's own status, sharing 2 cores with its camera
+# and the controller, comes up to 30 ms late (measured), so the rehearsal's status watchdog is
+# 6 periods (the default 3 is tested exactly in lockstep, tests/runs/test_hardware_lockstep.py).
+WATCHDOG_PERIODS = 6
 RIG = ["--set", "camera.frame_rate_hz: 15", "--set", "hardware.command_period_s: 0.01",
-       "--set", "hardware.first_message_timeout_s: 40"]
+       "--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}"]
 # Task 2 (translation along the optical axis): its path keeps the features far from the image
 # border. Task 4's passes within a few px of it, and on a slow or shared 2-core machine (the
 # controller below real time) it loses a feature there; the lockstep tests run task 4.
@@ -142,7 +146,7 @@ def test_killing_hardware_sim_ends_the_run_with_hardware_timeout(rehearsal):
           f"{time.monotonic() - killed:.1f} s after the kill (results written)")
     # the watchdog checks at each latch (every period, late by up to a period or two under
     # load here): the exact bound (≤ 4 periods) is the lockstep test's
-    assert 3 * period < age <= 6 * period
+    assert WATCHDOG_PERIODS * period < age <= (WATCHDOG_PERIODS + 3) * period
     assert (r.run_dir / "log.npz").exists() and m["commands"]["hold_commands"] == 3
     r.traffic_stayed_on_lo()
 
