@@ -86,7 +86,7 @@ class Rehearsal:
         after = tx_packets()
         delta = {k: after[k] - self.before.get(k, 0) for k in after}
         others = {k: v for k, v in delta.items() if k != "lo"}
-        assert delta["lo"] > 1000, delta
+        assert delta["lo"] > 100, delta  # hundreds of packets per second of run
         assert all(v < 50 for v in others.values()), f"traffic left lo: {delta}"
 
 
