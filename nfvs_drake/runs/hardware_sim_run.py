@@ -34,6 +34,7 @@ from ..builders.hardware_sim import CameraRig, build_hardware_sim
 from ..scenarios import Scenario, dump_scenario, load_scenario, validate
 from ..systems.lcm_messages import Rejected, check_status, decode, drain
 from .interruption import stop_signals
+from .simulation import logs_of
 
 TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
 ROBOT_NICENESS = -10  # the robot's 200 Hz loop first (where the system allows it)
@@ -103,12 +104,7 @@ class LockstepRobot:
 
 def truth_arrays(sim, context) -> dict:
     """The logged ground truth: ``t`` (N,) robot time, s, and (N, n) per signal."""
-    out = {}
-    for name, sink in sim.truth.items():
-        log = sink.FindLog(context)
-        out.setdefault("t", log.sample_times().copy())
-        out[name] = log.data().T.copy()
-    return out
+    return logs_of(sim.truth, context)
 
 
 def write_truth(out: Path, truth: dict, info: dict) -> None:

@@ -42,8 +42,13 @@ class RunResult:
 
 def collect_logs(loop: ServoLoop | FusedServoLoop, context) -> dict[str, np.ndarray]:
     """Logged signals as arrays: ``t`` (N,) and one (N, n) array per signal."""
+    return logs_of(loop.loggers, context)
+
+
+def logs_of(loggers: dict, context) -> dict[str, np.ndarray]:
+    """``t`` (N,) and one (N, n) array per entry of ``loggers`` (name → anything with ``FindLog``)."""
     logs = {}
-    for name, sink in loop.loggers.items():
+    for name, sink in loggers.items():
         log = sink.FindLog(context)
         logs.setdefault("t", log.sample_times().copy())
         logs[name] = log.data().T.copy()
@@ -123,4 +128,4 @@ def run(scenario: Scenario, *, duration: float | None = None, progress: bool = T
                      loop=loop, detector_log=detector.FindLog(context) if detector is not None else None)
 
 
-__all__ = ["RunResult", "collect_logs", "run"]
+__all__ = ["RunResult", "collect_logs", "logs_of", "run"]
