@@ -27,10 +27,15 @@ class TrackingGains:
     K_v: tuple = (1.0, 1.0, 1.0)
     K_omega: tuple = (0.3, 0.3, 0.3)
     k2: float = 0.04
+    # c = T / (β K_v,min) of the normalised adaptation on a sampled camera (core/frame_rate_bound),
+    # s; 0: the paper's law (42) unchanged (a continuous camera).
+    adaptation_normaliser: float = 0.0
 
     def __post_init__(self):
         if len(self.K_v) != 3 or len(self.K_omega) != 3 or min(*self.K_v, *self.K_omega) <= 0 or self.k2 <= 0:
             raise ValueError("tracking gains: K_v and K_ω need 3 positive entries and k2 must be positive")
+        if not (math.isfinite(self.adaptation_normaliser) and self.adaptation_normaliser >= 0):
+            raise ValueError("tracking gains: the adaptation normaliser must be finite and >= 0")
         # The diagonals as float arrays, made once (the compiled law takes arrays).
         object.__setattr__(self, "K_v_array", np.asarray(self.K_v, dtype=float))
         object.__setattr__(self, "K_omega_array", np.asarray(self.K_omega, dtype=float))
@@ -74,7 +79,10 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
 
     ω_c = L_ω⁻¹ (K_ω e_ω − Θ̇_d)
     v_c = (1/α_1) A_e1⁻¹ (K_v e_v − ẑ1* ṗ_ed1) + (1/α_1) [m_1]ₓ ω_c ẑ1*
-    ż1* = k2 e_vᵀ (A_e1 [m_1]ₓ ω_c − ṗ_ed1)
+    ż1* = k2 e_vᵀ W / (1 + k2 c ‖W‖²),  W = A_e1 [m_1]ₓ ω_c − ṗ_ed1
+
+    with c = ``gains.adaptation_normaliser``: 0 gives the paper's eq. (42); a sampled camera
+    uses c = T/(β K_v,min), the frame-rate bound of :mod:`nfvs_drake.core.frame_rate_bound`.
     """
     A = estimator.A
     y_d = np.asarray(upsilon_d, dtype=float).reshape(6)
@@ -95,7 +103,10 @@ def tracking_law(estimator: HomographyEstimator, features, upsilon_d, upsilon_d_
     m1x = skew(m1)
     v_c = (a_e_inverse(A, p[0], p[1]) @ (np.asarray(gains.K_v) * e_v - z1_hat * yd_dot[:3])
            + m1x @ omega_c * z1_hat) / alpha1  # (41)
-    z_dot = gains.k2 * float(e_v @ (Ae1 @ m1x @ omega_c - yd_dot[:3]))  # (42)
+    W = Ae1 @ m1x @ omega_c - yd_dot[:3]
+    z_dot = gains.k2 * float(e_v @ W)  # (42)
+    if gains.adaptation_normaliser > 0:  # normalised on a sampled camera (core/frame_rate_bound)
+        z_dot /= 1.0 + gains.k2 * gains.adaptation_normaliser * float(W @ W)
     return TrackingResult(v_c=v_c, omega_c=omega_c, z1_hat_dot=z_dot, e_v=e_v, e_omega=e_w, upsilon=upsilon,
                           alpha1=alpha1, gamma=est.gamma, homography=est)
 

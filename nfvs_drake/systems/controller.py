@@ -192,7 +192,8 @@ class AdaptiveHomographyController(LeafSystem):
         if k is not None:  # the decomposition kernel's solutions, all of them: the kernel chooses
             r = tracking_kernel.evaluate_branch(
                 self.A, self._estimator.A_inv, p, d.alphas, k.count, k.Rs, k.ns, np.array(n_ref, dtype=float), y_d,
-                yd_dot, z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit)
+                yd_dot, z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit,
+                float(g.adaptation_normaliser))
             if r.status != OK:
                 return None
             return LawOutputs(r.twist, r.e_v, r.e_omega, r.upsilon, float(d.alphas[0]), d.gamma, r.saturation,
@@ -204,7 +205,7 @@ class AdaptiveHomographyController(LeafSystem):
             self.A, self._estimator.A_inv, np.asarray(p, dtype=float).reshape(8), est.alphas, 1,
             np.ascontiguousarray(est.R, dtype=float).reshape(1, 3, 3),
             np.ascontiguousarray(est.n_star, dtype=float).reshape(1, 3), est.n_star, y_d, yd_dot, float(z1_hat),
-            g.K_omega_array, g.K_v_array, float(g.k2), math.inf, math.inf)
+            g.K_omega_array, g.K_v_array, float(g.k2), math.inf, math.inf, float(g.adaptation_normaliser))
         if r.status != OK:
             return None
         return self._saturated(r.twist[:3], r.twist[3:], r.e_v, r.e_omega, r.upsilon, float(est.alphas[0]), est.gamma,

@@ -49,9 +49,10 @@ class BranchLaw(NamedTuple):
 
 
 @njit
-def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
+def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2, k2_norm=0.0):
     """:class:`LawTerms` (Υ, e_v, e_ω, v_c, ω_c, ż1*) for pixels ``p`` (8), α_1 and R of the
-    branch in use."""
+    branch in use; ``k2_norm`` > 0 normalises the adaptation for a sampled camera (see
+    :func:`nfvs_drake.core.tracking_law.tracking_law`)."""
     theta = axis_angle_from_rotation(R)
     upsilon = np.empty(6)
     upsilon[0], upsilon[1], upsilon[2] = p[0], p[1], -np.log(alpha1)
@@ -62,13 +63,16 @@ def evaluate(A, A_inv, p, alpha1, R, y_d, yd_dot, z1_hat, K_omega, K_v, k2):
     m1 = mv(A_inv, np.array([p[0], p[1], 1.0]))
     m1x = skew3(m1)
     v_c = (mv(a_e_inverse(A, p[0], p[1]), K_v * e_v - z1_hat * yd_dot[:3]) + mv(m1x, omega_c) * z1_hat) / alpha1
-    z_dot = k2 * dot(e_v, mv(mm(a_e(A, p[0], p[1]), m1x), omega_c) - yd_dot[:3])
+    W = mv(mm(a_e(A, p[0], p[1]), m1x), omega_c) - yd_dot[:3]
+    z_dot = k2 * dot(e_v, W)
+    if k2_norm > 0.0:  # the frame-rate bound (core/frame_rate_bound)
+        z_dot = z_dot / (1.0 + k2 * k2_norm * dot(W, W))
     return LawTerms(upsilon, e_v, e_w, v_c, omega_c, z_dot)
 
 
 @njit
 def _evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_hat, K_omega, K_v, k2, v_max,
-                    omega_max):
+                    omega_max, k2_norm):
     """:class:`BranchLaw` (status, chosen index, Υ, e_v, e_ω, twist (6, saturated),
     saturation factor, ż1*) for pixels ``p`` (8), the ``count`` decompositions (Rs, ns) of its homography and the normal
     ``n_ref`` the branch is chosen by (nearest n*: the first of the largest n*ᵀ n_ref).
@@ -85,7 +89,7 @@ def _evaluate_branch(A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, yd_dot, z1_
     R = Rs[best]
     if not (alphas[0] > 0.0 and is_rotation(R)):
         return (NOT_A_ROTATION, best, upsilon, e_v, e_w, twist, 1.0, 0.0)
-    law = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v, k2)
+    law = evaluate(A, A_inv, p, alphas[0], R, y_d, yd_dot, z1_hat, K_omega, K_v, k2, k2_norm)
     v_c, omega_c = law.v_c, law.omega_c
     s = _limit_factor(np.sqrt(dot(v_c, v_c)), np.sqrt(dot(omega_c, omega_c)), v_max, omega_max)
     twist[:3] = s * v_c
@@ -105,7 +109,7 @@ def warm(A):
     Rs, ns = np.zeros((4, 3, 3)), np.zeros((4, 3))
     Rs[0], ns[0] = np.eye(3), np.array([0.0, 0.0, 1.0])
     evaluate_branch(A, np.linalg.inv(A), p, np.ones(4), 1, Rs, ns, np.array([0.0, 0.0, 1.0]), np.zeros(6), np.zeros(6),
-                    0.4, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf)
+                    0.4, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf, 0.0)
 
 
 __all__ = ["BranchLaw", "LawTerms", "NOT_A_ROTATION", "NOT_FINITE", "NO_SOLUTION", "OK", "evaluate", "evaluate_branch",

@@ -1,0 +1,76 @@
+"""The frame-rate bound: what keeps the adaptive loop (eqs. 40–42) stable when the camera
+delivers frames every T seconds and each frame is held until the next (a sampled camera).
+
+**Derivation.** With p_e1, α_1 and ẑ1* as in section 4, eq. (41) gives the closed loop
+z1* ė_v = −K_v e_v + z̃ W and, by eq. (42), d z̃/dt = −k2 e_vᵀ W, where z̃ = z1* − ẑ1* and
+W = A_e1 [m_1]ₓ ω_c − ṗ_ed1 (the image motion of point 1 that the camera's translation
+causes, A_e1 v_c / z_1). Held frames make the controller see e_v(t_k) over [t_k, t_k + T):
+one frame period is a forward-Euler step of this pair. Along W (‖W‖ = w, a scalar K_v) the
+step matrix is I + T M with M = [[−a, w/z1*], [−k2 w, 0]], a = K_v/z1*; its characteristic
+polynomial μ² − (2 − aT) μ + (1 − aT + k2 w² T²/z1*) has both roots inside the unit circle
+(Jury) iff
+
+    k2 w² T < K_v   and   aT < 2.
+
+The first condition does not involve the unknown z1*. The paper's gains break it on any
+camera: task 4 (K_v = 1, k2 = 4e-3) at 30 Hz allows w ≤ 61 px/s where the plan's last phase
+moves point 1 at thousands of px/s. Slowing the plan to 61 px/s would take minutes, so the
+bound is applied to the adaptation instead: the **normalised adaptive law**
+
+    ż1* = k2 e_vᵀ W / (1 + k2 c ‖W‖²),   c = T / (β K_v,min),
+
+whose effective gain k2/(1 + k2 c w²) satisfies (k2_eff) w² T < β K_v,min for every w —
+the Jury condition with margin β (β = 0.5: the step's determinant is then at most
+1 − aT/2, a contraction). Where k2 c w² ≪ 1 it is the paper's law; as T → 0 it is exactly
+eq. (42) (a continuous camera uses c = 0). The price: along a fast plan ẑ1* adapts more
+slowly, and Theorem 2's V̇2 ≤ 0 holds only up to the term
+(1 − ρ) z̃ e_vᵀW, ρ = 1/(1 + k2 c w²) — a sampled loop has no continuous-time V̇2 anyway.
+The rotational loop ė_ω = −K_ω e_ω needs K_ω T < 2; the scenario is refused (one line naming
+``gains.K_omega``) beyond K_ω T ≤ 1, as is K_v T / ẑ1*(0) > 1 (``gains.K_v``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+FRAME_RATE_MARGIN = 0.5  # β
+
+
+@dataclasses.dataclass(frozen=True)
+class FrameRateBound:
+    """The bound for frame period ``period_s`` (s): W_max (px/s) of the paper's k2 and the
+    normaliser c = T/(β K_v,min) (s) of the adaptive law."""
+
+    period_s: float
+    image_rate_max: float
+    adaptation_normaliser: float
+    margin: float = FRAME_RATE_MARGIN
+
+    def as_dict(self) -> dict:
+        return {"period_s": self.period_s, "image_rate_max_px_s": self.image_rate_max,
+                "adaptation_normaliser_s": self.adaptation_normaliser, "margin": self.margin}
+
+
+def frame_rate_bound(K_v, k2: float, period_s: float, margin: float = FRAME_RATE_MARGIN) -> FrameRateBound:
+    """The bound for the diagonal K_v (eq. 41), k2 (eq. 42) and the frame period T (s)."""
+    if not (period_s > 0 and k2 > 0 and min(K_v) > 0):
+        raise ValueError("frame_rate_bound: the frame period, k2 and K_v must be positive")
+    c = period_s / (margin * min(K_v))
+    return FrameRateBound(period_s, math.sqrt(1.0 / (k2 * c)), c, margin)
+
+
+def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str | None:
+    """The one-line refusal for gains whose own loops are too fast for the frame period, or None."""
+    if max(K_omega) * period_s > 1.0:
+        return (f"gains.K_omega up to {max(K_omega):g} 1/s is too fast for a camera at {1 / period_s:g} Hz: the "
+                f"sampled rotation loop needs K_omega * T <= 1 (K_omega <= {1 / period_s:g}); lower gains.K_omega "
+                "or raise camera.frame_rate_hz")
+    if max(K_v) * period_s / z1_hat_initial_m > 1.0:
+        return (f"gains.K_v up to {max(K_v):g} is too fast for a camera at {1 / period_s:g} Hz: the sampled "
+                f"translation loop needs K_v * T / z1* <= 1 (K_v <= {z1_hat_initial_m / period_s:g} with "
+                "z1_hat_initial_m); lower gains.K_v or raise camera.frame_rate_hz")
+    return None
+
+
+__all__ = ["FRAME_RATE_MARGIN", "FrameRateBound", "frame_rate_bound", "gains_refused"]

@@ -1,0 +1,52 @@
+"""The frame-rate bound (core/frame_rate_bound): the normalised adaptation that keeps the
+sampled adaptive loop stable, checked against the eigenvalues of the one-frame step matrix
+(independent truth), the paper's law where it does not apply, and closed-loop runs."""
+
+import numpy as np
+import pytest
+
+from nfvs_drake.builders import make_controller
+from nfvs_drake.core.frame_rate_bound import FRAME_RATE_MARGIN, frame_rate_bound
+from nfvs_drake.runs import run
+from nfvs_drake.scenarios import apply_overlay, get_scenario, validate
+from nfvs_drake.scenarios.schema import ScenarioError
+
+
+def _spectral_radius(K_v, z1, w, k2, T):
+    """One held frame of z1* ė_v = −K_v e_v + z̃ w, ż̃ = −k2 w e_v as a forward-Euler step."""
+    M = np.array([[-K_v / z1, w / z1], [-k2 * w, 0.0]])
+    return max(abs(np.linalg.eigvals(np.eye(2) + T * M)))
+
+
+def test_the_jury_condition_is_where_the_sampled_adaptive_loop_becomes_unstable():
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        K_v, z1, k2, T = rng.uniform(0.5, 2), rng.uniform(0.2, 1.0), 10 ** rng.uniform(-5, -2), 1 / rng.uniform(15, 200)
+        w_edge = np.sqrt(K_v / (k2 * T))  # k2 w² T = K_v
+        assert _spectral_radius(K_v, z1, 0.9 * w_edge, k2, T) < 1.0
+        assert _spectral_radius(K_v, z1, 1.1 * w_edge, k2, T) > 1.0
+        # The normalised gain k2/(1 + k2 c w²) stays inside the bound for any image rate w.
+        c = frame_rate_bound([K_v] * 3, k2, T).adaptation_normaliser
+        for w in (0.1 * w_edge, w_edge, 10 * w_edge, 1e3 * w_edge):
+            k2_eff = k2 / (1 + k2 * c * w * w)
+            assert k2_eff * w * w * T < FRAME_RATE_MARGIN * K_v * (1 + 1e-12)
+            assert _spectral_radius(K_v, z1, w, k2_eff, T) < 1.0
+
+
+def test_a_continuous_camera_keeps_the_paper_law_and_a_sampled_one_is_normalised():
+    s = get_scenario("task4")
+    assert make_controller(s).gains.adaptation_normaliser == 0.0
+    sampled = apply_overlay(s, "{camera: {sampled: true}}")
+    c = make_controller(validate(sampled)).gains.adaptation_normaliser
+    assert c == pytest.approx((1 / 30.0) / (FRAME_RATE_MARGIN * 1.0))
+
+
+@pytest.mark.parametrize("task", ["task1", "task2", "task4"])
+def test_the_paper_gains_converge_on_a_30_hz_camera(task):
+    r = run(apply_overlay(get_scenario(task), "{camera: {sampled: true}}"), progress=False)
+    assert r.status == "converged", r.message
+
+
+def test_gains_too_fast_for_the_frame_rate_are_refused_naming_the_field():
+    with pytest.raises(ScenarioError, match=r"gains\.K_omega"):
+        validate(apply_overlay(get_scenario("task4"), "{camera: {sampled: true}, gains: {K_omega: [40, 40, 40]}}"))
