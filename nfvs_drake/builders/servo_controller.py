@@ -20,7 +20,7 @@ import dataclasses
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
-from ..core.frame_rate_bound import FrameRateBound, frame_rate_bound
+from ..core.frame_rate_bound import adaptation_normaliser
 from ..core.navigation_function import NavigationFunction
 from ..core.time_scaling import SpeedLimits
 from ..core.tracking_law import TrackingGains
@@ -78,21 +78,14 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
                                depth_m=b.depth_estimate_m, interaction=b.ibvs_interaction, depth=b.ibvs_depth,
                                v_max_mps=v_max, omega_max_radps=omega_max)
     else:
-        bound = frame_rate_bound_of(s)
+        # On a camera that delivers frames the adaptation is normalised (core/frame_rate_bound).
+        rate = frame_rate_of(s)
         gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2,
-                              adaptation_normaliser=bound.adaptation_normaliser if bound else 0.0)
+                              adaptation_normaliser=adaptation_normaliser(s.gains.K_v, 1.0 / rate) if rate else 0.0)
         c = AdaptiveHomographyController(s.A_estimated(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m,
                                          v_max, omega_max)
     c.set_name("controller")
     return c
-
-
-def frame_rate_bound_of(s: Scenario) -> FrameRateBound | None:
-    """The frame-rate bound (core/frame_rate_bound) of the NF loop on a camera that delivers
-    frames (its frame period), else None (a continuous camera: the paper's law, eq. 42)."""
-    if s.controller != ControllerKind.NF or not s.measures_at_frame_rate():
-        return None
-    return frame_rate_bound(s.gains.K_v, s.gains.k2, 1.0 / s.camera.frame_rate_hz)
 
 
 def frame_rate_of(s: Scenario) -> float | None:
@@ -153,5 +146,4 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
                            upsilon_d_hold=upsilon_d_hold)
 
 
-__all__ = ["ServoController", "build_servo_controller", "frame_rate_bound_of", "frame_rate_of", "make_controller",
-           "make_planner"]
+__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller", "make_planner"]

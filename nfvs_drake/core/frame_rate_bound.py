@@ -31,33 +31,15 @@ The rotational loop ė_ω = −K_ω e_ω needs K_ω T < 2; the scenario is refus
 
 from __future__ import annotations
 
-import dataclasses
-import math
-
 FRAME_RATE_MARGIN = 0.5  # β
 
 
-@dataclasses.dataclass(frozen=True)
-class FrameRateBound:
-    """The bound for frame period ``period_s`` (s): W_max (px/s) of the paper's k2 and the
-    normaliser c = T/(β K_v,min) (s) of the adaptive law."""
-
-    period_s: float
-    image_rate_max: float
-    adaptation_normaliser: float
-    margin: float = FRAME_RATE_MARGIN
-
-    def as_dict(self) -> dict:
-        return {"period_s": self.period_s, "image_rate_max_px_s": self.image_rate_max,
-                "adaptation_normaliser_s": self.adaptation_normaliser, "margin": self.margin}
-
-
-def frame_rate_bound(K_v, k2: float, period_s: float, margin: float = FRAME_RATE_MARGIN) -> FrameRateBound:
-    """The bound for the diagonal K_v (eq. 41), k2 (eq. 42) and the frame period T (s)."""
-    if not (period_s > 0 and k2 > 0 and min(K_v) > 0):
-        raise ValueError("frame_rate_bound: the frame period, k2 and K_v must be positive")
-    c = period_s / (margin * min(K_v))
-    return FrameRateBound(period_s, math.sqrt(1.0 / (k2 * c)), c, margin)
+def adaptation_normaliser(K_v, period_s: float, margin: float = FRAME_RATE_MARGIN) -> float:
+    """c = T / (β K_v,min) (s) of the normalised adaptive law for the diagonal K_v (eq. 41) and
+    the frame period T (s); the image rate the paper's k2 would allow is W_max = 1/√(k2 c)."""
+    if not (period_s > 0 and min(K_v) > 0):
+        raise ValueError("adaptation_normaliser: the frame period and K_v must be positive")
+    return period_s / (margin * min(K_v))
 
 
 def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str | None:
@@ -73,4 +55,4 @@ def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str
     return None
 
 
-__all__ = ["FRAME_RATE_MARGIN", "FrameRateBound", "frame_rate_bound", "gains_refused"]
+__all__ = ["FRAME_RATE_MARGIN", "adaptation_normaliser", "gains_refused"]

@@ -192,7 +192,7 @@ def _check_gains(s: Scenario) -> str | None:
         return "speed_limits: bounds must be >= 0 (0 switches a bound off)"
     if not lim.z1_star_max_m > 0:
         return "speed_limits.z1_star_max_m must be a positive depth bound in m"
-    if s.controller == "nf" and s.measures_at_frame_rate() and s.camera.frame_rate_hz > 0:
+    if s.controller == ControllerKind.NF and s.measures_at_frame_rate() and s.camera.frame_rate_hz > 0:
         return gains_refused(g.K_v, g.K_omega, s.z1_hat_initial_m, 1.0 / s.camera.frame_rate_hz)
     return None
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from nfvs_drake.builders import make_controller
-from nfvs_drake.core.frame_rate_bound import FRAME_RATE_MARGIN, frame_rate_bound
+from nfvs_drake.core.frame_rate_bound import FRAME_RATE_MARGIN, adaptation_normaliser
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario, validate
 from nfvs_drake.scenarios.schema import ScenarioError
@@ -26,7 +26,7 @@ def test_the_jury_condition_is_where_the_sampled_adaptive_loop_becomes_unstable(
         assert _spectral_radius(K_v, z1, 0.9 * w_edge, k2, T) < 1.0
         assert _spectral_radius(K_v, z1, 1.1 * w_edge, k2, T) > 1.0
         # The normalised gain k2/(1 + k2 c w²) stays inside the bound for any image rate w.
-        c = frame_rate_bound([K_v] * 3, k2, T).adaptation_normaliser
+        c = adaptation_normaliser([K_v] * 3, T)
         for w in (0.1 * w_edge, w_edge, 10 * w_edge, 1e3 * w_edge):
             k2_eff = k2 / (1 + k2 * c * w * w)
             assert k2_eff * w * w * T < FRAME_RATE_MARGIN * K_v * (1 + 1e-12)
