@@ -23,13 +23,16 @@ PARAMETER_COLUMNS = ["sample", "controller", "variant", "rotation_deg", "axis_x"
                      "principal_offset_u_px", "principal_offset_v_px", "z1_hat_error", "board_tilt_deg", "tag_dropout",
                      "frame_rate_hz", "target_scale", "attempts"]
 OUTCOME_COLUMNS = ["status", "success", "t_conv_s", "final_error_px", "min_margin_px", "max_retreat_m",
-                   "max_goal_distance_m", "peak_v_mps", "peak_omega_radps", "message"]
+                   "max_goal_distance_m", "peak_v_mps", "peak_omega_radps", "replans", "replans_after_t_conv",
+                   "message"]
 RESULT_COLUMNS = PARAMETER_COLUMNS + OUTCOME_COLUMNS
 TIMING_COLUMNS = ["sample", "controller", "wall_s", "sim_time_s", "integrator_steps", "derivative_evaluations",
                   "worker"]
 SAMPLE_COLUMNS = ["sample", "attempts"] + [f"rejected_{r}" for r in REJECTION_REASONS] + PARAMETER_COLUMNS[2:-1]
 # Columns 0.4.0 added to results.csv (a folder written by 0.3 is refused, see read_rows).
 ADDED_IN_0_4 = ("variant", "tag_dropout", "frame_rate_hz", "target_scale")
+# Columns 0.6.0 added: the NF run's re-plans (branch switches) over the run and after t_conv.
+ADDED_IN_0_6 = ("replans", "replans_after_t_conv")
 
 
 def cell(value) -> str:
@@ -123,5 +126,5 @@ def read_rows(path: Path, columns: list[str]) -> list[dict]:
     return [dict(zip(columns, line)) for line in lines[1:] if len(line) == len(columns)]
 
 
-__all__ = ["ADDED_IN_0_4", "AppendOnlyTable", "OUTCOME_COLUMNS", "PARAMETER_COLUMNS", "RESULT_COLUMNS", "SAMPLE_COLUMNS",
+__all__ = ["ADDED_IN_0_4", "ADDED_IN_0_6", "AppendOnlyTable", "OUTCOME_COLUMNS", "PARAMETER_COLUMNS", "RESULT_COLUMNS", "SAMPLE_COLUMNS",
            "TIMING_COLUMNS", "cell", "format_row", "parameter_cells", "read_rows", "sample_cells", "write_table"]

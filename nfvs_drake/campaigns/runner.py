@@ -45,8 +45,21 @@ def outcome_cells(metrics: dict, status: str, message: str) -> dict:
         "max_goal_distance_m": _number(metrics, "max_goal_distance_m"),
         "peak_v_mps": _number(metrics, "peak_camera_linear_speed_mps"),
         "peak_omega_radps": _number(metrics, "peak_camera_angular_speed_radps"),
+        **replan_cells(metrics),
         "message": message,
     }
+
+
+def replan_cells(metrics: dict) -> dict:
+    """``replans``: the run's re-plans (logged branch switches; 0 for the baselines, which
+    track no branch); ``replans_after_t_conv``: those after the convergence time (empty when
+    the run did not converge). Empty when the run ended before reporting metrics."""
+    if "branch_switches" not in metrics:
+        return {"replans": None, "replans_after_t_conv": None}
+    times = [float(e["time_s"]) for e in metrics["branch_switches"]]
+    t_conv = _number(metrics, "time_to_converge_s")
+    return {"replans": len(times),
+            "replans_after_t_conv": None if t_conv is None else sum(t > t_conv for t in times)}
 
 
 def error_result(task: RunTask, message: str, worker: str) -> dict:

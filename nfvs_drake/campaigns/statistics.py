@@ -53,6 +53,10 @@ def controller_summary(rows: list[dict], controller: str, variant: str | None = 
            "t_conv_median_s": _quantile(t_conv, 0.5), "t_conv_p95_s": _quantile(t_conv, 0.95),
            "min_margin_median_px": _quantile(margins, 0.5), "min_margin_p05_px": _quantile(margins, 0.05),
            "min_margin_p95_px": _quantile(margins, 0.95)}
+    for key in ("replans", "replans_after_t_conv"):  # per cell: median and maximum over its runs
+        values = _floats(mine, key)
+        out[f"{key}_median"] = _quantile(values, 0.5)
+        out[f"{key}_max"] = float(values.max()) if values.size else None
     for status in RunStatus:
         out[f"status_{status.value}"] = sum(r["status"] == status.value for r in mine)
     return out
@@ -76,7 +80,8 @@ def group_label(summary: dict) -> str:
 
 SUMMARY_COLUMNS = (["variant", "pixel_noise_px", "controller", "runs", "successes", "success_rate", "wilson_low",
                     "wilson_high", "t_conv_median_s",
-                    "t_conv_p95_s", "min_margin_median_px", "min_margin_p05_px", "min_margin_p95_px"]
+                    "t_conv_p95_s", "min_margin_median_px", "min_margin_p05_px", "min_margin_p95_px", "replans_median",
+                    "replans_max", "replans_after_t_conv_median", "replans_after_t_conv_max"]
                    + [f"status_{s.value}" for s in RunStatus])
 
 
@@ -102,13 +107,15 @@ def summary_markdown(spec_name: str, description: str, summaries: list[dict], sa
     lines += [f"{total_samples} samples; success = the true feature error (max of the 8 coordinates) ends and stays "
               f"below {threshold_px:g} px, with every feature inside the image throughout.", "",
               "| group | runs | success | 95 % Wilson interval | t_conv median / p95 (s) | "
-              "min margin median / p5 / p95 (px) |", "|---|---|---|---|---|---|"]
+              "min margin median / p5 / p95 (px) | re-plans median / max (after t_conv) |",
+              "|---|---|---|---|---|---|---|"]
     for s in summaries:
         rate = "–" if s["success_rate"] is None else f"{100 * s['success_rate']:.1f} % ({s['successes']}/{s['runs']})"
         lines.append(f"| {group_label(s)} | {s['runs']} | {rate} | [{100 * s['wilson_low']:.1f} %, "
                      f"{100 * s['wilson_high']:.1f} %] | {_fmt(s['t_conv_median_s'])} / {_fmt(s['t_conv_p95_s'])} | "
                      f"{_fmt(s['min_margin_median_px'])} / {_fmt(s['min_margin_p05_px'])} / "
-                     f"{_fmt(s['min_margin_p95_px'])} |")
+                     f"{_fmt(s['min_margin_p95_px'])} | {_fmt(s['replans_median'])} / {_fmt(s['replans_max'])} "
+                     f"({_fmt(s['replans_after_t_conv_median'])} / {_fmt(s['replans_after_t_conv_max'])}) |")
     statuses = [st.value for st in RunStatus if any(s[f"status_{st.value}"] for s in summaries)]
     lines += ["", "Status counts:", "", "| group | " + " | ".join(statuses) + " |",
               "|---|" + "---|" * len(statuses)]

@@ -196,6 +196,11 @@ def write_results(scenario, result, out: Path) -> int:
           + (f" (real-time factor {rtf:.2f})" if rtf is not None else ""))
     if result.message:
         print(f"  {result.message}")
+    bound = m.get("frame_rate_bound")
+    if bound:
+        print(f"  frame-rate bound active: camera frames every {1e3 * bound['period_s']:.1f} ms, so the adaptive "
+              f"gain k2 is normalised (halved at an image rate of {bound['max_image_rate_px_per_s']:.0f} px/s) "
+              "(docs/method.md, 'A sampled camera: the frame-rate bound')")
     print(f"  wrote metrics.json, log.npz, scenario.yaml and {len(files)} figures to {out}/")
     return code
 

@@ -31,6 +31,8 @@ The rotational loop ė_ω = −K_ω e_ω needs K_ω T < 2; the scenario is refus
 
 from __future__ import annotations
 
+import math
+
 FRAME_RATE_MARGIN = 0.5  # β
 
 
@@ -40,6 +42,19 @@ def adaptation_normaliser(K_v, period_s: float, margin: float = FRAME_RATE_MARGI
     if not (period_s > 0 and min(K_v) > 0):
         raise ValueError("adaptation_normaliser: the frame period and K_v must be positive")
     return period_s / (margin * min(K_v))
+
+
+def frame_rate_bound_report(K_v, k2: float, period_s: float | None) -> dict | None:
+    """What metrics.json reports as ``frame_rate_bound`` for the NF controller: None on a
+    continuous camera (eq. 42 as the paper has it), else the frame period T (s), the
+    normaliser c (s) and W_max = 1/√(k2 c) = √(β K_v,min/(k2 T)) (px/s): the paper's k2 meets
+    the Jury condition with margin β up to that image rate of point 1, and the normalised law
+    halves the adaptation gain there (1/(1 + k2 c‖W‖²); ≈ eq. 42 well below it)."""
+    if period_s is None:
+        return None
+    c = adaptation_normaliser(K_v, period_s)
+    return {"active": True, "period_s": float(period_s), "adaptation_normaliser_s": c,
+            "max_image_rate_px_per_s": 1.0 / math.sqrt(k2 * c) if k2 > 0 else math.inf}
 
 
 def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str | None:
@@ -55,4 +70,4 @@ def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str
     return None
 
 
-__all__ = ["FRAME_RATE_MARGIN", "adaptation_normaliser", "gains_refused"]
+__all__ = ["FRAME_RATE_MARGIN", "adaptation_normaliser", "frame_rate_bound_report", "gains_refused"]

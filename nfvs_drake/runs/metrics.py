@@ -9,6 +9,7 @@ import numpy as np
 from pydrake.math import RigidTransform
 
 from ..core.camera_pose import vector_to_pose
+from ..core.frame_rate_bound import frame_rate_bound_report
 from ..core.rotations import angle_deg, axis_angle_from_rotation
 from ..core.tracking_law import lyapunov_v2
 from ..kinds import ControllerKind
@@ -113,6 +114,10 @@ def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
     metrics.update(path_metrics(s, logs))
     metrics.update(plane_normal_metrics(s, logs, record))
     metrics["controller"] = s.controller
+    # The sampled camera's bound on the adaptive gain (core/frame_rate_bound), None when it is off.
+    frame_camera = s.controller == ControllerKind.NF and s.measures_at_frame_rate() and s.camera.frame_rate_hz > 0
+    metrics["frame_rate_bound"] = frame_rate_bound_report(s.gains.K_v, s.gains.k2,
+                                                          1.0 / s.camera.frame_rate_hz if frame_camera else None)
     metrics["diverged_event"] = record.event("diverged")
     metrics["self_occlusion_event"] = record.event("self_occlusion")
     metrics["workspace_event"] = record.event("workspace_exceeded")

@@ -68,11 +68,25 @@ def test_results_rows_are_sorted_and_complete(reference):
         assert int(s["successes"]) == sum(r["success"] == "1" for r in mine)
         assert sum(int(v) for k, v in s.items() if k.startswith("status_")) == 4
         assert float(s["wilson_low"]) <= float(s["success_rate"]) <= float(s["wilson_high"])
+    for s in summary:  # re-plans: the median and maximum of the cell's rows
+        replans = sorted(int(r["replans"]) for r in rows if r["controller"] == s["controller"])
+        assert float(s["replans_max"]) == replans[-1]
+        assert float(s["replans_median"]) == (replans[1] + replans[2]) / 2
+    assert all(r["replans"] == "0" for r in rows if r["controller"] == "ibvs")  # no branch to switch
     text = (out / "summary.md").read_text()
-    assert "95 % Wilson interval" in text and "rejected draws by reason" in text
+    assert "95 % Wilson interval" in text and "rejected draws by reason" in text and "re-plans median / max" in text
     for name in ("success_vs_rotation.png", "success_vs_noise.png", "min_margin_distribution.png"):
         assert (out / name).stat().st_size > 10_000
     assert sorted(p.name for p in (out / "samples").iterdir()) == [f"{i:04d}.yaml" for i in range(4)]
+
+
+def test_replans_are_counted_over_the_run_and_after_t_conv():
+    switches = [{"time_s": 0.2}, {"time_s": 1.5}, {"time_s": 2.5}]
+    cells = outcome_cells({"branch_switches": switches, "time_to_converge_s": 2.0}, "converged", "")
+    assert (cells["replans"], cells["replans_after_t_conv"]) == (3, 1)
+    cells = outcome_cells({"branch_switches": switches, "time_to_converge_s": None}, "timeout", "")
+    assert (cells["replans"], cells["replans_after_t_conv"]) == (3, None)  # no t_conv: nothing is "after" it
+    assert outcome_cells({}, "error", "boom")["replans"] is None  # no metrics: an empty cell, not 0
 
 
 def test_two_workers_give_the_same_results_csv(reference, tmp_path):

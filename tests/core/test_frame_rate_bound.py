@@ -2,10 +2,14 @@
 sampled adaptive loop stable, checked against the eigenvalues of the one-frame step matrix
 (independent truth), the paper's law where it does not apply, and closed-loop runs."""
 
+import json
+import math
+
 import numpy as np
 import pytest
 
 from nfvs_drake.builders import make_controller
+from nfvs_drake.cli.main import main
 from nfvs_drake.core.frame_rate_bound import FRAME_RATE_MARGIN, adaptation_normaliser
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario, validate
@@ -50,3 +54,20 @@ def test_the_paper_gains_converge_on_a_30_hz_camera(task):
 def test_gains_too_fast_for_the_frame_rate_are_refused_naming_the_field():
     with pytest.raises(ScenarioError, match=r"gains\.K_omega"):
         validate(apply_overlay(get_scenario("task4"), "{camera: {sampled: true}, gains: {K_omega: [40, 40, 40]}}"))
+
+
+def test_a_run_reports_when_the_bound_is_active(tmp_path, capsys):
+    """metrics.json says whether the adaptation is normalised (the Jury edge with margin β,
+    W_max = √(β K_v,min / (k2 T)): 61.2 px/s for task 4's gains at 30 Hz), and the CLI prints one
+    line; a continuous camera reports none."""
+    out = tmp_path / "sampled"
+    assert main(["run", "task1", "--set", "camera.sampled: true", "--set", "duration_s: 0.2", "--out", str(out),
+                 "--quiet"]) in (0, 1)
+    printed = capsys.readouterr().out
+    bound = json.loads((out / "metrics.json").read_text())["frame_rate_bound"]
+    assert bound["active"] and abs(bound["period_s"] - 1 / 30) < 1e-12
+    g = get_scenario("task1").gains
+    assert abs(bound["max_image_rate_px_per_s"] - math.sqrt(FRAME_RATE_MARGIN * min(g.K_v) / (g.k2 / 30))) < 1e-9
+    assert printed.count("frame-rate bound active") == 1
+    continuous = run(apply_overlay(get_scenario("task1"), "{duration_s: 0.05}"), progress=False)
+    assert continuous.metrics["frame_rate_bound"] is None
