@@ -71,6 +71,7 @@ LOGGED_SIGNALS = [
     ("gamma_d", "servo", "planner.gamma_d"),
     ("stall_measure", "servo", "planner.stall_measure"),
     ("branch_normal", "servo", "controller.branch_normal"),
+    ("n_star_estimator", "servo", "controller.n_star_estimator"),  # the n* estimator state (core/normal_estimation)
     ("applied_camera_twist", "servo", SERVO_CAMERA_TWIST),
 ]
 ARM_LOGGED_SIGNALS = [

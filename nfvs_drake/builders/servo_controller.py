@@ -22,9 +22,10 @@ from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
 from ..core.frame_rate_bound import adaptation_normaliser
 from ..core.navigation_function import NavigationFunction
+from ..core.normal_estimator_model import NormalEstimatorSettings
 from ..core.time_scaling import SpeedLimits
 from ..core.tracking_law import TrackingGains
-from ..kinds import ControllerKind
+from ..kinds import CameraKind, ControllerKind
 from ..scenarios import Scenario, validate
 from ..systems import (
     AdaptiveHomographyController,
@@ -83,9 +84,26 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
         gains = TrackingGains(K_v=tuple(s.gains.K_v), K_omega=tuple(s.gains.K_omega), k2=s.gains.k2,
                               adaptation_normaliser=adaptation_normaliser(s.gains.K_v, 1.0 / rate) if rate else 0.0)
         c = AdaptiveHomographyController(s.A_estimated(), s.goal_features(), s.n_star_prior, gains, s.z1_hat_initial_m,
-                                         v_max, omega_max)
+                                         v_max, omega_max, normal_estimation_of(s))
     c.set_name("controller")
     return c
+
+
+def normal_estimation_of(s: Scenario) -> NormalEstimatorSettings:
+    """The n* estimator's settings for the scenario's camera (its pixel noise; frame by frame
+    or continuous)."""
+    c = s.normal_estimator
+    # A noise-free ideal camera gives exact features (its decompositions are the truth).
+    exact = s.camera.kind == CameraKind.IDEAL.value and s.camera.pixel_noise_px == 0
+    return NormalEstimatorSettings(
+        pixel_noise_px=s.camera.pixel_noise_px if s.camera.pixel_noise_px > 0 else (0.0 if exact else c.pixel_noise_px),
+        prior_cone_deg=c.prior_cone_deg,
+        frame_interval_s=0.0 if s.measures_at_frame_rate() else c.continuous_frame_interval_s,
+        evidence_allowance=c.evidence_allowance, evidence_threshold=c.evidence_threshold,
+        max_frame_cone_deg=c.max_frame_cone_deg, replan_chi2=c.replan_chi2, min_replan_deg=c.min_replan_deg,
+        min_replan_frames=c.min_replan_frames, replan_within_branch=c.replan_within_branch, focal_uncertainty=c.focal_uncertainty,
+        principal_point_uncertainty_px=c.principal_point_uncertainty_px)
+
 
 
 def frame_rate_of(s: Scenario) -> float | None:
@@ -146,4 +164,5 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
                            upsilon_d_hold=upsilon_d_hold)
 
 
-__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller", "make_planner"]
+__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller",
+           "make_planner", "normal_estimation_of"]

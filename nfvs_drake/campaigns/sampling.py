@@ -184,7 +184,9 @@ class ArmReach:
     arm's plants built once."""
 
     def __init__(self, base: Scenario):
-        self._plants = make_arm_plants(base, DiagramBuilder())
+        # The builder owns the scene's plant and scene graph: it must live as long as they do.
+        self._builder = DiagramBuilder()
+        self._plants = make_arm_plants(base, self._builder)
 
     def __call__(self, s: Scenario) -> bool:
         try:

@@ -10,6 +10,7 @@ uses the reference throughout).
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 
@@ -95,6 +96,11 @@ class HomographyEstimator:
         # campaign workers — warm them up first: nfvs_drake.core.kernels.warm_up.)
         self._compiled = kernels_enabled() and self._goal[0].shape == (4, 2)
 
+    def with_intrinsics(self, A) -> HomographyEstimator:
+        """The same estimator (goal image, prior, plausibility bound) for other intrinsics ``A``
+        (3 × 3): the n* estimator's sensitivity of a decomposition to the calibration."""
+        return HomographyEstimator(self._goal[0], A, self.n_prior, math.degrees(math.acos(self._cos_max)))
+
     @property
     def compiled(self) -> bool:
         """Whether the compiled kernels serve this estimator (and the tracking law using it)."""
@@ -120,6 +126,11 @@ class HomographyEstimator:
             d = self._plausible(self._decompose(pixels))
             self._recent[key] = d
         return d
+
+    def plausible_decomposition(self, pixels) -> Decomposition:
+        """The :class:`Decomposition` of ``pixels`` without the memo (for images that are not
+        the loop's own, e.g. the finite differences of the n* estimator)."""
+        return self._plausible(self._decompose(pixels))
 
     def _plausible(self, d: Decomposition) -> Decomposition:
         """``d`` without the branches whose n* is implausibly far from the prior (see

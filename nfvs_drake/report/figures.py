@@ -1,4 +1,4 @@
-"""The paper's figure set (Figs. 2–8) plus φ and V2, as matplotlib PNG files."""
+"""The paper's figure set (Figs. 2–8) plus φ and V2 and the n* estimate, as matplotlib PNG files."""
 
 from __future__ import annotations
 
@@ -10,8 +10,11 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from ..builders.servo_controller import make_controller  # noqa: E402
+from ..core.normal_estimator_model import EVIDENCE, FRAMES  # noqa: E402
+from ..core.rotations import angle_deg  # noqa: E402
 from ..core.tracking_law import lyapunov_v2  # noqa: E402
-from ..kinds import CameraKind  # noqa: E402
+from ..kinds import CameraKind, ControllerKind  # noqa: E402
 from ..scenarios import Scenario  # noqa: E402
 
 _COLORS = ["tab:blue", "tab:orange", "tab:green", "tab:red"]
@@ -138,7 +141,39 @@ def save_figures(s: Scenario, logs: dict, out_dir: Path, limits=None) -> list[Pa
     files.append(out / "fig9_lyapunov.png")
     if "joint_state" in logs and limits is not None:
         files += save_joint_figures(s, logs, limits, out)
+    if s.controller == ControllerKind.NF and "n_star_estimator" in logs:
+        files += save_normal_estimate_figure(s, logs, out, label)
     return files
+
+
+def save_normal_estimate_figure(s: Scenario, logs: dict, out: Path, label: str) -> list[Path]:
+    """The n* estimate over time (core/normal_estimation): its angle from the true normal with
+    its 95 % cone (deg) and the evidence against the branch in use (CUSUM, reset at a swap, with
+    the swap threshold τ); none when no frame was fused (e.g. exact features)."""
+    states = logs["n_star_estimator"]
+    if not np.all(np.isfinite(states)) or states[-1, FRAMES] == 0:
+        return []
+    normals = make_controller(s).normals
+    t, true = logs["t"], s.n_star_true()
+    est = [normals.estimate(x) for x in states]
+    error = np.array([angle_deg(n, true) for n, _, _ in est])
+    cone = np.array([c for _, _, c in est])
+    fig, axes = plt.subplots(2, 1, figsize=(6.4, 4.6), sharex=True)
+    axes[0].plot(t, error, lw=1.2, label="angle of the estimate from the true n*")
+    axes[0].plot(t, cone, lw=1.0, ls="--", color="k", label="its 95 % cone")
+    axes[0].set_ylabel("[deg]")
+    axes[1].plot(t, states[:, EVIDENCE], lw=1.2, label="evidence against the branch in use")
+    axes[1].axhline(normals.settings.evidence_threshold, ls=":", color="k", lw=1.0, label="swap threshold τ")
+    axes[1].set_ylabel("CUSUM E")
+    axes[1].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7, loc="best")
+    fig.suptitle(f"n* estimate and branch evidence — {label}")
+    fig.tight_layout()
+    fig.savefig(out / "fig_normal_estimate.png", dpi=110)
+    plt.close(fig)
+    return [out / "fig_normal_estimate.png"]
 
 
 def save_joint_figures(s: Scenario, logs: dict, limits, out: Path) -> list[Path]:

@@ -31,13 +31,13 @@ from ..core.camera_model import project_points
 from ..core.camera_pose import points_in_camera
 from ..core.navigation_function import ImageBounds
 from ..kinds import CameraKind, ControllerKind, DistortionModel, TargetKind
+from .measurement_sections import MeasurementFilterConfig, NormalEstimatorConfig
 from .sections import (
     BaselineConfig,
     CalibrationErrorConfig,
     CameraConfig,
     GainsConfig,
     HardwareConfig,
-    MeasurementFilterConfig,
     RobotConfig,
     SpeedLimitsConfig,
     TargetConfig,
@@ -69,6 +69,8 @@ class Scenario:
     z1_hat_initial_m: float = 0.3
     # Prior (best guess) of the plane normal n* in the goal camera frame (footnote 2).
     n_star_prior: list[float] = dc.field(default_factory=lambda: [0.0, 0.0, 1.0])
+    # The estimate of n* fused over frames, which decides the re-plans (NF controller).
+    normal_estimator: NormalEstimatorConfig = dc.field(default_factory=NormalEstimatorConfig)
     # Simulated time, s.
     duration_s: float = 10.0
     # Drake integrator settings (error-controlled RK3 by default).

@@ -15,7 +15,7 @@ from ..core.camera_model import intrinsic_matrix
 from ..core.lens_distortion import full_coefficients
 from ..core.tag_board import TagBoardLayout
 from ..core.time_scaling import SpeedLimits
-from ..kinds import CameraKind, DistortionModel, FilterKind, IbvsDepth, IbvsInteraction, RobotKind, TargetKind
+from ..kinds import CameraKind, DistortionModel, IbvsDepth, IbvsInteraction, RobotKind, TargetKind
 from ..robot.iiwa_model import CAMERA_MOUNT_RPY_DEG, CAMERA_MOUNT_XYZ_M, DEFAULT_IIWA_URL
 
 
@@ -79,20 +79,6 @@ class CameraConfig:
     def intrinsic_matrix(self) -> np.ndarray:
         return intrinsic_matrix(self.focal_length_mm, self.ku_px_per_mm, self.kv_px_per_mm, self.u0_px,
                                 self.v0_px, math.radians(self.phi_deg))
-
-
-@dc.dataclass
-class MeasurementFilterConfig:
-    """The measurement filter (nfvs_drake.systems.FeatureKalmanFilter) between the camera's
-    features and the servo controller; needs a camera measuring at its frame rate."""
-
-    # ``none``: the controller sees every frame as measured; ``kalman``: a Kalman filter on
-    # the 8 features, predicted with the commanded twist (uses the target's metric size).
-    kind: str = FilterKind.NONE.value
-    # Process noise q of the prediction (how far the features stray from the twist model), px²/s.
-    process_noise_px2_per_s: float = 1.0
-    # Standard deviation r of one frame's feature measurement, px.
-    measurement_noise_px: float = 0.5
 
 
 @dc.dataclass
@@ -281,4 +267,4 @@ class HardwareConfig:
 
 
 __all__ = ["AprilTagBoardConfig", "BaselineConfig", "CalibrationErrorConfig", "CameraConfig", "GainsConfig",
-           "HardwareConfig", "MeasurementFilterConfig", "RobotConfig", "SpeedLimitsConfig", "TargetConfig"]
+           "HardwareConfig", "RobotConfig", "SpeedLimitsConfig", "TargetConfig"]

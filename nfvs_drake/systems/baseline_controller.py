@@ -20,12 +20,16 @@ from pydrake.systems.framework import LeafSystem
 from ..core.baseline_laws import hybrid_twist, ibvs_twist, pbvs_twist
 from ..core.camera_model import check_intrinsics, normalized_coordinates
 from ..core.homography_estimator import HomographyEstimator
+from ..core.normal_estimator_model import STATE_SIZE
 from ..core.pose_image_map import PoseImageMap
 from ..core.rotations import axis_angle_from_rotation
 from ..core.time_scaling import saturate_twist
 from ..kinds import ControllerKind, IbvsDepth, IbvsInteraction, parse_kind
 from .cached_value import declare_object_cache
 from .log_record import LogRecord
+
+# A baseline fuses no n* estimate: its n_star_estimator output is NaN (nfvs_drake.core.normal_estimation).
+NO_ESTIMATOR = np.full(STATE_SIZE, np.nan)
 
 
 class BaselineController(LeafSystem):
@@ -75,7 +79,7 @@ class BaselineController(LeafSystem):
         record = LogRecord(self)
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
                            ("gamma", 1), ("saturation", 1), ("branch_normal", 3), ("branch_candidate", 3),
-                           ("branch_switch_count", 1), ("z1_hat", 1)]:
+                           ("branch_switch_count", 1), ("z1_hat", 1), ("n_star_estimator", STATE_SIZE)]:
             record.output(name, size, lambda r, key=name: r[key], deps, source=self._law)
         record.declare(deps)
 
@@ -101,7 +105,8 @@ class BaselineController(LeafSystem):
         e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
         return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
-                "branch_normal": est.n_star, "branch_candidate": est.n_star, "branch_switch_count": 0.0}
+                "branch_normal": est.n_star, "branch_candidate": est.n_star, "branch_switch_count": 0.0,
+                "n_star_estimator": NO_ESTIMATOR}
 
 
 __all__ = ["BaselineController"]

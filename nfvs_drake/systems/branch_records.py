@@ -4,18 +4,21 @@ the outputs of one law evaluation (eqs. 40–42 and what is logged with them).""
 from __future__ import annotations
 
 import dataclasses
+import math
 
 
 @dataclasses.dataclass
 class BranchSwitchEvent:
-    """The decomposition branch in use changed abruptly between two steps."""
+    """The planner re-planned with a new estimate of n* (n_previous: the plan's normal before)."""
 
     time_s: float
     angle_deg: float  # between the old and the new branch normal
     n_previous: list[float]
     n_new: list[float]
-    reason: str  # "drift": the branch in use drifted from the planned n* past the other one;
+    reason: str  # "evidence": the frames' evidence says the other branch is the constant one;
     #             "invalid": the branch in use stopped being a valid decomposition
+    cone_deg: float = math.nan  # the estimate's 95 % cone at the re-plan, deg
+    evidence: float = math.nan  # the evidence against the branch left (CUSUM; see core/normal_estimation)
 
 
 @dataclasses.dataclass

@@ -17,6 +17,8 @@ from ..core.camera_model import check_intrinsics
 from ..core.homography_estimator import HomographyEstimator
 from ..core.kernels import tracking_kernel
 from ..core.kernels.status_codes import OK
+from ..core.normal_estimation import NormalEstimator
+from ..core.normal_estimator_model import STATE_SIZE, NormalEstimatorSettings
 from ..core.rotations import finite_vector
 from ..core.time_scaling import saturate_twist
 from ..core.tracking_law import TrackingGains, tracking_law
@@ -76,7 +78,8 @@ class AdaptiveHomographyController(LeafSystem):
     """
 
     def __init__(self, A, goal_features, n_star_prior, gains: TrackingGains, z1_hat_initial_m: float,
-                 v_max_mps: float | None = None, omega_max_radps: float | None = None):
+                 v_max_mps: float | None = None, omega_max_radps: float | None = None,
+                 normal_estimation: NormalEstimatorSettings | None = None):
         super().__init__()
         if not z1_hat_initial_m > 0:
             raise ValueError(f"the initial depth estimate ẑ1*(0) must be positive (m), got {z1_hat_initial_m}")
@@ -86,7 +89,9 @@ class AdaptiveHomographyController(LeafSystem):
         self.gains = gains
         self._estimator = HomographyEstimator(self.goal_features.reshape(4, 2), self.A, self.n_star_prior)
         self._memo: tuple | None = None  # (inputs, result) of the last law evaluation
-        self.branches = BranchTracker(self._estimator)  # the branch decisions (footnote 2), on values
+        # n* as the constant of the scene (core/normal_estimation) and the branch decisions on values
+        self.normals = NormalEstimator(self._estimator, self.n_star_prior, normal_estimation or NormalEstimatorSettings())
+        self.branches = BranchTracker(self._estimator, self.normals)
         self.v_max, self.omega_max = v_max_mps, omega_max_radps
         self._v_limit = math.inf if v_max_mps is None else float(v_max_mps)  # the kernel's "no limit"
         self._omega_limit = math.inf if omega_max_radps is None else float(omega_max_radps)
@@ -99,7 +104,10 @@ class AdaptiveHomographyController(LeafSystem):
         self._branch = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
         self._switch_count = self.DeclareDiscreteState(BasicVector([0.0]))
         self._plan_seen = self.DeclareDiscreteState(BasicVector(np.full(3, np.nan)))
+        self._nstate = self.DeclareDiscreteState(BasicVector(self.normals.initial_state()))
         self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
+        # plan_seen starts as the planner's initial n* (its initialisation event runs first).
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize_plan_seen)
         # Ends an integrator step exactly when the branch in use stops being valid, so the
         # switch (and the planner's re-plan) happens at a step boundary, never mid-step.
         self._validity_witness = self.MakeWitnessFunction(
@@ -124,14 +132,13 @@ class AdaptiveHomographyController(LeafSystem):
         out("gamma", 1, lambda r: r.gamma)
         out("saturation", 1, lambda r: r.saturation)
         out("branch_normal", 3, lambda r: r.branch_normal)
-        self.DeclareVectorOutputPort("branch_candidate", 3,
-                                     lambda c, o: o.SetFromVector(self._decision.Eval(c)[0].n_star),
-                                     prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("branch_candidate", 3, self._calc_replan_normal, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort(
             "branch_switch_count", 1,
-            lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._decision.Eval(c)[1]),
+            lambda c, o: o.SetFromVector(c.get_discrete_state(self._switch_count).value() + self._decision.Eval(c).switch),
             prerequisites_of_calc=deps)
         record.state_output("z1_hat", 1, ContinuousStateIndex(0))
+        record.state_output("n_star_estimator", STATE_SIZE, self._nstate)
         record.declare(deps)
 
     def FindLog(self, context) -> BranchLog:
@@ -152,7 +159,7 @@ class AdaptiveHomographyController(LeafSystem):
         """The decomposition whose n* is nearest to the planner's among those whose
         visibility margin exceeds BRANCH_MARGIN — the decision taken at the start of every
         step (cached per context)."""
-        return self._decision.Eval(context)[0]
+        return self._decision.Eval(context).est
 
     def _compute(self, context) -> LawOutputs:
         z1_hat = float(context.get_continuous_state_vector()[0])
@@ -227,23 +234,37 @@ class AdaptiveHomographyController(LeafSystem):
         return self.branches.witness_value(self._features.Eval(context), n_s) if finite_vector(n_s) else 1.0
 
     def _decide(self, context):
-        """(anchored choice, whether it is a branch switch) for the cache entry."""
-        return self.branches.decide(self._features.Eval(context), self.planned_normal(context),
-                                    context.get_discrete_state(self._branch).value(),
-                                    context.get_discrete_state(self._plan_seen).value())
+        """The step-start BranchDecision, for the cache entry."""
+        # Copies: a decision is memoised beyond this Context (views into its state would dangle).
+        return self.branches.decide(self._features.Eval(context).copy(), self.planned_normal(context).copy(),
+                                    context.get_discrete_state(self._branch).value().copy(),
+                                    context.get_discrete_state(self._plan_seen).value().copy(),
+                                    context.get_discrete_state(self._nstate).value().copy(), context.get_time())
+
+    def _calc_replan_normal(self, context, output):
+        """``branch_candidate``: the normal the planner re-plans with (the estimate of n*)."""
+        d = self._decision.Eval(context)
+        output.SetFromVector(d.estimate if d.replan_normal is None else d.replan_normal)
+
+    def _initialize_plan_seen(self, context, discrete_state):
+        discrete_state.get_mutable_vector(self._plan_seen).SetFromVector(self.planned_normal(context))
 
     def _track_branch(self, context, discrete_state):
-        est, switch = self._decision.Eval(context)
+        d = self._decision.Eval(context)
         n_old = context.get_discrete_state(self._branch).value()
+        plan_seen = context.get_discrete_state(self._plan_seen).value()
         count = context.get_discrete_state(self._switch_count).value()[0]
-        update = self.branches.update(est, switch, n_old, count, context.get_time(), lambda: context_log(self._log, context))
-        if update is None:
+        n_new, new_count = self.branches.update(d, n_old, plan_seen, count, context.get_time(),
+                                                lambda: context_log(self._log, context))
+        planned = self.planned_normal(context)
+        nstate = context.get_discrete_state(self._nstate).value()
+        if (new_count == count and n_new is n_old and np.array_equal(planned, plan_seen)
+                and np.array_equal(d.nstate, nstate)):
             return EventStatus.DidNothing()  # leaves the state and the caches that depend on it
-        n_new, new_count = update
-        if new_count != count:
-            discrete_state.get_mutable_vector(self._switch_count).SetFromVector([new_count])
+        discrete_state.get_mutable_vector(self._switch_count).SetFromVector([new_count])
         discrete_state.get_mutable_vector(self._branch).SetFromVector(n_new)
-        discrete_state.get_mutable_vector(self._plan_seen).SetFromVector(self.planned_normal(context))
+        discrete_state.get_mutable_vector(self._plan_seen).SetFromVector(planned)
+        discrete_state.get_mutable_vector(self._nstate).SetFromVector(d.nstate)
         return EventStatus.Succeeded()
 
     def DoCalcTimeDerivatives(self, context, derivatives):

@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
 from ..core.camera_pose import pose_to_vector, unit_pose
+from ..core.normal_estimator_model import STATE_SIZE
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .camera_kinematics import CameraKinematics
@@ -19,9 +20,12 @@ CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continu
 # Rows of the one discrete state vector: the planner's n* and switches seen, the controller's
 # branch normal, switch count and the planner's n* at its last decision.
 N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
+# Then the controller's n* estimator state (core/normal_estimation).
+NSTATE = slice(11, 11 + STATE_SIZE)
 # With a sampled camera, then: the held frame (8, px) and frames taken, the held Υ_d (6) and
 # samples taken — the two FrameSampleHolds of the modular loop.
-FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(11, 19), 19, slice(20, 26), 26
+_H = NSTATE.stop
+FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(_H, _H + 8), _H + 8, slice(_H + 9, _H + 15), _H + 15
 
 
 class FreeFlyingServoLoop(LeafSystem):
@@ -71,7 +75,8 @@ class FreeFlyingServoLoop(LeafSystem):
         self.DeclareContinuousState(BasicVector(x0))
         self.DeclareDiscreteState(BasicVector(np.concatenate([
             planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
-            np.full(3, np.nan)] + ([np.zeros(8), [0.0], np.zeros(6), [0.0]] if frame_rate_hz else []))))
+            np.full(3, np.nan), controller.normals.initial_state()]
+            + ([np.zeros(8), [0.0], np.zeros(6), [0.0]] if frame_rate_hz else []))))
         if frame_rate_hz:
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
@@ -138,7 +143,7 @@ class FreeFlyingServoLoop(LeafSystem):
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
         law = self.controller.law(measured, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
-        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured))
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy()))
         return self._memo[1]
 
     def _take_frame(self, context, discrete_state):
@@ -163,7 +168,7 @@ class FreeFlyingServoLoop(LeafSystem):
         return self.planner.log_record.fill([e.plan], lambda name, fn: states[name])
 
     def _controller_record(self, e) -> np.ndarray:
-        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1]}
+        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1], "n_star_estimator": e.nstate}
         return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
 
     # --- events: the planner's re-plan, then the controller's decision, as in the modular loop
@@ -172,6 +177,7 @@ class FreeFlyingServoLoop(LeafSystem):
         d = context.get_discrete_state(0).value().copy()
         features = self.camera.view_of_state(x[CAMERA])[1]
         x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(frame_value(features, 0, self._measurement))  # what it measures
+        d[PLAN_SEEN] = d[N_STAR]  # the controller's initialisation event
         state.get_mutable_continuous_state().SetFromVector(x)
         state.get_mutable_discrete_state(0).SetFromVector(d)
 
@@ -181,24 +187,27 @@ class FreeFlyingServoLoop(LeafSystem):
         now, grew) and then, on the state it leaves, the controller's branch decision."""
         p = self.evaluate(context).measured  # the step-end evaluation, from the memo
         d = context.get_discrete_state(0).value().copy()
-        n_old, plan_seen, count = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES]
-        est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)
-        changed = False
-        if count + switch > d[SEEN]:  # the planner re-plans from this image with that branch
+        before = d.copy()
+        n_old, plan_seen, count, nstate = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES], d[NSTATE].copy()
+        t = context.get_time()
+        dec = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen, nstate, t)
+        replanned = False
+        if count + dec.switch > d[SEEN]:  # the planner re-plans from this image with the estimate of n*
             x = context.get_continuous_state_vector().CopyToVector()
-            x[UPSILON_D] = self.planner.replanned_pose(p, est.n_star)
+            x[UPSILON_D] = self.planner.replanned_pose(p, dec.replan_normal)
             state.get_mutable_continuous_state().SetFromVector(x)
-            d[N_STAR], d[SEEN] = est.n_star, count + switch
+            d[N_STAR], d[SEEN] = dec.replan_normal, count + dec.switch
             # what the controller sees then
-            est, switch = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen)
-            changed = True
-        update = self.controller.branches.update(est, switch, n_old, count, context.get_time(),
-                                                 lambda: context_log(self._log, context))
-        if update is not None:
-            d[BRANCH], d[SWITCHES] = update
-            d[PLAN_SEEN] = d[N_STAR]
-            changed = True
-        if not changed:
+            dec = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen, nstate, t)
+            replanned = True
+        n_new, new_count = self.controller.branches.update(dec, n_old, plan_seen, count, t,
+                                                           lambda: context_log(self._log, context))
+        d[SWITCHES] = new_count
+        if n_new is not n_old:
+            d[BRANCH] = n_new
+        d[PLAN_SEEN] = d[N_STAR]
+        d[NSTATE] = dec.nstate
+        if not replanned and np.array_equal(d, before, equal_nan=True):
             return EventStatus.DidNothing()
         state.get_mutable_discrete_state(0).SetFromVector(d)
         return EventStatus.Succeeded()
@@ -218,11 +227,12 @@ class LoopEvaluation:
     (``points_C``, m) and p̄ (``features``, px, true), the PlannerEvaluation, the LawOutputs,
     the planner's n* and what the camera measures (``measured``: the held frame when sampled)."""
 
-    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured")
+    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured", "nstate")
 
-    def __init__(self, x, points_C, features, plan, law, n_star, measured):
+    def __init__(self, x, points_C, features, plan, law, n_star, measured, nstate):
         self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
         self.n_star, self.measured = n_star, measured  # the planner's plane normal (goal frame)
+        self.nstate = nstate  # the n* estimator's state
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

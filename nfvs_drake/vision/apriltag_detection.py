@@ -51,6 +51,25 @@ class TagBoardDetection:
     fit: CornerFit
 
 
+class _Detector(pupil_apriltags.Detector):
+    """pupil_apriltags' Detector, freed in the order the C library needs: the detector (whose
+    destroy walks its tag families) before the families. The library's own ``__del__`` frees
+    the families first, a use-after-free that segfaults within a few dozen dropped detectors
+    (upstream pupil-labs/apriltags#46) — wherever the garbage collector happens to run it."""
+
+    def __del__(self):
+        ptr = getattr(self, "tag_detector_ptr", None)
+        if ptr is None:
+            return
+        self.tag_detector_ptr = None  # the library's __del__ (if it ever runs) then does nothing
+        self.libc.apriltag_detector_destroy.restype = None
+        self.libc.apriltag_detector_destroy(ptr)
+        for family, tf in self.tag_families.items():
+            destroy = getattr(self.libc, f"{family}_destroy")
+            destroy.restype = None
+            destroy(tf)
+
+
 class TagBoardDetector:
     """Detects the board ``layout`` (tag36h11) in frames. ``A`` and ``distortion`` (8
     coefficients): the calibration used to undistort corners (None: no undistortion)."""
@@ -66,8 +85,8 @@ class TagBoardDetector:
         self.corners_xy = layout.corners_xy()
         self.outer_rows = layout.outer_corner_rows()
         self.outer_xy = self.corners_xy[self.outer_rows]
-        self._detector = pupil_apriltags.Detector(families="tag36h11", nthreads=int(threads),
-                                                  quad_decimate=float(quad_decimate), refine_edges=1)
+        self._detector = _Detector(families="tag36h11", nthreads=int(threads), quad_decimate=float(quad_decimate),
+                                   refine_edges=1)
         n = 4 * layout.count
         self.extra_outputs = {"corners": 2 * n, "corner_valid": n, "residual_px": 1, "tags_seen": 1}
 

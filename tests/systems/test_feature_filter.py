@@ -60,13 +60,15 @@ def test_the_filter_reduces_noise_and_follows_a_moving_camera_without_lag():
     assert np.all(np.isfinite(est2)) and var2 > var
 
 
-def test_in_the_loop_the_filter_lowers_the_noisy_steady_state_error():
+def test_in_the_loop_the_filter_lowers_the_noisy_steady_state_jitter():
     """A noisy board run (σ = 0.5 px per corner, 5 % focal error) with and without the filter:
-    the true error over the last 3 s is smaller with it (the campaign's figures: docs)."""
+    over the last 3 s the filter cuts the noise-driven commanded twist (RMS) by more than 40 %
+    and does not raise the true error (whose floor is the focal error's bias: without re-plans
+    from noise — the n* estimator — the unfiltered run's error is already small)."""
     from nfvs_drake.runs import run
     from nfvs_drake.scenarios import apply_overlay
 
-    tails = {}
+    tails, jitter = {}, {}
     for kind in ("none", "kalman"):
         s = apply_overlay(get_scenario("task4"), "{gains: {k2: 4.0e-05}, speed_limits: {planner_v_max_mps: 0.15, "
                           "planner_omega_max_radps: 0.4, z1_star_max_m: 0.6, twist_v_max_mps: 0.3, "
@@ -78,4 +80,6 @@ def test_in_the_loop_the_filter_lowers_the_noisy_steady_state_error():
         r = run(s, progress=False)
         t, e = r.logs["t"], np.abs(r.logs["features"] - s.goal_features()).max(axis=1)
         tails[kind] = float(np.median(e[t > 9.0]))
-    assert tails["kalman"] < 0.6 * tails["none"], tails
+        jitter[kind] = float(np.sqrt(np.mean(r.logs["applied_camera_twist"][t > 9.0] ** 2)))
+    assert jitter["kalman"] < 0.6 * jitter["none"], jitter
+    assert tails["kalman"] <= tails["none"], tails

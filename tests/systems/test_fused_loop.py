@@ -8,6 +8,7 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from nfvs_drake.builders import FusedServoLoop, ServoLoop, build_fused_loop, build_loop, fused_loop_applies, ports
+from nfvs_drake.core.normal_estimator_model import STATE_SIZE
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario
 from nfvs_drake.systems import frame_noise
@@ -170,13 +171,14 @@ def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan(sa
         for sim in sims:
             sim.AdvanceTo(t)
         fused, modular = (_state(sim.get_context()) for sim in sims)
+        k = 11 + STATE_SIZE  # planner (n*, seen) and controller (branch, count, plan seen, n* estimator)
         if sampled:  # the modular groups: the station's frame hold, planner, controller, the Υ_d hold
-            fused = np.concatenate([fused[:14], fused[14 + 11:14 + 20], fused[14:14 + 11], fused[14 + 20:]])
+            fused = np.concatenate([fused[:14], fused[14 + k:14 + k + 9], fused[14:14 + k], fused[14 + k + 9:]])
             # the holds' ``valid`` groups (a frame of this camera is always valid; the fused loop has none)
-            valid_rows = [14 + 9, 14 + 10 + 11 + 7]
+            valid_rows = [14 + 9, 14 + 10 + k + 7]
             assert np.all(modular[valid_rows] == 1.0), t
             modular = np.delete(modular, valid_rows)
-        assert fused.shape == modular.shape == (14 + 11 + (16 if sampled else 0),)
+        assert fused.shape == modular.shape == (14 + k + (16 if sampled else 0),)
         assert np.array_equal(fused, modular, equal_nan=True), t
         # and the witness that ends a step when the branch in use becomes invalid
         witness = [loops[0].system._branch_margin(loops[0].system.GetMyContextFromRoot(sims[0].get_context())),

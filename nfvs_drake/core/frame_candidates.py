@@ -1,0 +1,138 @@
+"""One frame's evidence about the plane normal n* (nfvs_drake.core.normal_estimation): its
+valid decompositions as gnomonic coordinates about the prior, each with the covariance the
+pixel noise gives it and the one the calibration's uncertainty gives it (finite differences
+through the homography decomposition, eqs. 11–13 and App. A). Normals are unit vectors in
+the goal frame F*; noise in px; coordinates dimensionless (tangent of the angle)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .homography import visibility_margin
+from .homography_estimator import HomographyEstimator
+from .normal_estimator_model import CHI2_2_P95, Candidate, NormalEstimatorSettings, gnomonic_basis
+
+
+class FrameCandidates:
+    """Gnomonic coordinates y = (e1·n, e2·n)/(e3·n) about the prior n_p = e3, and a frame's
+    candidates (:meth:`candidates`), for ``estimator`` (the loop's HomographyEstimator)."""
+
+    def __init__(self, estimator: HomographyEstimator, n_prior, settings: NormalEstimatorSettings):
+        self.estimator = estimator
+        self.settings = settings
+        n = np.asarray(n_prior, dtype=float).reshape(3)
+        self.n_prior = n / np.linalg.norm(n)
+        self.basis = gnomonic_basis(self.n_prior)
+        self._calibrated = self._calibration_estimators()
+        # Exact features (a noise-free ideal camera, pixel_noise_px = 0): the decomposition is the
+        # truth frame by frame, nothing is fused and every turn of the decided branch is real.
+        self.exact = settings.pixel_noise_px == 0
+
+    # --- coordinates -------------------------------------------------------------------------
+    def to_y(self, n) -> np.ndarray:
+        c = self.basis @ np.asarray(n, dtype=float)
+        return c[:2] / c[2]
+
+    def to_n(self, y) -> np.ndarray:
+        v = y[0] * self.basis[0] + y[1] * self.basis[1] + self.basis[2]
+        return v / np.linalg.norm(v)
+
+    def angular_covariance(self, y, P) -> np.ndarray:
+        """The 3 × 3 covariance of the unit normal n(y) for a covariance P of y (rad²)."""
+        n = self.to_n(y)
+        r = math.sqrt(1.0 + float(y @ y))
+        J = (np.eye(3) - np.outer(n, n)) @ self.basis[:2].T / r
+        return J @ P @ J.T
+
+    def cone_deg(self, y, P, level: float = CHI2_2_P95) -> float:
+        """Half-angle of the region's major axis at the χ²₂ ``level`` (default: 95 %), deg."""
+        lam = float(np.max(np.linalg.eigvalsh(self.angular_covariance(y, P))))
+        return math.degrees(math.sqrt(max(lam, 0.0) * level))
+
+    # --- one frame ---------------------------------------------------------------------------
+    def candidates(self, p) -> list[Candidate]:
+        """The frame's valid decompositions with their covariances (finite differences of y
+        and of t/d* through the decomposition, σ = ``pixel_noise_px`` per coordinate)."""
+        p = np.asarray(p, dtype=float).reshape(-1)
+        base = self._normals(p)
+        if not base:
+            return []
+        h = self.settings.fd_step_px
+        grads = [np.zeros((2, p.size)) for _ in base]
+        t_grads = [np.zeros((3, p.size)) for _ in base]
+        ys = [self.to_y(n) for n, _, _ in base]
+        for j in range(p.size):
+            q = p.copy()
+            q[j] += h
+            moved = self._normals(q)
+            if len(moved) != len(base):
+                return []  # at the edge of validity: the frame is not fused
+            for i, (n, _, t) in enumerate(base):
+                nearest = max(moved, key=lambda c: float(c[0] @ n))
+                grads[i][:, j] = (self.to_y(nearest[0]) - ys[i]) / h
+                t_grads[i][:, j] = (nearest[2] - t) / h
+        # The calibration's effect: y's derivatives in fx, fy (relative) and u0, v0 (px), scaled
+        # by their 1σ uncertainties.
+        cal = [np.zeros((2, len(self._calibrated))) for _ in base]
+        for j, (est, step, sigma) in enumerate(self._calibrated):
+            moved = self._normals(p, est)
+            if len(moved) != len(base):
+                return []
+            for i, (n, _, _) in enumerate(base):
+                nearest = max(moved, key=lambda c: float(c[0] @ n))[0]
+                cal[i][:, j] = (self.to_y(nearest) - ys[i]) * (sigma / step)
+        s2 = self.settings.pixel_noise_px ** 2
+        out = []
+        for (n, m, t), y, g, gt, k in zip(base, ys, grads, t_grads, cal):
+            # How far the translation t/d* stands out of its own noise (χ²₃; 0 if singular).
+            Ct = s2 * (gt @ gt.T)
+            try:
+                chi2_t = float(t @ np.linalg.solve(Ct, t))
+            except np.linalg.LinAlgError:
+                chi2_t = 0.0
+            out.append(Candidate(n, y, s2 * (g @ g.T), m, k @ k.T, chi2_t if math.isfinite(chi2_t) else 0.0))
+        return out
+
+    def _calibration_estimators(self) -> list[tuple[HomographyEstimator, float, float]]:
+        """(estimator with one intrinsic stepped, the step, that intrinsic's 1σ) for fx, fy
+        (relative) and u0, v0 (px); none when the settings state no calibration uncertainty."""
+        s, A = self.settings, self.estimator.A
+        out = []
+        for row, col, sigma in ((0, 0, s.focal_uncertainty), (1, 1, s.focal_uncertainty),
+                                (0, 2, s.principal_point_uncertainty_px), (1, 2, s.principal_point_uncertainty_px)):
+            if sigma == 0:
+                continue
+            step = 1e-4 if col < 2 else 1e-2
+            Ap = np.array(A, dtype=float)
+            Ap[row, col] = Ap[row, col] * (1.0 + step) if col < 2 else Ap[row, col] + step
+            out.append((self.estimator.with_intrinsics(Ap), step, sigma))
+        return out
+
+    def _normals(self, p, est: HomographyEstimator | None = None) -> list[tuple[np.ndarray, float, np.ndarray]]:
+        """(unit n*, visibility margin, t/d*) of the valid decompositions of ``p`` by ``est``
+        (default: the loop's), unmemoised (the estimator's memo holds the step's images)."""
+        est = est or self.estimator
+        try:
+            d = est.plausible_decomposition(p)
+        except ValueError:
+            return []
+        out = []
+        m_cur = None
+        for s in d.solutions:
+            n = np.asarray(s.n_star, dtype=float)
+            if not np.all(np.isfinite(n)) or float(n @ self.n_prior) <= 0.05:
+                continue
+            if float(np.linalg.norm(s.t)) < self.settings.min_translation:
+                return []  # n* is not determined by such a frame (and a calibration error fakes one)
+            margin = s.margin
+            if not math.isfinite(margin):
+                if m_cur is None:
+                    m_cur = np.column_stack([p.reshape(-1, 2), np.ones(p.size // 2)]) @ est.A_inv.T
+                margin = visibility_margin(s, est.goal_normalized, m_cur)
+            out.append((n / np.linalg.norm(n), float(margin), np.asarray(s.t, dtype=float).reshape(3)))
+        return out
+
+
+__all__ = ["FrameCandidates"]

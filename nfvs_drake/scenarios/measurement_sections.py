@@ -1,0 +1,60 @@
+"""The measurement-side sections of a scenario: the feature filter between camera and
+controller, and the n* estimator that decides the NF controller's re-plans. Dataclasses
+loadable with ``pydrake.common.yaml.yaml_load_typed``, used by
+:class:`~nfvs_drake.scenarios.schema.Scenario`.
+
+No ``from __future__ import annotations``: ``yaml_load_typed`` reads the fields' types at run time.
+"""
+
+import dataclasses as dc
+
+from ..kinds import FilterKind
+
+
+@dc.dataclass
+class MeasurementFilterConfig:
+    """The measurement filter (nfvs_drake.systems.FeatureKalmanFilter) between the camera's
+    features and the servo controller; needs a camera measuring at its frame rate."""
+
+    # ``none``: the controller sees every frame as measured; ``kalman``: a Kalman filter on
+    # the 8 features, predicted with the commanded twist (uses the target's metric size).
+    kind: str = FilterKind.NONE.value
+    # Process noise q of the prediction (how far the features stray from the twist model), px²/s.
+    process_noise_px2_per_s: float = 1.0
+    # Standard deviation r of one frame's feature measurement, px.
+    measurement_noise_px: float = 0.5
+
+
+@dc.dataclass
+class NormalEstimatorConfig:
+    """The estimate of the plane normal n* fused over frames (nfvs_drake.core.normal_estimation):
+    when the planner re-plans and with which normal."""
+
+    # σ of each measured feature coordinate the estimator assumes when camera.pixel_noise_px is 0
+    # (a noise-free simulation, or a real camera whose noise the scenario does not state), px.
+    pixel_noise_px: float = 0.2
+    # Confidence in n_star_prior: the 95 % cone about it, deg.
+    prior_cone_deg: float = 30.0
+    # A continuously measuring camera is fused at most once per this interval, s (a frame camera: every frame).
+    continuous_frame_interval_s: float = 0.0333333333333
+    # Frames whose best-determined decomposition has a wider 95 % cone than this are not fused, deg.
+    max_frame_cone_deg: float = 45.0
+    # Sequential test: allowance δ per frame and threshold τ of the evidence against the branch in use.
+    evidence_allowance: float = 2.0
+    evidence_threshold: float = 20.0
+    # A re-plan within a branch: the plan's normal lies outside the estimate's region of this
+    # χ²₂ level (18.42: probability 1e-4) and more than min_replan_deg from it.
+    replan_chi2: float = 18.420680743952367
+    min_replan_deg: float = 2.0
+    # Off by default: with an intrinsics error a pure rotation decomposes into a fictitious normal
+    # that drifts slowly and looks precise (task 1 with a 3 % focal error re-planned with it and timed out).
+    replan_within_branch: bool = False
+    # ... and needs at least this many frames fused (one frame cannot show a constant normal).
+    min_replan_frames: int = 3
+    # The calibration's 1σ uncertainty (relative focal lengths; principal point, px): a bias common
+    # to successive frames' normals, added to the estimate's covariance in the re-plan test.
+    focal_uncertainty: float = 0.02
+    principal_point_uncertainty_px: float = 2.0
+
+
+__all__ = ["MeasurementFilterConfig", "NormalEstimatorConfig"]
