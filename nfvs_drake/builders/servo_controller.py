@@ -20,7 +20,7 @@ import dataclasses
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
-from ..core.frame_rate_bound import adaptation_normaliser
+from ..core.frame_rate_bound import adaptation_normaliser, frame_speed_limits
 from ..core.navigation_function import NavigationFunction
 from ..core.normal_estimator_model import NormalEstimatorSettings
 from ..core.time_scaling import SpeedLimits
@@ -61,7 +61,7 @@ def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> LeafSy
         ref.set_name("planner")
         return ref
     if speed_limits is None:
-        speed_limits = s.speed_limits.planner_limits()
+        speed_limits = planner_limits_of(s)
     nav = NavigationFunction(s.goal_features(), s.gains.K, s.gains.kappa, s.image_bounds)
     planner = NavigationFunctionPlanner(s.A_estimated(), s.goal_features(), s.n_star_prior, nav, s.gains.k1, speed_limits,
                                         s.planner_phi_hold)
@@ -87,6 +87,20 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
                                          v_max, omega_max, normal_estimation_of(s))
     c.set_name("controller")
     return c
+
+
+def planner_limits_of(s: Scenario) -> SpeedLimits | None:
+    """The planner's time scaling: the scenario's speed limits and, on a camera that delivers
+    frames, the frame-rate bound (core/frame_rate_bound.frame_speed_limits), whichever is lower."""
+    limits = s.speed_limits.planner_limits()
+    rate = frame_rate_of(s)
+    if not rate:
+        return limits
+    A = s.A_estimated()
+    v_f, w_f = frame_speed_limits(min(A[0, 0], A[1, 1]), 1.0 / rate, s.speed_limits.z1_star_max_m)
+    if limits is None:
+        return SpeedLimits(v_f, w_f, s.speed_limits.z1_star_max_m)
+    return SpeedLimits(min(limits.v_max_mps, v_f), min(limits.omega_max_radps, w_f), limits.z1_star_max_m)
 
 
 def normal_estimation_of(s: Scenario) -> NormalEstimatorSettings:
@@ -164,5 +178,5 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
                            upsilon_d_hold=upsilon_d_hold)
 
 
-__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller",
+__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller", "planner_limits_of",
            "make_planner", "normal_estimation_of"]

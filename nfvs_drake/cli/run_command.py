@@ -199,7 +199,9 @@ def write_results(scenario, result, out: Path) -> int:
     bound = m.get("frame_rate_bound")
     if bound:
         print(f"  frame-rate bound active: camera frames every {1e3 * bound['period_s']:.1f} ms, so the adaptive "
-              f"gain k2 is normalised (halved at an image rate of {bound['max_image_rate_px_per_s']:.0f} px/s) "
+              f"gain k2 is normalised (halved at an image rate of {bound['max_image_rate_px_per_s']:.0f} px/s) and "
+              f"the plan moves the image at most {bound['image_step_px']:g} px a frame "
+              f"(|v_cd| <= {bound['planner_v_max_mps']:.3g} m/s, |w_cd| <= {bound['planner_omega_max_radps']:.3g} rad/s) "
               "(docs/method.md, 'A sampled camera: the frame-rate bound')")
     print(f"  wrote metrics.json, log.npz, scenario.yaml and {len(files)} figures to {out}/")
     return code

@@ -57,6 +57,24 @@ def frame_rate_bound_report(K_v, k2: float, period_s: float | None) -> dict | No
             "max_image_rate_px_per_s": 1.0 / math.sqrt(k2 * c) if k2 > 0 else math.inf}
 
 
+# The desired image may move at most this far between two frames (px): what the held-frame
+# loop follows open-loop until the next frame arrives.
+FRAME_IMAGE_STEP_PX = 20.0
+
+
+def frame_speed_limits(focal_px: float, period_s: float, z1_star_max_m: float,
+                       step_px: float = FRAME_IMAGE_STEP_PX) -> tuple[float, float]:
+    """(v_max m/s, ω_max rad/s) of the planner's time scaling on a camera that delivers a
+    frame every ``period_s``: between two frames the controller acts on a held image, so the
+    desired camera must not move the image by more than ``step_px`` per frame. A rotation ω
+    moves points near the optical axis by about f ω T px, a translation v at depth z by
+    f v T / z px (eq. 8); with the depth bound z1*_max: ω_max = Δ/(f T), v_max = Δ z1*_max/(f T)."""
+    if not (focal_px > 0 and period_s > 0 and z1_star_max_m > 0):
+        raise ValueError("frame_speed_limits: the focal length, frame period and depth bound must be positive")
+    omega = step_px / (focal_px * period_s)
+    return omega * z1_star_max_m, omega
+
+
 def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str | None:
     """The one-line refusal for gains whose own loops are too fast for the frame period, or None."""
     if max(K_omega) * period_s > 1.0:
@@ -70,4 +88,5 @@ def gains_refused(K_v, K_omega, z1_hat_initial_m: float, period_s: float) -> str
     return None
 
 
-__all__ = ["FRAME_RATE_MARGIN", "adaptation_normaliser", "frame_rate_bound_report", "gains_refused"]
+__all__ = ["FRAME_IMAGE_STEP_PX", "FRAME_RATE_MARGIN", "adaptation_normaliser", "frame_rate_bound_report", "frame_speed_limits",
+           "gains_refused"]

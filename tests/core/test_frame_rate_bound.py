@@ -10,7 +10,7 @@ import pytest
 
 from nfvs_drake.builders import make_controller
 from nfvs_drake.cli.main import main
-from nfvs_drake.core.frame_rate_bound import FRAME_RATE_MARGIN, adaptation_normaliser
+from nfvs_drake.core.frame_rate_bound import FRAME_IMAGE_STEP_PX, FRAME_RATE_MARGIN, adaptation_normaliser, frame_speed_limits
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import apply_overlay, get_scenario, validate
 from nfvs_drake.scenarios.schema import ScenarioError
@@ -45,10 +45,24 @@ def test_a_continuous_camera_keeps_the_paper_law_and_a_sampled_one_is_normalised
     assert c == pytest.approx((1 / 30.0) / (FRAME_RATE_MARGIN * 1.0))
 
 
-@pytest.mark.parametrize("task", ["task1", "task2", "task4"])
+@pytest.mark.parametrize("task", ["task1", "task2", "task3", "task4"])
 def test_the_paper_gains_converge_on_a_30_hz_camera(task):
     r = run(apply_overlay(get_scenario(task), "{camera: {sampled: true}}"), progress=False)
     assert r.status == "converged", r.message
+
+
+def test_the_plan_moves_the_image_at_most_a_step_per_frame():
+    """The planner's time scaling on a frame camera: ω_max = Δ/(f T), v_max = Δ z1*_max/(f T)
+    (Δ = 20 px, eq. 8); task 3's k1 = 1e6 plan, which finishes in 0.11 s on a continuous camera,
+    is slowed to the bound (its desired camera turns no faster than ω_max)."""
+    s = apply_overlay(get_scenario("task3"), "{camera: {sampled: true}, duration_s: 1.0}")
+    r = run(s, progress=False)
+    f = s.A_estimated()[0, 0]
+    omega_max = FRAME_IMAGE_STEP_PX / (f / 30.0)
+    assert abs(r.metrics["frame_rate_bound"]["planner_omega_max_radps"] - omega_max) < 1e-12
+    w = np.linalg.norm(r.logs["desired_camera_twist"][:, 3:], axis=1)
+    assert w.max() <= omega_max * (1 + 1e-9) and w.max() > 0.5 * omega_max
+    assert frame_speed_limits(f, 1 / 30, 1.0) == (omega_max, omega_max)
 
 
 def test_gains_too_fast_for_the_frame_rate_are_refused_naming_the_field():
