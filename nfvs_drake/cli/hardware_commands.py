@@ -49,12 +49,7 @@ def run_hardware_command(args) -> int:
     if args.dry_run:
         return dry_run(scenario)
     out = Path(args.out or f"out/{scenario.name}_hardware")
-    truth = None
-    if args.truth is not None:
-        folder = Path(args.truth)
-        if not folder.is_dir():
-            raise UserError(f"--truth '{folder}' is not a folder: pass the --out folder of `nfvs-drake hardware-sim`")
-        truth = lambda: _truth_or_none(folder)  # noqa: E731 - read when the run ends
+    truth = truth_reader(args.truth)
     sends = publishes(url, args.arm)
     print(f"run --hardware on {url}: " + ("commands are published (armed)" if sends else
                                           "NOT ARMED: listening and computing, no command is published (add --arm "
@@ -76,6 +71,20 @@ def run_hardware_command(args) -> int:
     if result.status == RunStatus.INTERRUPTED:
         print(f"  interrupted: a hold command was sent and the partial results are in {out}/", file=sys.stderr)
     return code or STATUS_EXIT.get(result.status, exit_codes.NOT_CONVERGED)
+
+
+def truth_reader(path: str | None):
+    """``--truth DIR``: a callable that reads hardware-sim's ground truth from ``DIR`` when the run
+    ends (None without the flag). ``DIR`` may not exist yet — hardware-sim, started alongside,
+    creates it — but a file in its place is refused at once."""
+    if path is None:
+        return None
+    folder = Path(path)
+    if folder.exists() and not folder.is_dir():
+        raise UserError(f"--truth '{folder}' is not a folder: pass the --out folder of `nfvs-drake hardware-sim`")
+    if not folder.exists():
+        print(f"note: --truth '{folder}' does not exist yet; it is read when the run ends", file=sys.stderr)
+    return lambda: _truth_or_none(folder)
 
 
 def _truth_or_none(folder: Path):
@@ -109,4 +118,4 @@ def hardware_sim_command(args) -> int:
     return exit_codes.INTERRUPTED if result.ended == "stopped" else exit_codes.CONVERGED
 
 
-__all__ = ["hardware_sim_command", "iiwa_scenario", "run_hardware_command"]
+__all__ = ["hardware_sim_command", "iiwa_scenario", "run_hardware_command", "truth_reader"]

@@ -160,3 +160,19 @@ def test_python_api_rejects_a_non_finite_gain_before_simulating():
     s.gains.k1 = float("inf")
     with pytest.raises(ScenarioError, match=r"gains\.k1 must be finite"):
         run(s, progress=False)
+
+
+def test_truth_may_name_a_folder_that_hardware_sim_creates_later(tmp_path, capsys):
+    """No start-up race: `run --hardware --truth DIR` started before `hardware-sim` has created
+    DIR is accepted (read when the run ends); a file in its place is refused at once."""
+    from nfvs_drake.cli.errors import UserError
+    from nfvs_drake.cli.hardware_commands import truth_reader
+
+    later = tmp_path / "sim"
+    read = truth_reader(str(later))
+    assert "does not exist yet" in capsys.readouterr().err
+    assert read() is None and "no ground truth" in capsys.readouterr().err  # still absent at the end: a warning
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(UserError, match="is not a folder"):
+        truth_reader(str(tmp_path / "file"))
+    assert truth_reader(None) is None

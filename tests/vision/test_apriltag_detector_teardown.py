@@ -44,3 +44,19 @@ def test_many_detectors_are_built_used_and_dropped():
         assert d.detect(image) == []
         del d
     gc.collect()
+
+
+def test_scenes_with_a_tag_detector_are_built_and_dropped_50_times_in_one_process():
+    """The stress of issue 28 (a segfault within 25 drops with the library's teardown): 50
+    free-camera AprilTag scenes, each with its TagBoardDetector, built, stepped and dropped."""
+    from pydrake.systems.analysis import Simulator
+
+    from nfvs_drake.builders import build_loop
+    from nfvs_drake.scenarios import get_scenario
+
+    for _ in range(50):
+        loop = build_loop(get_scenario("apriltag_free"), log=False)
+        sim = Simulator(loop.diagram)
+        sim.Initialize()
+        del sim, loop
+        gc.collect()
