@@ -99,9 +99,21 @@ def _ms(stats) -> str:
     return "n/a" if not stats else f"p50 {stats['p50']:.2f} / p99 {stats['p99']:.2f} ms"
 
 
+# The channels of Drake's simulated iiwa driver (BuildIiwaControl), which hardware-sim runs.
+SIM_STATUS_CHANNEL, SIM_COMMAND_CHANNEL = "IIWA_STATUS", "IIWA_COMMAND"
+
+
 def hardware_sim_command(args) -> int:
     """``hardware-sim``: the simulated robot and camera on the bus until stopped or --duration."""
     scenario = _hardware_scenario(args, "hardware-sim")
+    hw = scenario.hardware
+    fixed = {"hardware.status_channel": (hw.status_channel, SIM_STATUS_CHANNEL),
+             "hardware.command_channel": (hw.command_channel, SIM_COMMAND_CHANNEL)}
+    renamed = [f"{field} '{value}'" for field, (value, default) in fixed.items() if value != default]
+    if renamed:  # Drake's BuildIiwaControl, which hardware-sim's robot is, fixes its channel names
+        raise UserError(f"hardware-sim cannot honour {' and '.join(renamed)}: its simulated driver (Drake's "
+                        f"BuildIiwaControl) always uses {SIM_STATUS_CHANNEL} / {SIM_COMMAND_CHANNEL}; rehearse with "
+                        "those (the defaults) and rename the channels only for your real driver")
     url = scenario.hardware.lcm_url
     if url.startswith("memq://"):
         raise UserError("hardware-sim on memq:// would be alone on its bus (memq does not cross processes); use "

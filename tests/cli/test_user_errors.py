@@ -176,3 +176,14 @@ def test_truth_may_name_a_folder_that_hardware_sim_creates_later(tmp_path, capsy
     with pytest.raises(UserError, match="is not a folder"):
         truth_reader(str(tmp_path / "file"))
     assert truth_reader(None) is None
+
+
+@pytest.mark.parametrize("field", ["status_channel", "command_channel"])
+def test_hardware_sim_refuses_renamed_channels_in_one_line(capsys, tmp_path, field):
+    """hardware-sim's robot is Drake's BuildIiwaControl, which fixes IIWA_STATUS / IIWA_COMMAND:
+    a scenario that renames them is refused naming the field, not silently ignored."""
+    code, _, err = _main(capsys, ["hardware-sim", "iiwa_task4", "--set", f"hardware.{field}: MY_ROBOT",
+                                  "--out", str(tmp_path / "sim"), "--quiet"])
+    assert code == exit_codes.BAD_INPUT
+    assert f"hardware.{field} 'MY_ROBOT'" in err and len(err.strip().splitlines()) <= 2
+    assert not (tmp_path / "sim").exists()
