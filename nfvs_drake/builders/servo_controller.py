@@ -20,7 +20,12 @@ import dataclasses
 
 from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
 
-from ..core.frame_rate_bound import adaptation_normaliser, frame_speed_limits
+from ..core.frame_rate_bound import (
+    FRAME_IMAGE_STEP_PX,
+    adaptation_normaliser,
+    frame_rate_bound_report,
+    frame_speed_limits,
+)
 from ..core.navigation_function import NavigationFunction
 from ..core.normal_estimator_model import NormalEstimatorSettings
 from ..core.time_scaling import SpeedLimits
@@ -89,35 +94,54 @@ def make_controller(s: Scenario, v_max=None, omega_max=None) -> LeafSystem:
     return c
 
 
-def planner_limits_of(s: Scenario) -> SpeedLimits | None:
-    """The planner's time scaling: the scenario's speed limits and, on a camera that delivers
-    frames, the frame-rate bound (core/frame_rate_bound.frame_speed_limits), whichever is lower."""
-    limits = s.speed_limits.planner_limits()
+def frame_speed_limits_of(s: Scenario) -> tuple[float, float] | None:
+    """(v_max m/s, ω_max rad/s) of the plan on the scenario's camera when it delivers frames
+    (core/frame_rate_bound.frame_speed_limits with the estimated focal length), else None."""
     rate = frame_rate_of(s)
     if not rate:
-        return limits
+        return None
     A = s.A_estimated()
-    v_f, w_f = frame_speed_limits(min(A[0, 0], A[1, 1]), 1.0 / rate, s.speed_limits.z1_star_max_m)
+    return frame_speed_limits(min(A[0, 0], A[1, 1]), 1.0 / rate, s.speed_limits.z1_star_max_m)
+
+
+def frame_rate_bound_of(s: Scenario) -> dict | None:
+    """metrics.json's ``frame_rate_bound`` for the NF controller on a camera that delivers
+    frames (the normalised adaptation and the plan's speed bound), else None."""
+    rate = frame_rate_of(s)
+    if s.controller != ControllerKind.NF or not rate:
+        return None
+    report = frame_rate_bound_report(s.gains.K_v, s.gains.k2, 1.0 / rate)
+    v_f, w_f = frame_speed_limits_of(s)
+    report.update(image_step_px=FRAME_IMAGE_STEP_PX, planner_v_max_mps=v_f, planner_omega_max_radps=w_f)
+    return report
+
+
+def planner_limits_of(s: Scenario) -> SpeedLimits | None:
+    """The planner's time scaling: the scenario's speed limits and, on a camera that delivers
+    frames, the frame-rate bound (:func:`frame_speed_limits_of`), whichever is lower."""
+    limits = s.speed_limits.planner_limits()
+    frame = frame_speed_limits_of(s)
+    if frame is None:
+        return limits
+    v_f, w_f = frame
     if limits is None:
         return SpeedLimits(v_f, w_f, s.speed_limits.z1_star_max_m)
     return SpeedLimits(min(limits.v_max_mps, v_f), min(limits.omega_max_radps, w_f), limits.z1_star_max_m)
 
 
 def normal_estimation_of(s: Scenario) -> NormalEstimatorSettings:
-    """The n* estimator's settings for the scenario's camera (its pixel noise; frame by frame
-    or continuous)."""
+    """The n* estimator's settings for the scenario's camera: the ``normal_estimator`` section's
+    fields of the same names, the camera's pixel noise (0 for exact features: a noise-free ideal
+    camera, whose decompositions are the truth; else the section's assumed σ) and the fusion
+    interval (every frame of a frame camera)."""
     c = s.normal_estimator
-    # A noise-free ideal camera gives exact features (its decompositions are the truth).
+    derived = {"pixel_noise_px", "frame_interval_s"}  # from the camera, below
+    shared = ({f.name for f in dataclasses.fields(NormalEstimatorSettings)} & {f.name for f in dataclasses.fields(c)}) - derived
     exact = s.camera.kind == CameraKind.IDEAL.value and s.camera.pixel_noise_px == 0
     return NormalEstimatorSettings(
+        **{name: getattr(c, name) for name in shared},
         pixel_noise_px=s.camera.pixel_noise_px if s.camera.pixel_noise_px > 0 else (0.0 if exact else c.pixel_noise_px),
-        prior_cone_deg=c.prior_cone_deg,
-        frame_interval_s=0.0 if s.measures_at_frame_rate() else c.continuous_frame_interval_s,
-        evidence_allowance=c.evidence_allowance, evidence_threshold=c.evidence_threshold,
-        max_frame_cone_deg=c.max_frame_cone_deg, replan_chi2=c.replan_chi2, min_replan_deg=c.min_replan_deg,
-        min_replan_frames=c.min_replan_frames, replan_within_branch=c.replan_within_branch, focal_uncertainty=c.focal_uncertainty,
-        principal_point_uncertainty_px=c.principal_point_uncertainty_px)
-
+        frame_interval_s=0.0 if s.measures_at_frame_rate() else c.continuous_frame_interval_s)
 
 
 def frame_rate_of(s: Scenario) -> float | None:
@@ -178,5 +202,6 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
                            upsilon_d_hold=upsilon_d_hold)
 
 
-__all__ = ["ServoController", "build_servo_controller", "frame_rate_of", "make_controller", "planner_limits_of",
+__all__ = ["ServoController", "build_servo_controller", "frame_rate_bound_of", "frame_rate_of", "frame_speed_limits_of",
+           "make_controller", "planner_limits_of",
            "make_planner", "normal_estimation_of"]

@@ -44,14 +44,13 @@ def adaptation_normaliser(K_v, period_s: float, margin: float = FRAME_RATE_MARGI
     return period_s / (margin * min(K_v))
 
 
-def frame_rate_bound_report(K_v, k2: float, period_s: float | None) -> dict | None:
-    """What metrics.json reports as ``frame_rate_bound`` for the NF controller: None on a
-    continuous camera (eq. 42 as the paper has it), else the frame period T (s), the
-    normaliser c (s) and W_max = 1/√(k2 c) = √(β K_v,min/(k2 T)) (px/s): the paper's k2 meets
-    the Jury condition with margin β up to that image rate of point 1, and the normalised law
-    halves the adaptation gain there (1/(1 + k2 c‖W‖²); ≈ eq. 42 well below it)."""
-    if period_s is None:
-        return None
+def frame_rate_bound_report(K_v, k2: float, period_s: float) -> dict:
+    """What metrics.json reports as ``frame_rate_bound`` for the NF controller on a camera
+    that delivers a frame every ``period_s`` (a continuous camera reports none: eq. 42 as the
+    paper has it): the frame period T (s), the normaliser c (s) and W_max = 1/√(k2 c) =
+    √(β K_v,min/(k2 T)) (px/s): the paper's k2 meets the Jury condition with margin β up to that
+    image rate of point 1, and the normalised law halves the adaptation gain there
+    (1/(1 + k2 c‖W‖²); ≈ eq. 42 well below it)."""
     c = adaptation_normaliser(K_v, period_s)
     return {"active": True, "period_s": float(period_s), "adaptation_normaliser_s": c,
             "max_image_rate_px_per_s": 1.0 / math.sqrt(k2 * c) if k2 > 0 else math.inf}

@@ -93,6 +93,7 @@ class NormalEstimator(FrameCandidates):
         super().__init__(estimator, n_prior, settings)
         self.sigma_prior = math.radians(settings.prior_cone_deg) / math.sqrt(CHI2_2_P95)
         self._memo: tuple | None = None
+        self._estimate_memo: tuple | None = None
 
     def initial_state(self) -> np.ndarray:
         x = np.zeros(STATE_SIZE)
@@ -103,12 +104,17 @@ class NormalEstimator(FrameCandidates):
         return x
 
     def estimate(self, state, track: int | None = None):
-        """(unit normal, covariance of y (2 × 2), 95 % cone in deg) of a track (default: in use)."""
+        """(unit normal, covariance of y (2 × 2), 95 % cone in deg) of a track (default: in use).
+        Read-only; answered from the last call for the same state and track (every integrator
+        step's decision asks, and the state changes only with a fused frame)."""
         k = int(state[USE]) if track is None else track
-        L, eta = track_info(state, k)
-        P = inverse2(L)
-        y = P @ eta
-        return self.to_n(y), P, self.cone_deg(y, P)
+        key = (np.asarray(state, dtype=float).tobytes(), k)
+        if self._estimate_memo is None or self._estimate_memo[0] != key:
+            L, eta = track_info(state, k)
+            P = inverse2(L)
+            y = P @ eta
+            self._estimate_memo = (key, (self.to_n(y), P, self.cone_deg(y, P)))
+        return self._estimate_memo[1]
 
     def step(self, state, p, t: float) -> NormalStep:
         """Fuse frame ``p`` (8, px) seen at ``t`` (s) into ``state``: a new frame (different

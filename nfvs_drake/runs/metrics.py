@@ -8,8 +8,8 @@ import math
 import numpy as np
 from pydrake.math import RigidTransform
 
+from ..builders.servo_controller import frame_rate_bound_of
 from ..core.camera_pose import vector_to_pose
-from ..core.frame_rate_bound import FRAME_IMAGE_STEP_PX, frame_rate_bound_report, frame_speed_limits
 from ..core.rotations import angle_deg, axis_angle_from_rotation
 from ..core.tracking_law import lyapunov_v2
 from ..kinds import ControllerKind
@@ -114,15 +114,8 @@ def compute_metrics(s: Scenario, logs: dict, record: RunRecord) -> dict:
     metrics.update(path_metrics(s, logs))
     metrics.update(plane_normal_metrics(s, logs, record))
     metrics["controller"] = s.controller
-    # The sampled camera's bound on the adaptive gain (core/frame_rate_bound), None when it is off.
-    frame_camera = s.controller == ControllerKind.NF and s.measures_at_frame_rate() and s.camera.frame_rate_hz > 0
-    metrics["frame_rate_bound"] = frame_rate_bound_report(s.gains.K_v, s.gains.k2,
-                                                          1.0 / s.camera.frame_rate_hz if frame_camera else None)
-    if metrics["frame_rate_bound"]:  # and the planner's time scaling it implies (the scenario's limits may be lower)
-        A = s.A_estimated()
-        v_f, w_f = frame_speed_limits(min(A[0, 0], A[1, 1]), 1.0 / s.camera.frame_rate_hz, s.speed_limits.z1_star_max_m)
-        metrics["frame_rate_bound"].update(image_step_px=FRAME_IMAGE_STEP_PX, planner_v_max_mps=v_f,
-                                           planner_omega_max_radps=w_f)
+    # The frame camera's bounds on the adaptive gain and the plan (core/frame_rate_bound), None when off.
+    metrics["frame_rate_bound"] = frame_rate_bound_of(s)
     metrics["diverged_event"] = record.event("diverged")
     metrics["self_occlusion_event"] = record.event("self_occlusion")
     metrics["workspace_event"] = record.event("workspace_exceeded")

@@ -13,7 +13,7 @@ import numpy as np
 from ..core.homography import visibility_margin
 from ..core.homography_estimator import HomographyEstimator
 from ..core.normal_estimation import NormalEstimator
-from ..core.normal_estimator_model import CHI2_3_P999, EVIDENCE
+from ..core.normal_estimator_model import CHI2_3_P999, EVIDENCE, VALIDITY_MARGIN
 from ..core.rotations import angle_deg, finite_vector, vector_norm
 from .branch_records import BranchSwitchEvent
 
@@ -24,8 +24,9 @@ BRANCH_SWITCH_DEG = 5.0
 # rotation, and measured pixels make it noise there): no switch is counted.
 BRANCH_MIN_TRANSLATION = 0.02
 # A branch whose visibility margin (normalised coordinates) is below this counts as gone: the
-# witness function ends the step when the branch in use reaches it, while it is still valid.
-BRANCH_MARGIN = 1e-3
+# witness function ends the step when the branch in use reaches it, while it is still valid
+# (the n* estimator's validity bound is the same number).
+BRANCH_MARGIN = VALIDITY_MARGIN
 
 
 class BranchDecision(NamedTuple):
@@ -59,10 +60,12 @@ class BranchTracker:
         """The step-start decision (answered from the last call for the same values: the
         fused loop's two step-start stages and a Context's cache ask for the same one).
 
-        The frame is fused into the n* estimate (:meth:`NormalEstimator.step`); the step
-        re-plans when the estimator's tracks swapped (``evidence``, ``invalid``); whether the
-        planner has already re-planned at this step start is judged against the plan the last
-        decision saw (``plan_seen``; ``replan_normal`` is None after it)."""
+        The frame is fused into the n* estimate (:meth:`NormalEstimator.step`, not with exact
+        features); the step re-plans when the decided branch turned beyond the frame's noise or
+        with the frames' evidence (``drift``, ``invalid``), or when the evidence alone overturns
+        the plan's branch (``evidence``; ``estimate`` when asked to re-plan within a branch);
+        whether the planner has already re-planned at this step start is judged against the plan
+        the last decision saw (``plan_seen``; ``replan_normal`` is None after it)."""
         key = (np.asarray(p).tobytes(), np.asarray(planned_n).tobytes(), np.asarray(n_old).tobytes(),
                np.asarray(plan_seen).tobytes(), np.asarray(nstate).tobytes(), float(time_s))
         if self._decision_memo is None or self._decision_memo[0] != key:
@@ -72,10 +75,11 @@ class BranchTracker:
     def _decide(self, p, planned_n, n_old, plan_seen, nstate, time_s) -> BranchDecision:
         est = self.anchored(p, planned_n)
         geometric = self.is_switch(est, n_old, plan_seen, planned_n)  # the decided branch turned (> 5°)
+        plan_before = plan_seen if finite_vector(plan_seen) else planned_n  # the plan the last decision saw
         if self.normals.exact:  # exact features (a noise-free ideal camera): every turn is real
             n_hat, _, cone = self.normals.estimate(nstate)
             reason = ("drift" if len(est.solutions) > 1 else "invalid") if geometric else None
-            return self._decision(est, reason, est.n_star, plan_seen, planned_n, n_hat, nstate, cone)
+            return self._decision(est, reason, est.n_star, plan_before, planned_n, n_hat, nstate, cone)
         step = self.normals.step(nstate, p, time_s)
         state = step.state
         n_hat, _, cone = self.normals.estimate(state)
@@ -85,21 +89,18 @@ class BranchTracker:
             # plan's branch stopped being a valid decomposition, or the branches' normals crossed.
             reason = "invalid" if self._lost(est, p, planned_n) else "drift"
             target = est.n_star
-        elif step.event is not None or self.normals.replan_reason(state, plan_seen if finite_vector(plan_seen)
-                                                                     else planned_n):
+        elif step.event is not None or self.normals.replan_reason(state, plan_before):
             # The frames' evidence (core/normal_estimation) overturns the plan's branch: re-plan with
             # the valid decomposition nearest to the estimate, unless the image already agrees.
             target = self.anchored(p, n_hat).n_star
-            plan = plan_seen if finite_vector(plan_seen) else planned_n
-            if finite_vector(target) and angle_deg(target, plan) > BRANCH_SWITCH_DEG:
+            if finite_vector(target) and angle_deg(target, plan_before) > BRANCH_SWITCH_DEG:
                 reason = step.event or "estimate"
         if reason in ("invalid", "drift"):
             state = self.normals.adopt(state, target)  # the estimator's track in use follows the branch
-        return self._decision(est, reason, target, plan_seen, planned_n, n_hat, state, cone)
+        return self._decision(est, reason, target, plan_before, planned_n, n_hat, state, cone)
 
     @staticmethod
-    def _decision(est, reason, target, plan_seen, planned_n, n_hat, state, cone) -> BranchDecision:
-        plan_before = plan_seen if finite_vector(plan_seen) else planned_n
+    def _decision(est, reason, target, plan_before, planned_n, n_hat, state, cone) -> BranchDecision:
         replanned = not np.array_equal(np.asarray(planned_n), np.asarray(plan_before))
         replan = target if (reason is not None and not replanned) else None
         return BranchDecision(est, reason is not None, replan, target, n_hat, state, reason, cone,
