@@ -130,18 +130,14 @@ def planner_limits_of(s: Scenario) -> SpeedLimits | None:
 
 
 def normal_estimation_of(s: Scenario) -> NormalEstimatorSettings:
-    """The n* estimator's settings for the scenario's camera: the ``normal_estimator`` section's
-    fields of the same names, the camera's pixel noise (0 for exact features: a noise-free ideal
-    camera, whose decompositions are the truth; else the section's assumed σ) and the fusion
-    interval (every frame of a frame camera)."""
-    c = s.normal_estimator
-    derived = {"pixel_noise_px", "frame_interval_s"}  # from the camera, below
-    shared = ({f.name for f in dataclasses.fields(NormalEstimatorSettings)} & {f.name for f in dataclasses.fields(c)}) - derived
-    exact = s.camera.kind == CameraKind.IDEAL.value and s.camera.pixel_noise_px == 0
-    return NormalEstimatorSettings(
-        **{name: getattr(c, name) for name in shared},
-        pixel_noise_px=s.camera.pixel_noise_px if s.camera.pixel_noise_px > 0 else (0.0 if exact else c.pixel_noise_px),
-        frame_interval_s=0.0 if s.measures_at_frame_rate() else c.continuous_frame_interval_s)
+    """The n* estimator's settings for the scenario's camera: the ``normal_estimator`` section
+    with the camera's pixel noise (0 for exact features: a noise-free ideal camera, whose
+    decompositions are the truth; else the section's assumed σ) and the fusion interval (every
+    frame of a frame camera)."""
+    c, cam = s.normal_estimator, s.camera
+    exact = cam.kind == CameraKind.IDEAL.value and cam.pixel_noise_px == 0
+    return c.settings(cam.pixel_noise_px if cam.pixel_noise_px > 0 else (0.0 if exact else c.pixel_noise_px),
+                      0.0 if s.measures_at_frame_rate() else c.continuous_frame_interval_s)
 
 
 def frame_rate_of(s: Scenario) -> float | None:

@@ -8,6 +8,7 @@ No ``from __future__ import annotations``: ``yaml_load_typed`` reads the fields'
 
 import dataclasses as dc
 
+from ..core.normal_estimator_model import NormalEstimatorSettings
 from ..kinds import FilterKind
 
 
@@ -56,5 +57,14 @@ class NormalEstimatorConfig:
     focal_uncertainty: float = 0.02
     principal_point_uncertainty_px: float = 2.0
 
+
+    def settings(self, pixel_noise_px: float, frame_interval_s: float) -> NormalEstimatorSettings:
+        """The estimator's settings: this section's fields of the same names, with the pixel noise
+        σ (px; 0 = exact features) and fusion interval (s) that the camera implies. Raises
+        ValueError naming the field for a bad value."""
+        derived = {"pixel_noise_px", "frame_interval_s"}
+        shared = ({f.name for f in dc.fields(NormalEstimatorSettings)} & {f.name for f in dc.fields(self)}) - derived
+        return NormalEstimatorSettings(**{name: getattr(self, name) for name in shared},
+                                       pixel_noise_px=pixel_noise_px, frame_interval_s=frame_interval_s)
 
 __all__ = ["MeasurementFilterConfig", "NormalEstimatorConfig"]

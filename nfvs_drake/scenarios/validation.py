@@ -43,7 +43,7 @@ def validate(s: Scenario) -> Scenario:
 
     with np.errstate(over="ignore", invalid="ignore"):  # absurd magnitudes are reported by the checks
         for check in (apply_files, _check_numbers, _check_kinds, check_board, check_lens, _check_target,
-                      _check_camera, _check_gains, _check_run, _check_baseline, _check_robot, check_hardware,
+                      _check_camera, _check_gains, _check_normal_estimator, _check_run, _check_baseline, _check_robot, check_hardware,
                       _check_views):
             message = check(s)
             if message:
@@ -173,6 +173,16 @@ def _check_camera(s: Scenario) -> str | None:
     if not all(abs(d) < 0.5 * min(c.width, c.height) for d in cal.principal_point_offset_px):
         return (f"calibration.principal_point_offset_px must stay within half the image size, got "
                 f"{cal.principal_point_offset_px}")
+    return None
+
+
+def _check_normal_estimator(s: Scenario) -> str | None:
+    """The ``normal_estimator`` section's values, as the estimator checks them (the message names the field)."""
+    c = s.normal_estimator
+    try:
+        c.settings(c.pixel_noise_px, c.continuous_frame_interval_s)
+    except (TypeError, ValueError) as err:
+        return str(err)
     return None
 
 

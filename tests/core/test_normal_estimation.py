@@ -114,3 +114,15 @@ def test_noise_near_the_goal_makes_no_re_plans():
     assert r.status == "converged", (r.status, r.message)
     assert r.metrics["branch_switches"] == []
     assert r.metrics["final_feature_error_px"] < 0.3
+
+
+@pytest.mark.parametrize(("field", "value"), [("prior_cone_deg", -5.0), ("evidence_threshold", 0.0),
+                                              ("min_replan_frames", -1), ("pixel_noise_px", -0.1)])
+def test_a_bad_estimator_setting_is_refused_naming_the_field(field, value):
+    from nfvs_drake.scenarios import validate
+    from nfvs_drake.scenarios.schema import ScenarioError
+
+    s = get_scenario("lab_board")
+    setattr(s.normal_estimator, field, value)
+    with pytest.raises(ScenarioError, match=f"normal_estimator.{field}"):
+        validate(s)
