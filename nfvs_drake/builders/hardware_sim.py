@@ -18,9 +18,10 @@ features, camera pose, joint state) is exported as ``camera.true_features``,
 from __future__ import annotations
 
 import dataclasses
+import zlib
 
 import numpy as np
-from drake import lcmt_image_array
+from drake import lcmt_image, lcmt_image_array
 from pydrake.geometry import SceneGraph
 from pydrake.manipulation import BuildIiwaControl, IiwaDriver
 from pydrake.multibody.plant import MultibodyPlant
@@ -30,10 +31,11 @@ from pydrake.systems.primitives import LogVectorOutput
 from pydrake.systems.sensors import ImageToLcmImageArrayT, PixelType, RgbdSensor
 
 from ..core.lens_distortion import is_identity
-from ..robot.iiwa_model import ArmHandles
+from ..robot.iiwa_model import ArmHandles, add_iiwa
 from ..scenarios import Scenario, validate
 from ..systems import ArmCamera, LensWarp
 from ..vision.rendering import add_rgbd_sensor
+from ..vision.synthetic_camera import SyntheticCamera
 from ..vision.undistortion import DistortionWarp
 from . import ports
 from .arm_plant import initial_posture, make_arm_plants
@@ -153,4 +155,45 @@ class CameraRig:
         return bytes(self._serializer.Serialize(value))
 
 
-__all__ = ["TRUTH_PERIOD_S", "CameraRig", "HardwareSim", "add_lcm_camera", "build_hardware_sim"]
+class SyntheticCameraRig:
+    """The camera process's cheap alternative to :class:`CameraRig` (``hardware-sim --camera
+    synthetic``): the same ``image_message(q, utime)``, the view from posture ``q`` drawn by
+    :class:`~nfvs_drake.vision.synthetic_camera.SyntheticCamera` from the camera pose of the
+    forward kinematics (about 1 ms a 512² frame, against 20–30 ms of rendering), sent as an
+    RGB ``lcmt_image_array`` (image "color", zlib level 1)."""
+
+    def __init__(self, scenario: Scenario):
+        s = validate(scenario)
+        self.plant = MultibodyPlant(0.0)
+        self.arm = add_iiwa(self.plant, model_url=s.robot.model_url, X_L7C=s.robot.camera_mount.GetDeterministicValue(),
+                            extra_packages=dict(s.robot.packages))
+        self.plant.Finalize()
+        self._context = self.plant.CreateDefaultContext()
+        self.camera = SyntheticCamera(s)
+
+    def image(self, q) -> np.ndarray:
+        """The view from posture ``q`` (7, rad): H×W×3 uint8 RGB."""
+        self.plant.SetPositions(self._context, self.arm.model, np.asarray(q, dtype=float))
+        return self.camera.image(self.arm.camera_frame.CalcPoseInWorld(self._context))
+
+    def image_message(self, q, utime: int) -> bytes:
+        rgb = self.image(q)
+        image = lcmt_image()
+        image.header.utime, image.header.frame_name = int(utime), "color"
+        image.height, image.width = rgb.shape[:2]
+        image.row_stride = rgb.shape[1] * 3
+        image.pixel_format, image.channel_type = lcmt_image.PIXEL_FORMAT_RGB, lcmt_image.CHANNEL_TYPE_UINT8
+        image.bigendian = False
+        image.compression_method = lcmt_image.COMPRESSION_METHOD_ZLIB
+        image.data = zlib.compress(rgb.tobytes(), 1)
+        image.size = len(image.data)
+        msg = lcmt_image_array()
+        msg.header.utime = int(utime)
+        msg.num_images, msg.images = 1, [image]
+        return msg.encode()
+
+
+CAMERA_RIGS = {"rendered": CameraRig, "synthetic": SyntheticCameraRig}  # hardware-sim --camera
+
+
+__all__ = ["CAMERA_RIGS", "TRUTH_PERIOD_S", "CameraRig", "SyntheticCameraRig", "HardwareSim", "add_lcm_camera", "build_hardware_sim"]

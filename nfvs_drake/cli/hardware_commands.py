@@ -120,10 +120,10 @@ def hardware_sim_command(args) -> int:
                         "udpm://, or LockstepRobot in the same process (docs/hardware.md)")
     out = Path(args.out or f"out/hardware_sim_{scenario.name}")
     prepare_output_folder(out, "--out")
-    print(f"hardware-sim '{scenario.name}' on {url}: status on {scenario.hardware.status_channel}, images on "
-          f"{scenario.hardware.image_channel}; ground truth in {out}/ (Ctrl-C to stop)", file=sys.stderr)
+    print(f"hardware-sim '{scenario.name}' on {url}: status on {scenario.hardware.status_channel}, {args.sim_camera} "
+          f"images on {scenario.hardware.image_channel}; ground truth in {out}/ (Ctrl-C to stop)", file=sys.stderr)
     result = serve_hardware_sim(scenario, lcm_url=url, out=out, duration=args.duration, progress=not args.quiet,
-                                stop_images_at=args.stop_images_at)
+                                stop_images_at=args.stop_images_at, camera=args.sim_camera)
     info = result.info()
     print(f"hardware-sim: {result.ended} at t = {result.sim_time_s:.2f} s (real-time factor "
           f"{info['realtime_factor']:.2f}), {result.commands_received} commands received; wrote {out}/truth.npz")

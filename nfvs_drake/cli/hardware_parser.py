@@ -9,6 +9,7 @@ from ..scenarios.hardware_checks import lcm_url_problem
 from . import exit_codes
 
 DEFAULT_LCM = "udpm://239.241.129.92:20185?ttl=0"
+SIM_CAMERAS = ("synthetic", "rendered")  # hardware-sim --camera (the first is the default)
 
 HARDWARE_EPILOG = """hardware runs (--hardware):
   The servo controller as an LCM client of drake-iiwa-driver (IIWA_STATUS / IIWA_COMMAND, position
@@ -49,8 +50,8 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
     p = sub.add_parser("hardware-sim", help="a simulated iiwa and camera that speak only LCM, at real time",
                        formatter_class=formatter, epilog=exit_codes.HELP,
                        description="Simulate the iiwa (Drake's IiwaDriver in position mode: IIWA_STATUS at 200 Hz, "
-                                   "IIWA_COMMAND) and the camera (rendered lcmt_image_array frames on "
-                                   "hardware.image_channel, whatever camera.kind says) at real time, speaking only "
+                                   "IIWA_COMMAND) and the camera (lcmt_image_array frames on hardware.image_channel, "
+                                   "whatever camera.kind says: drawn or rendered, see --camera) at real time, speaking only "
                                    "LCM, to rehearse `nfvs-drake run SCENARIO --hardware`. Runs until Ctrl-C/SIGTERM "
                                    "(exit 130) or --duration (exit 0); writes its ground truth (truth.npz, "
                                    "truth.json) to --out every 0.5 s and at the end.")
@@ -62,6 +63,11 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
                    help="stop after S s of simulated time (default: run until stopped)")
     p.add_argument("--stop-images-at", type=positive_finite("--stop-images-at"), metavar="S",
                    help="rehearse a camera fault: publish no image from simulated time S on")
+    p.add_argument("--camera", dest="sim_camera", choices=SIM_CAMERAS, default=SIM_CAMERAS[0],
+                   help="how the camera makes its frames: 'synthetic' draws the target from the true pose with OpenCV "
+                        "(about 1 ms a frame: the robot, its camera and the controller fit a 2-core laptop at full "
+                        "rate); 'rendered' renders the scene with Drake's RgbdSensor (20-30 ms of a core a frame: "
+                        "the arm may occlude, textures are filtered; needs 3+ free cores at 30 frames/s)")
     p.add_argument("--camera-info", metavar="FILE.yaml", help="camera calibration file (overlay camera.calibration_file)")
     p.add_argument("--set-file", metavar="FILE.yaml", action="append", help="YAML overlay (repeatable)")
     p.add_argument("--set", metavar="'FIELD: VALUE'", action="append", help="one field as YAML (repeatable)")
@@ -70,4 +76,4 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
                    controller=None)
 
 
-__all__ = ["DEFAULT_LCM", "HARDWARE_EPILOG", "add_hardware_run_flags", "add_hardware_sim", "lcm_url"]
+__all__ = ["DEFAULT_LCM", "SIM_CAMERAS", "HARDWARE_EPILOG", "add_hardware_run_flags", "add_hardware_sim", "lcm_url"]

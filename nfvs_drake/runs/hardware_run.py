@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import sys
@@ -33,13 +34,18 @@ from ..scenarios import Scenario, validate
 from ..systems.lcm_messages import drain
 from .hardware_metrics import HardwareRecord, hardware_metrics, join_truth
 from .hardware_monitor import HardwareMonitor
-from .hardware_sim_run import raise_priority
 from .interruption import StopRequest, stop_signals
+from .realtime_scheduling import (
+    CONTROLLER_FIFO_PRIORITY,
+    CONTROLLER_NICENESS,
+    collect_when_idle,
+    quiet_gc,
+    scheduled,
+)
 from .simulation import RunResult, collect_logs
 from .status import ConvergenceCheck, FeaturesLostEvent, HardwareTimeoutEvent, InterruptedEvent, RunEvents, classify_run
 
 STREAMING_FRAMES = 5  # the camera streams: this many frames in a row, each within the image watchdog's limit
-CONTROLLER_NICENESS = -5  # real time: before other work on the machine (where the system allows it)
 HOLD_COMMANDS = 3  # hold commands sent at the end, one control period apart (UDP may drop one)
 
 
@@ -98,6 +104,27 @@ def wait_for_first_messages(loop, context, link: _Link, stop: StopRequest) -> ob
     return FeaturesLostEvent(time_s=0.0, missing_markers=[0, 1, 2, 3], reasons=why, hold_s=0.0)
 
 
+RESYNC_TIMEOUT_S = 1.0  # at most this long waiting for fresh messages before the first tick
+
+
+def _resync(loop, link: _Link) -> None:
+    """Real time, between the simulator's initialisation (the plan's set-up, ~0.1 s) and the
+    first tick: poll the bus until the newest status is within one control period and the
+    newest image within one frame period of now (at most RESYNC_TIMEOUT_S), so the first
+    tick's watchdogs judge the link, not the start-up's own pause."""
+    s = loop.scenario
+    inbox = loop.station.inbox
+    frame = 1.0 / s.camera.frame_rate_hz
+    deadline = link.clock() + RESYNC_TIMEOUT_S
+    while link.clock() < deadline:
+        link.pump()
+        now = link.clock()
+        status, image = inbox.status.latest, inbox.images.latest
+        if status is not None and image is not None and now - status.received_at <= link.period \
+                and now - image.received_at <= frame:
+            return
+
+
 def _rgb(loop, context) -> np.ndarray:
     return loop.diagram.GetOutputPort("camera.rgb_image").Eval(context).data
 
@@ -123,14 +150,11 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
     ApplySimulatorConfig(s.simulator, simulator)
     if peer is None:
         simulator.set_target_realtime_rate(1.0)
-        if not raise_priority(CONTROLLER_NICENESS) and progress:
-            print(f"note: could not raise the controller's priority (niceness {CONTROLLER_NICENESS}); on a loaded "
-                  "machine commands may leave late (run as a user with CAP_SYS_NICE)", file=sys.stderr)
     context = simulator.get_mutable_context()
     t0 = time.perf_counter()
     events = RunEvents()
     cpu = None  # the servo loop's CPU time per wall second (1 = one core)
-    with stop_signals(catch_signals) as stop:
+    with stop_signals(catch_signals) as stop, _real_time(peer is None, progress) as policy:
         monitor = HardwareMonitor(loop, duration, progress, stop, link.clock)
         try:
             first = wait_for_first_messages(loop, context, link, stop)
@@ -139,11 +163,16 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
             else:
                 events = monitor.events
                 simulator.set_monitor(monitor)
-                simulator.Initialize()
-                if peer is None:
-                    loop.station.publisher.set_pacing(time.monotonic() - context.get_time())
-                cpu0, wall0 = time.process_time(), time.perf_counter()
-                _advance(simulator, link, duration, context)
+                # Real time: the full collection of quiet_gc (~0.1 s) and the initialisation (the
+                # plan's set-up) come first; then fresh messages, and the pacing starts from now.
+                with quiet_gc() if peer is None else contextlib.nullcontext():
+                    simulator.Initialize()
+                    if peer is None:
+                        _resync(loop, link)
+                        simulator.ResetStatistics()  # Drake's real-time pacing restarts here (no catch-up burst)
+                        loop.station.publisher.set_pacing(time.monotonic() - context.get_time(), collect_when_idle)
+                    cpu0, wall0 = time.process_time(), time.perf_counter()
+                    _advance(simulator, link, duration, context)
                 cpu = (time.process_time() - cpu0) / max(time.perf_counter() - wall0, 1e-9)
         except KeyboardInterrupt:
             events.interrupted = InterruptedEvent(time_s=context.get_time(), signal=stop.signal_name or "SIGINT")
@@ -154,7 +183,21 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
     result = _result(s, loop, simulator, events, link, url, sends, time.perf_counter() - t0, duration,
                      peer.truth() if peer is not None else (truth() if truth is not None else None))
     result.metrics["loop_cpu_fraction"] = cpu
+    result.metrics["scheduling"] = policy.as_dict() if policy is not None else None
     return result
+
+
+@contextlib.contextmanager
+def _real_time(real_time: bool, progress: bool):
+    """The controller's scheduling (runs/realtime_scheduling) for a real-time run, said on
+    stderr; nothing in lockstep (yields None)."""
+    if not real_time:
+        yield None
+        return
+    with scheduled(CONTROLLER_FIFO_PRIORITY, CONTROLLER_NICENESS) as policy:
+        if progress:
+            print(f"run --hardware: the control loop runs under {policy.describe()}", file=sys.stderr)
+        yield policy
 
 
 def _record(events: RunEvents, event) -> None:

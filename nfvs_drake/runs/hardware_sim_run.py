@@ -4,9 +4,11 @@ Two ways to run it:
 - :class:`LockstepRobot`, in the controller's process on ``memq://``: the controller
   advances it one control period at a time (``run_hardware(peer=...)``), deterministic;
 - :func:`serve_hardware_sim`, stand-alone at real time (``Simulator`` paced at rate 1):
-  the robot (200 Hz status) in this process, the camera in a child process
-  (:func:`camera_process_main`: it renders the arm at the posture of the newest status, so
-  a 20 ms render never delays a 5 ms status), until ``duration`` or SIGINT / SIGTERM.
+  the robot (200 Hz status) in this process under ``SCHED_FIFO`` where permitted
+  (runs/realtime_scheduling, the garbage collector quiet inside the loop), the camera in a
+  child process (:func:`camera_process_main`: it draws — ``--camera synthetic``, about 1 ms
+  — or renders — ``--camera rendered``, 20–30 ms — the target at the posture of the newest
+  status, so a frame never delays a 5 ms status), until ``duration`` or SIGINT / SIGTERM.
 
 The ground truth (true features, camera pose, point depths, joint state every
 ``TRUTH_PERIOD_S``, and every command received) is written to ``DIR/truth.npz`` every
@@ -17,6 +19,7 @@ a rehearsal can be judged even when the simulator is killed.
 from __future__ import annotations
 
 import dataclasses
+import gc
 import json
 import multiprocessing
 import os
@@ -30,14 +33,14 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
-from ..builders.hardware_sim import CameraRig, build_hardware_sim
+from ..builders.hardware_sim import CAMERA_RIGS, build_hardware_sim
 from ..scenarios import Scenario, dump_scenario, load_scenario, validate
 from ..systems.lcm_messages import Rejected, check_status, decode, drain
 from .interruption import stop_signals
+from .realtime_scheduling import ROBOT_FIFO_PRIORITY, ROBOT_NICENESS, quiet_gc, scheduled
 from .simulation import logs_of
 
 TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
-ROBOT_NICENESS = -10  # the robot's 200 Hz loop first (where the system allows it)
 CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
@@ -107,11 +110,12 @@ def truth_arrays(sim, context) -> dict:
     return logs_of(sim.truth, context)
 
 
-def write_truth(out: Path, truth: dict, info: dict) -> None:
-    """``truth.npz`` and ``truth.json`` in ``out``, each replaced atomically."""
+def write_truth(out: Path, truth: dict, info: dict, compress: bool = True) -> None:
+    """``truth.npz`` and ``truth.json`` in ``out``, each replaced atomically (``compress``:
+    zlib, for the final write; the periodic ones while the robot runs are plain copies)."""
     tmp = out / "truth.npz.partial"
     with open(tmp, "wb") as fh:
-        np.savez_compressed(fh, **truth)
+        (np.savez_compressed if compress else np.savez)(fh, **truth)
     os.replace(tmp, out / "truth.npz")
     tmp = out / "truth.json.partial"
     tmp.write_text(json.dumps(info, indent=2) + "\n")
@@ -135,6 +139,8 @@ class HardwareSimResult:
     wall_time_s: float
     commands_received: int
     statuses_late: int  # status periods the real-time simulator missed by more than one period
+    scheduling: str = ""  # what the robot's loop ran under (runs/realtime_scheduling)
+    camera: str = ""  # the camera process's rig (CAMERA_RIGS)
 
     def info(self) -> dict:
         d = dataclasses.asdict(self)
@@ -144,14 +150,17 @@ class HardwareSimResult:
 
 def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration: float | None = None,
                        progress: bool = True, stop_images_at: float | None = None,
-                       catch_signals: bool = True) -> HardwareSimResult:
+                       catch_signals: bool = True, camera: str = "synthetic") -> HardwareSimResult:
     """The stand-alone real-time hardware simulator of the module docstring; writes
-    ``out/scenario.yaml`` (for the camera process), ``truth.npz`` and ``truth.json``."""
+    ``out/scenario.yaml`` (for the camera process), ``truth.npz`` and ``truth.json``.
+    ``camera``: how the camera process makes its frames, a key of ``CAMERA_RIGS``
+    (``synthetic``: drawn, about 1 ms a frame; ``rendered``: RgbdSensor, 20–30 ms); on
+    ``memq://`` the camera is the robot diagram's own rendered one."""
     s = validate(scenario)
     out = Path(out)
-    if not raise_priority(ROBOT_NICENESS) and progress:
-        print(f"note: hardware-sim could not raise its priority (niceness {ROBOT_NICENESS}); on a loaded machine its "
-              "200 Hz status may come late (run as a user with CAP_SYS_NICE)", file=sys.stderr)
+    rig = camera
+    if rig not in CAMERA_RIGS:
+        raise ValueError(f"camera '{rig}': expected one of {', '.join(CAMERA_RIGS)}")
     lcm = DrakeLcm(lcm_url)
     in_process_camera = lcm_url.startswith("memq://")  # memq does not cross processes
     if in_process_camera and stop_images_at is not None:
@@ -167,12 +176,14 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
         stop_event = multiprocessing.get_context("spawn").Event()
         camera = multiprocessing.get_context("spawn").Process(
             target=camera_process_main, args=(str(out / "scenario.yaml"), lcm_url, stop_event, stop_images_at,
-                                              os.getpid()), daemon=True, name="nfvs-camera")
+                                              os.getpid(), rig), daemon=True, name="nfvs-camera")
         camera.start()
     t_wall = time.perf_counter()
     ended, signal_name = "duration", None
     late = [0]
-    with stop_signals(catch_signals) as stop:
+    with stop_signals(catch_signals) as stop, scheduled(ROBOT_FIFO_PRIORITY, ROBOT_NICENESS) as policy, quiet_gc():
+        if progress:
+            print(f"hardware-sim: the robot's loop runs under {policy.describe()}", file=sys.stderr)
         def monitor(ctx):
             if stop.requested:
                 return EventStatus.ReachedTermination(sim.diagram, "stopped")
@@ -187,8 +198,11 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
                 simulator.AdvanceTo(t)
                 if stop.requested:
                     break
+                # Between two chunks of the loop: the truth so far (uncompressed: a memory copy,
+                # not seconds of zlib at the end of a long run) and the young generation's garbage.
                 write_truth(out, {**truth_arrays(sim, context), **commands.arrays()},
-                            {"ended": "running", "sim_time_s": context.get_time()})
+                            {"ended": "running", "sim_time_s": context.get_time()}, compress=False)
+                gc.collect(0)
                 if progress:
                     print(f"[hardware-sim {s.name}] t = {context.get_time():7.2f} s  commands received "
                           f"{len(commands.t)}", file=sys.stderr, flush=True)
@@ -203,36 +217,28 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
             camera.terminate()
     result = HardwareSimResult(ended=ended, signal=signal_name, sim_time_s=context.get_time(),
                                wall_time_s=time.perf_counter() - t_wall, commands_received=len(commands.t),
-                               statuses_late=late[0])
+                               statuses_late=late[0], scheduling=policy.describe(), camera=rig)
     write_truth(out, {**truth_arrays(sim, context), **commands.arrays()}, result.info())
     return result
 
 
-def raise_priority(niceness: int) -> bool:
-    """Lower this process's niceness to ``niceness`` (< 0: more CPU than the other processes,
-    so a 5 ms period is kept on a loaded machine); False where the system does not allow it
-    (an unprivileged user: run with CAP_SYS_NICE, e.g. as root, or accept later messages)."""
-    try:
-        os.nice(niceness - os.nice(0))
-        return True
-    except OSError:
-        return False
-
-
 def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_images_at: float | None,
-                        parent_pid: int) -> None:
+                        parent_pid: int, camera: str = "rendered") -> None:
     """The camera of :func:`serve_hardware_sim`: every frame period, when a newer status has
     arrived, render the arm at its measured posture and publish the frame with the status's
     utime; ends on ``stop_event``, when the parent is gone, or after CAMERA_GIVES_UP_S
     without a new status; from robot time ``stop_images_at`` on (a rehearsed camera fault)
-    it publishes nothing. It runs at niceness CAMERA_NICENESS."""
+    it publishes nothing. It runs at niceness CAMERA_NICENESS; ``camera`` names its rig in
+    ``CAMERA_RIGS``."""
     try:  # rendering may wait; the robot's 5 ms status and the controller must not
+        if hasattr(os, "sched_setscheduler"):  # never the parent's real-time class
+            os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
         os.nice(CAMERA_NICENESS - os.nice(0))
     except OSError:
         pass
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe: render on one core, not on all of them
     s = load_scenario(scenario_path)
-    rig = CameraRig(s)
+    rig = CAMERA_RIGS[camera](s)
     lcm = DrakeLcm(lcm_url)
     latest: dict = {}
 
@@ -266,5 +272,5 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         lcm.Publish(s.hardware.image_channel, rig.image_message(status.joint_position_measured, status.utime))
 
 
-__all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth", "raise_priority",
+__all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth",
            "serve_hardware_sim", "truth_arrays", "write_truth"]

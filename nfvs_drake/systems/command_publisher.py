@@ -37,6 +37,7 @@ class CommandPublisher(LeafSystem):
     def __init__(self, lcm, channel: str, period_s: float, *, armed: bool, clock, on_publish=None):
         super().__init__()
         self.wall_origin: float | None = None  # set_pacing(): send each command at wall time origin + t
+        self.on_idle = None
         self.lcm, self.channel, self.armed, self.clock, self.on_publish = lcm, channel, bool(armed), clock, on_publish
         self._serializer = _Serializer_[lcmt_iiwa_command]()
         self._command = self.DeclareAbstractInputPort("lcmt_iiwa_command", self._serializer.CreateDefaultValue())
@@ -44,16 +45,21 @@ class CommandPublisher(LeafSystem):
         self.record = CommandRecord()
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._on_period)
 
-    def set_pacing(self, wall_origin: float | None) -> None:
+    def set_pacing(self, wall_origin: float | None, on_idle=None) -> None:
         """Real time: hold each command until ``time.monotonic()`` reaches ``wall_origin`` + its
         simulated time, so commands leave at the control period's wall ticks rather than when
         the computation of the period happens to finish (Drake's real-time pacing only keeps
-        the simulation from running ahead on average). None: send at once (lockstep)."""
-        self.wall_origin = wall_origin
+        the simulation from running ahead on average). None: send at once (lockstep).
+        ``on_idle(idle_s)`` is called first with the idle time left before the tick (the
+        loop's garbage collection runs there, outside the tick's computation)."""
+        self.wall_origin, self.on_idle = wall_origin, on_idle
 
     def _on_period(self, context):
         if self.wall_origin is not None:
-            wait = self.wall_origin + context.get_time() - time.monotonic()
+            tick = self.wall_origin + context.get_time()
+            if self.on_idle is not None:
+                self.on_idle(tick - time.monotonic())
+            wait = tick - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
         if self._publish.Eval(context)[0] < 0.5:

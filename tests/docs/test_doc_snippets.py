@@ -65,8 +65,7 @@ def test_the_readme_is_short_and_starts_with_the_two_quick_start_commands():
     commands = re.findall(r"```bash\n(.*?)```", text, flags=re.S)
     assert commands[0].strip() == ("python3.11 -m venv .venv && . .venv/bin/activate && pip install -e . && "
                                    "nfvs-drake run task4 --out out/task4")
-    assert commands[1].strip() == ("pip install -e '.[test,cluster]' && pytest && (pytest -m realtime -n 0 || echo "
-                                   "'real-time phase failed (not gating): see docs/hardware.md')")
+    assert commands[1].strip() == "pip install -e '.[test,cluster]' && pytest && pytest -m realtime -n 0"
 
 
 def test_the_tutorial_notebook_is_kept_without_outputs():

@@ -1,13 +1,14 @@
 """Two processes over udpm:// at real time: `nfvs-drake hardware-sim` and `nfvs-drake run
 --hardware`, as a lab rehearses — convergence with the link's timing, and the faults (the
-simulator killed, the images stopped, malformed messages, SIGINT).
+simulator killed, frozen for 0.5 s (SIGSTOP), the images stopped, malformed messages, SIGINT).
 
 Marked ``realtime``: they run in the second phase of the README's test command
 (`pytest -m realtime -n 0`), alone on the machine, since another test sharing the 2 CPUs
 would make the 5 ms periods late. They skip with the reason where the multicast group is
 not routed to ``lo``, and each checks with the interface counters that its traffic stayed
-on ``lo``. The rehearsal runs the 2-core CI machine can hold: commands and statuses at
-100 Hz and the camera at 15 frames/s (docs/hardware.md gives the budget), on task 2."""
+on ``lo``. The rehearsal runs at full rate (200 Hz, 30 frames/s, the default watchdogs)
+with hardware-sim's synthetic camera, on task 2; hardware-sim's robot and the controller
+under SCHED_FIFO where permitted."""
 
 import json
 import os
@@ -26,16 +27,18 @@ pytestmark = pytest.mark.realtime
 
 GROUP = "239.241.129.92"
 URL = f"udpm://{GROUP}:20185?ttl=0"
-# first_message_timeout_s: the simulator's camera process may take over 10 s to start on a loaded
-# VM; status_timeout_periods: the simulated robot's own status, sharing 2 cores with its camera
-# and the controller, comes up to 30 ms late (measured), so the rehearsal's status watchdog is
-# 6 periods (the default 3 is tested exactly in lockstep, tests/runs/test_hardware_lockstep.py).
+# Full rate (200 Hz commands and statuses, 30 frames/s, an image older than 3 frames holds
+# the arm), hardware-sim's camera synthetic (its default). first_message_timeout_s: the
+# simulator's camera process may take over 10 s to start on a loaded VM. status_timeout_periods:
+# hardware-sim's simulated robot, sharing 2 cores with its camera and the controller, still
+# leaves a 15-16 ms status gap now and then (measured, most often in the first 0.3 s of a run),
+# so the rehearsal's status watchdog is 6 periods; the default 3 is tested exactly in lockstep
+# (tests/runs/test_hardware_lockstep.py), and docs/hardware.md reports full-rate rehearsals with it.
 WATCHDOG_PERIODS = 6
-RIG = ["--set", "camera.frame_rate_hz: 15", "--set", "hardware.command_period_s: 0.01",
-       "--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}"]
-# Task 2 (translation along the optical axis): its path keeps the features far from the image
-# border. Task 4's passes within a few px of it, and on a slow or shared 2-core machine (the
-# controller below real time) it loses a feature there; the lockstep tests run task 4.
+RIG = ["--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}"]
+# Task 2 (translation along the optical axis). Task 4 over two processes converged in about
+# half the rehearsals at full rate on the 2-core VM (docs/hardware.md); it runs in lockstep
+# in tests/runs/test_hardware_lockstep.py.
 SCENARIO = "iiwa_task2"
 CLI = [sys.executable, "-m", "nfvs_drake.cli"]
 
@@ -118,9 +121,11 @@ def test_two_processes_converge_and_report_the_link(rehearsal):
     r.traffic_stayed_on_lo()
 
 
-def _wait_for_commands(r, n, timeout=90):
+def _wait_for_commands(r, n, ctl=None, timeout=90):
     t0 = time.monotonic()
     while time.monotonic() - t0 < timeout:
+        if ctl is not None and ctl.poll() is not None:
+            raise AssertionError(f"the controller ended before {n} commands: {ctl.communicate()[0][-2000:]}")
         try:
             if r.truth()["command_t"].size >= n:
                 return
@@ -133,7 +138,7 @@ def _wait_for_commands(r, n, timeout=90):
 def test_killing_hardware_sim_ends_the_run_with_hardware_timeout(rehearsal):
     r = rehearsal()
     ctl = r.controller(duration=30)
-    _wait_for_commands(r, 150)
+    _wait_for_commands(r, 150, ctl)
     os.killpg(r.sim.pid, signal.SIGKILL)
     killed = time.monotonic()
     out, _ = ctl.communicate(timeout=60)
@@ -196,10 +201,29 @@ def test_malformed_messages_are_counted_and_the_run_goes_on(rehearsal):
     r.traffic_stayed_on_lo()
 
 
+def test_freezing_hardware_sim_for_half_a_second_ends_in_hardware_timeout(rehearsal):
+    r = rehearsal()
+    ctl = r.controller(duration=30)
+    _wait_for_commands(r, 150, ctl)
+    os.killpg(r.sim.pid, signal.SIGSTOP)  # the robot and its camera freeze ...
+    time.sleep(0.5)
+    os.killpg(r.sim.pid, signal.SIGCONT)  # ... and come back
+    out, _ = ctl.communicate(timeout=60)
+    m = r.metrics()
+    assert ctl.returncode == 3, out[-2000:]
+    assert m["status"] == "hardware_timeout" and m["commands"]["hold_commands"] == 3
+    assert (r.run_dir / "log.npz").exists() and m["events"]["hardware_timeout"]["status_age_s"] > 0.015
+    time.sleep(1.5)  # hardware-sim goes on after the freeze; its arm stands at the hold
+    truth = r.truth()
+    r.stop()
+    assert np.max(np.abs(truth["joint_state"][-1, 7:])) < 1e-2
+    r.traffic_stayed_on_lo()
+
+
 def test_sigint_sends_a_hold_command_then_exit_130(rehearsal):
     r = rehearsal()
     ctl = r.controller(duration=30)
-    _wait_for_commands(r, 150)
+    _wait_for_commands(r, 150, ctl)
     ctl.send_signal(signal.SIGINT)
     out, _ = ctl.communicate(timeout=60)
     assert ctl.returncode == 130, out[-2000:]
