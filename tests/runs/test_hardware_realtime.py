@@ -31,10 +31,11 @@ URL = f"udpm://{GROUP}:20185?ttl=0"
 # the arm), hardware-sim's camera synthetic (its default). first_message_timeout_s: the
 # simulator's camera process may take over 10 s to start on a loaded VM. status_timeout_periods:
 # hardware-sim's simulated robot, sharing 2 cores with its camera and the controller, still
-# leaves a 15-16 ms status gap now and then (measured, most often in the first 0.3 s of a run),
-# so the rehearsal's status watchdog is 6 periods; the default 3 is tested exactly in lockstep
+# leaves status gaps of 15-31 ms now and then (measured on the 2-core CI VM: at start-up and
+# once 5.8 s into a run), so the rehearsal's status watchdog is 12 periods (60 ms, the
+# tolerance the earlier 100 Hz rehearsals had); the default 3 is tested exactly in lockstep
 # (tests/runs/test_hardware_lockstep.py), and docs/hardware.md reports full-rate rehearsals with it.
-WATCHDOG_PERIODS = 6
+WATCHDOG_PERIODS = 12
 RIG = ["--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}"]
 # Task 2 (translation along the optical axis). Task 4 over two processes converged in about
 # half the rehearsals at full rate on the 2-core VM (docs/hardware.md); it runs in lockstep

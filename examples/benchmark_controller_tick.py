@@ -1,0 +1,72 @@
+"""Benchmark: the CPU time of one control tick of `run --hardware` (the servo controller, the
+inbox, the commander and the publisher; the frame detector excluded), in memq lockstep with
+the simulated robot so that only the controller's own work is timed. Prints p50 / p99 / mean
+per tick (ms of process CPU time) and the detector's share apart. A figure, never a test.
+
+    python examples/benchmark_controller_tick.py [--scenario iiwa_task4] [--duration 6]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+from pydrake.lcm import DrakeLcm
+
+from nfvs_drake.runs import hardware_run
+from nfvs_drake.runs.hardware_sim_run import LockstepRobot
+from nfvs_drake.scenarios import get_scenario
+from nfvs_drake.vision.apriltag_detection import TagBoardDetector
+from nfvs_drake.vision.marker_detection import MarkerDetector
+
+_detector_cpu = [0.0]
+
+
+def _timed(detect):
+    def wrapper(self, image):
+        t0 = time.process_time()
+        try:
+            return detect(self, image)
+        finally:
+            _detector_cpu[0] += time.process_time() - t0
+    return wrapper
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--scenario", default="iiwa_task4")
+    p.add_argument("--duration", type=float, default=6.0)
+    args = p.parse_args()
+    for cls in (MarkerDetector, TagBoardDetector):
+        cls.detect = _timed(cls.detect)
+    ticks = []
+
+    def advance(simulator, link, duration, context):  # hardware_run._advance, each tick timed
+        offset = link.peer.time() - context.get_time()
+        k = 0
+        while context.get_time() < duration - 1e-9:
+            k += 1
+            t_next = min(k * link.period, duration)
+            link.peer.advance_to(offset + t_next)
+            d0, c0 = _detector_cpu[0], time.process_time()
+            simulator.AdvanceTo(t_next)
+            ticks.append((time.process_time() - c0, _detector_cpu[0] - d0))
+    hardware_run._advance = advance
+    s = get_scenario(args.scenario)
+    lcm = DrakeLcm("memq://")
+    result = hardware_run.run_hardware(s, lcm=lcm, lcm_url="memq://", peer=LockstepRobot(s, lcm),
+                                       duration=args.duration, progress=False)
+    a = np.asarray(ticks) * 1e3
+    own = a[:, 0] - a[:, 1]
+    frames = a[:, 1] > 0
+    print(f"{args.scenario}, {len(a)} ticks of {1e3 * s.hardware.command_period_s:g} ms ({result.status}):")
+    print(f"  controller CPU per tick, detector excluded: p50 {np.percentile(own, 50):.3f} / p99 "
+          f"{np.percentile(own, 99):.3f} / mean {own.mean():.3f} ms")
+    print(f"  ticks with a new frame ({frames.sum()}): detector p50 {np.percentile(a[frames, 1], 50):.3f} ms")
+    print(f"  controller CPU at this rate: {own.mean() / (1e3 * s.hardware.command_period_s):.2f} of a core")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
