@@ -42,17 +42,17 @@ def main() -> int:
         cls.detect = _timed(cls.detect)
     ticks = []
 
-    def advance(simulator, link, duration, context):  # hardware_run._advance, each tick timed
-        offset = link.peer.time() - context.get_time()
-        k = 0
-        while context.get_time() < duration - 1e-9:
-            k += 1
-            t_next = min(k * link.period, duration)
-            link.peer.advance_to(offset + t_next)
+    class TimedSimulator:  # the controller's Simulator, each AdvanceTo (one tick in lockstep) timed
+        def __init__(self, simulator):
+            self._simulator = simulator
+
+        def AdvanceTo(self, t):  # noqa: N802 (Drake's name)
             d0, c0 = _detector_cpu[0], time.process_time()
-            simulator.AdvanceTo(t_next)
+            status = self._simulator.AdvanceTo(t)
             ticks.append((time.process_time() - c0, _detector_cpu[0] - d0))
-    hardware_run._advance = advance
+            return status
+    advance = hardware_run._advance  # the run's own lockstep loop, on the timed simulator
+    hardware_run._advance = lambda simulator, *rest: advance(TimedSimulator(simulator), *rest)
     s = get_scenario(args.scenario)
     lcm = DrakeLcm("memq://")
     result = hardware_run.run_hardware(s, lcm=lcm, lcm_url="memq://", peer=LockstepRobot(s, lcm),

@@ -11,6 +11,8 @@ import dataclasses as dc
 from ..core.normal_estimator_model import NormalEstimatorSettings
 from ..kinds import FilterKind
 
+_SETTINGS = NormalEstimatorSettings  # the estimator's defaults, defined once there
+
 
 @dc.dataclass
 class MeasurementFilterConfig:
@@ -33,29 +35,29 @@ class NormalEstimatorConfig:
 
     # σ of each measured feature coordinate the estimator assumes when camera.pixel_noise_px is 0
     # (a noise-free simulation, or a real camera whose noise the scenario does not state), px.
-    pixel_noise_px: float = 0.2
+    pixel_noise_px: float = _SETTINGS.pixel_noise_px
     # Confidence in n_star_prior: the 95 % cone about it, deg.
-    prior_cone_deg: float = 30.0
+    prior_cone_deg: float = _SETTINGS.prior_cone_deg
     # A continuously measuring camera is fused at most once per this interval, s (a frame camera: every frame).
     continuous_frame_interval_s: float = 0.0333333333333
     # Frames whose best-determined decomposition has a wider 95 % cone than this are not fused, deg.
-    max_frame_cone_deg: float = 45.0
+    max_frame_cone_deg: float = _SETTINGS.max_frame_cone_deg
     # Sequential test: allowance δ per frame and threshold τ of the evidence against the branch in use.
-    evidence_allowance: float = 2.0
-    evidence_threshold: float = 20.0
+    evidence_allowance: float = _SETTINGS.evidence_allowance
+    evidence_threshold: float = _SETTINGS.evidence_threshold
     # A re-plan within a branch: the plan's normal lies outside the estimate's region of this
     # χ²₂ level (18.42: probability 1e-4) and more than min_replan_deg from it.
-    replan_chi2: float = 18.420680743952367
-    min_replan_deg: float = 2.0
+    replan_chi2: float = _SETTINGS.replan_chi2
+    min_replan_deg: float = _SETTINGS.min_replan_deg
     # Off by default: with an intrinsics error a pure rotation decomposes into a fictitious normal
     # that drifts slowly and looks precise (task 1 with a 3 % focal error re-planned with it and timed out).
-    replan_within_branch: bool = False
+    replan_within_branch: bool = _SETTINGS.replan_within_branch
     # ... and needs at least this many frames fused (one frame cannot show a constant normal).
-    min_replan_frames: int = 3
+    min_replan_frames: int = _SETTINGS.min_replan_frames
     # The calibration's 1σ uncertainty (relative focal lengths; principal point, px): a bias common
     # to successive frames' normals, added to the estimate's covariance in the re-plan test.
-    focal_uncertainty: float = 0.02
-    principal_point_uncertainty_px: float = 2.0
+    focal_uncertainty: float = _SETTINGS.focal_uncertainty
+    principal_point_uncertainty_px: float = _SETTINGS.principal_point_uncertainty_px
 
 
     def settings(self, pixel_noise_px: float, frame_interval_s: float) -> NormalEstimatorSettings:
