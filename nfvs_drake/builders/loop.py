@@ -2,7 +2,10 @@
 
     station ─camera.features, camera.features_valid─► servo controller ─camera_twist─► station
 
-:func:`build_loop` picks the station for ``scenario.robot.kind`` and the servo controller
+:func:`build_loop` picks the station for ``scenario.robot.kind`` — or, with ``hardware=``,
+the hardware-interface station (``hardware_station.py``: the same ports served by a real
+robot and camera over LCM, without ground truth), as the manipulation course's
+``MakeHardwareStation(hardware=True)`` does — and the servo controller
 for ``scenario.controller``; it connects them only through the names of ``ports.py``, adds
 a ``VectorLogSink`` per logged signal, and re-exports the station's outputs and the
 commanded twist (so monitors read ``loop.diagram.GetOutputPort("camera.true_features")``,
@@ -23,6 +26,7 @@ from ..systems.feature_filter import FeatureKalmanFilter
 from ..systems.log_record import LOG_RECORD_PORT, record_slices
 from . import ports
 from .free_flying_station import Station, build_free_flying_station
+from .hardware_station import HardwareInterface, HardwareStation, build_hardware_station
 from .iiwa_station import IiwaStation, build_iiwa_station
 from .monitored_signals import MonitoredSample, MonitoredSignals
 from .rendered_free_station import build_rendered_free_station
@@ -50,8 +54,13 @@ class ServoLoop:
         return self.servo.controller
 
     @property
+    def hardware(self) -> bool:
+        """Whether the station is the hardware interface (no ground truth)."""
+        return isinstance(self.station, HardwareStation)
+
+    @property
     def camera(self):
-        """The analytic (ground-truth) camera system of the station."""
+        """The analytic (ground-truth) camera system of the station (None on hardware)."""
         return self.station.camera
 
     @property
@@ -82,10 +91,18 @@ class ServoLoop:
         return MonitoredSignals(read, record_slices(self.planner.log_record_layout))
 
 
-def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) -> Station:
-    """The station for ``scenario.robot.kind`` and ``camera.kind``. ``meshcat`` and
-    ``record_every`` apply to the stations that render (the ideal free-flying camera has no
-    geometry to show and no frames)."""
+def build_station(scenario: Scenario, *, hardware: HardwareInterface | None = None, meshcat=None,
+                  record_every: int = 0) -> Station | HardwareStation:
+    """The station for ``scenario.robot.kind`` and ``camera.kind``; with ``hardware`` (a
+    :class:`~nfvs_drake.builders.hardware_station.HardwareInterface`), the hardware-interface
+    station of an iiwa scenario instead. ``meshcat`` and ``record_every`` apply to the
+    simulated stations that render (the ideal free-flying camera has no geometry to show and
+    no frames)."""
+    if hardware is not None:
+        if scenario.robot.kind != RobotKind.IIWA:
+            raise ValueError(f"the hardware station drives a KUKA iiwa; scenario '{scenario.name}' has robot.kind "
+                             f"'{scenario.robot.kind}' (use robot.kind: iiwa)")
+        return build_hardware_station(scenario, hardware)
     if scenario.robot.kind == RobotKind.IIWA:
         return build_iiwa_station(scenario, meshcat=meshcat, record_every=record_every)
     if scenario.camera.kind == CameraKind.RENDERED:
@@ -93,8 +110,10 @@ def build_station(scenario: Scenario, *, meshcat=None, record_every: int = 0) ->
     return build_free_flying_station(scenario)
 
 
-def logged_signals(station: Station) -> list[tuple[str, str, str]]:
+def logged_signals(station: Station | HardwareStation) -> list[tuple[str, str, str]]:
     """The signals a loop with ``station`` logs (see ``ports.py``)."""
+    if isinstance(station, HardwareStation):  # the servo's, without ground truth, and the link's
+        return [entry for entry in ports.LOGGED_SIGNALS if entry[1] == "servo"] + ports.HARDWARE_LOGGED_SIGNALS
     signals = list(ports.LOGGED_SIGNALS)
     if isinstance(station, IiwaStation):
         signals += ports.ARM_LOGGED_SIGNALS
@@ -123,23 +142,35 @@ def insert_measurement_filter(builder: DiagramBuilder, s: Scenario, features, va
     return feature_filter.GetOutputPort("features"), feature_filter.GetOutputPort("valid")
 
 
-def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_every: int = 0) -> ServoLoop:
-    """The closed loop of the module docstring. ``log``: add the loggers (every integrator
-    step when ``scenario.log_period_s`` is 0); ``meshcat`` / ``record_every``: see
-    :func:`build_station`."""
+def build_loop(scenario: Scenario, *, hardware: HardwareInterface | None = None, log: bool = True, meshcat=None,
+               record_every: int = 0) -> ServoLoop:
+    """The closed loop of the module docstring. ``hardware``: on the hardware-interface
+    station (:func:`build_station`; the servo then compares each frame with Υ_d at its capture
+    time, ``camera.image_stamp`` and ``camera.capture_age``, and logs every control period);
+    ``log``: add the loggers (every integrator step when ``scenario.log_period_s`` is 0);
+    ``meshcat`` / ``record_every``: see :func:`build_station`."""
     s = validate(scenario)
     builder = DiagramBuilder()
-    station = build_station(s, meshcat=meshcat, record_every=record_every)
-    servo = build_servo_controller(s, frame_rate_hz=frame_rate_of(s))
+    station = build_station(s, hardware=hardware, meshcat=meshcat, record_every=record_every)
+    if hardware is not None:
+        servo = build_servo_controller(s, capture_period_s=s.hardware.command_period_s)
+    else:
+        servo = build_servo_controller(s, frame_rate_hz=frame_rate_of(s))
     station_sys = builder.AddSystem(station.diagram)
     servo_sys = builder.AddSystem(servo.diagram)
     features, valid = station_sys.GetOutputPort(ports.FEATURES), station_sys.GetOutputPort(ports.FEATURES_VALID)
     features, valid = insert_measurement_filter(builder, s, features, valid, servo_sys)
     builder.Connect(features, servo_sys.GetInputPort(ports.SERVO_FEATURES))
     builder.Connect(valid, servo_sys.GetInputPort(ports.SERVO_FEATURES_VALID))
+    if servo_sys.HasInputPort(ports.SERVO_POINT_DEPTHS) and hardware is not None:
+        raise ValueError("IBVS with the true point depths needs the simulator's ground truth; on hardware use "
+                         "the estimated depths (baseline.ibvs_depth)")
     if servo_sys.HasInputPort(ports.SERVO_POINT_DEPTHS):  # IBVS with true depths: a ground-truth check
         builder.Connect(station_sys.GetOutputPort(ports.POINT_DEPTHS), servo_sys.GetInputPort(ports.SERVO_POINT_DEPTHS))
     builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), station_sys.GetInputPort(ports.CAMERA_TWIST))
+    if hardware is not None:  # a real camera's frame is tens of ms old when it arrives
+        builder.Connect(station_sys.GetOutputPort("camera.image_stamp"), servo_sys.GetInputPort("frame_stamp"))
+        builder.Connect(station_sys.GetOutputPort("camera.capture_age"), servo_sys.GetInputPort("capture_age"))
     # Re-export the station's outputs under their own names (camera.*, iiwa.*) and the
     # commanded twist as servo.camera_twist; the servo's diagnostics reach the loggers directly.
     for i in range(station_sys.num_output_ports()):
@@ -151,9 +182,10 @@ def build_loop(scenario: Scenario, *, log: bool = True, meshcat=None, record_eve
     owners = {"station": station_sys, "servo": servo_sys}
     loggers = {}
     if log:
-        loggers = add_loggers(builder, logged_signals(station), owners, servo, s.log_period_s)
+        loggers = add_loggers(builder, logged_signals(station), owners, servo,
+                              s.hardware.command_period_s if hardware is not None else s.log_period_s)
     diagram = builder.Build()
-    diagram.set_name(f"{s.robot.kind}_{s.name}")
+    diagram.set_name(f"hardware_{s.name}" if hardware is not None else f"{s.robot.kind}_{s.name}")
     return ServoLoop(diagram=diagram, station=station, servo=servo, loggers=loggers, scenario=s)
 
 

@@ -89,3 +89,16 @@ DETECTOR_LOGGED_SIGNALS = [
     ("marker_valid", "station", "camera.marker_valid"),
     ("marker_pixel_counts", "station", "camera.marker_pixel_counts"),
 ]
+# The hardware-interface station's (hardware_station.py): what the camera measured, the arm
+# and the link, every control period (the servo's signals are logged as in LOGGED_SIGNALS).
+HARDWARE_LOGGED_SIGNALS = [
+    ("measured_features", "station", FEATURES),
+    ("features_valid", "station", FEATURES_VALID),
+    ("marker_valid", "station", "camera.marker_valid"),
+    ("frame_stamp", "station", "camera.frame_stamp"),
+    ("joint_state", "station", "iiwa.state"),
+    ("joint_position_command", "station", "iiwa.position_command"),
+    ("link", "station", "hardware.link"),
+    ("mode", "station", "hardware.mode"),
+    ("hold_reason", "station", "hardware.hold_reason"),
+]

@@ -2,14 +2,17 @@
 
 from __future__ import annotations
 
+import json
 import sys
 from pathlib import Path
 
 from ..kinds import RobotKind
 from ..runs import RunStatus
+from ..runs.hardware_replay import ReplayBus, replay
 from ..runs.hardware_run import publishes, run_hardware
 from ..runs.hardware_sim_run import load_truth, serve_hardware_sim
-from ..scenarios import ScenarioError, apply_overlay, builtin_scenarios, get_scenario
+from ..scenarios import ScenarioError, apply_overlay, builtin_scenarios, get_scenario, load_scenario
+from ..systems.lcm_log import LcmLogError
 from . import exit_codes
 from .errors import UserError
 from .run_command import dry_run, prepare_output_folder, remove_if_empty, scenario_for_run, write_results
@@ -50,13 +53,15 @@ def run_hardware_command(args) -> int:
         return dry_run(scenario)
     out = Path(args.out or f"out/{scenario.name}_hardware")
     truth = truth_reader(args.truth)
+    record = record_path(args.record)
     sends = publishes(url, args.arm)
     print(f"run --hardware on {url}: " + ("commands are published (armed)" if sends else
                                           "NOT ARMED: listening and computing, no command is published (add --arm "
                                           "to move the robot)"), file=sys.stderr)
     created = prepare_output_folder(out, "--out")
     try:
-        result = run_hardware(scenario, lcm_url=url, armed=args.arm, progress=not args.quiet, truth=truth)
+        result = run_hardware(scenario, lcm_url=url, armed=args.arm, progress=not args.quiet, truth=truth,
+                              record=record)
     except BaseException:
         remove_if_empty(out, created)
         raise
@@ -68,9 +73,49 @@ def run_hardware_command(args) -> int:
           f"image age {_ms(m['image_age_ms'])}; {m['messages_rejected']} messages rejected")
     if "true_final_feature_error_px" in m:
         print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
+    if record:
+        print(f"  recorded {m['record']['events']} LCM events to {record} (`nfvs-drake replay {record}` re-runs it)")
     if result.status == RunStatus.INTERRUPTED:
         print(f"  interrupted: a hold command was sent and the partial results are in {out}/", file=sys.stderr)
     return code or STATUS_EXIT.get(result.status, exit_codes.NOT_CONVERGED)
+
+
+def record_path(path: str | None) -> str | None:
+    """``--record FILE.lcmlog``: checked before the run (its folder exists, it is not a folder)."""
+    if path is None:
+        return None
+    p = Path(path)
+    if p.is_dir():
+        raise UserError(f"--record '{p}' is a folder: give a file name, e.g. {p / 'run.lcmlog'}")
+    if not p.parent.is_dir():
+        raise UserError(f"--record '{p}': folder '{p.parent}' does not exist; create it first")
+    return str(p)
+
+
+def replay_command(args) -> int:
+    """``replay FILE.lcmlog``: the controller re-run on a recorded run's messages."""
+    path = Path(args.log)
+    if not path.is_file():
+        raise UserError(f"replay: '{path}' is not a file: pass the FILE.lcmlog that `run --hardware --record` wrote")
+    try:
+        bus_header = ReplayBus(path).header
+    except (LcmLogError, KeyError, ValueError) as err:
+        raise UserError(f"replay: {err}") from None
+    scenario = load_scenario(bus_header["scenario_yaml"])
+    out = Path(args.out or f"out/replay_{scenario.name}")
+    created = prepare_output_folder(out, "--out")
+    try:
+        result, report = replay(path, progress=not args.quiet)
+    except BaseException:
+        remove_if_empty(out, created)
+        raise
+    code = write_results(result.scenario, result, out)
+    (out / "replay.json").write_text(json.dumps(report.as_dict(), indent=2) + "\n")
+    print(f"  replay of {path} ({bus_header['clock']} run): {report.identical_commands} of {report.recorded_commands} "
+          f"recorded commands reproduced byte for byte ({report.replayed_commands} replayed); wrote {out}/replay.json")
+    for reason in report.reasons:
+        print(f"  not reproduced: {reason}")
+    return code or (exit_codes.CONVERGED if report.reproduced else exit_codes.NOT_CONVERGED)
 
 
 def truth_reader(path: str | None):
@@ -130,4 +175,5 @@ def hardware_sim_command(args) -> int:
     return exit_codes.INTERRUPTED if result.ended == "stopped" else exit_codes.CONVERGED
 
 
-__all__ = ["hardware_sim_command", "iiwa_scenario", "run_hardware_command", "truth_reader"]
+__all__ = ["hardware_sim_command", "iiwa_scenario", "record_path", "replay_command", "run_hardware_command",
+           "truth_reader"]

@@ -29,7 +29,7 @@ def lcm_url(flag: str):
 
 
 def add_hardware_run_flags(p) -> None:
-    """``--hardware``, ``--lcm``, ``--arm``, ``--truth`` on the ``run`` parser."""
+    """``--hardware``, ``--lcm``, ``--arm``, ``--truth``, ``--record`` on the ``run`` parser."""
     g = p.add_argument_group("hardware (a real robot and camera over LCM; see docs/hardware.md)")
     g.add_argument("--hardware", action="store_true",
                    help="servo a robot over LCM (drake-iiwa-driver and a camera driver, or `nfvs-drake hardware-sim`) "
@@ -42,6 +42,9 @@ def add_hardware_run_flags(p) -> None:
     g.add_argument("--truth", metavar="DIR",
                    help="the --out folder of a hardware-sim rehearsal: join its ground truth (true features) with the "
                         "results")
+    g.add_argument("--record", metavar="FILE.lcmlog",
+                   help="write every message the controller received and sent, with its times, to this standard LCM "
+                        "log (lcm-logplayer plays it); `nfvs-drake replay FILE.lcmlog` re-runs the controller on it")
 
 
 def add_hardware_sim(sub, formatter, positive_finite) -> None:
@@ -76,4 +79,20 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
                    controller=None)
 
 
-__all__ = ["DEFAULT_LCM", "SIM_CAMERAS", "HARDWARE_EPILOG", "add_hardware_run_flags", "add_hardware_sim", "lcm_url"]
+def add_replay(sub, formatter) -> None:
+    """The ``replay`` sub-command."""
+    p = sub.add_parser("replay", help="re-run the hardware controller offline on a recorded LCM log",
+                       formatter_class=formatter,
+                       description="Re-run the controller of a `run --hardware --record FILE.lcmlog` offline on the "
+                                   "recorded messages and their times, write the usual results, and compare the "
+                                   "commands it sends with the recorded ones byte for byte (replay.json). Exit 0 when "
+                                   "every command is reproduced, 1 when not (it says where and by how much), 2 for a "
+                                   "file that is not such a record.")
+    p.add_argument("log", metavar="FILE.lcmlog", help="the log that `run --hardware --record` wrote")
+    p.add_argument("--out", metavar="DIR", default=None, help="output folder (default: out/replay_SCENARIO)")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(command_name="replay")
+
+
+__all__ = ["DEFAULT_LCM", "SIM_CAMERAS", "HARDWARE_EPILOG", "add_hardware_run_flags", "add_hardware_sim", "add_replay",
+           "lcm_url"]

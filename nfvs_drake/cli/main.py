@@ -11,7 +11,7 @@ from ..robot.iiwa_model import RobotModelError
 from ..scenarios import ScenarioError
 from . import exit_codes
 from .errors import UserError
-from .hardware_commands import hardware_sim_command, run_hardware_command
+from .hardware_commands import hardware_sim_command, replay_command, run_hardware_command
 from .montecarlo_command import montecarlo_command
 from .other_commands import compare_command, diagrams_command, list_command, scenarios_command, target_command
 from .parser import build_parser
@@ -19,14 +19,14 @@ from .run_command import run_command
 
 # The commands that simulate: their kernels are compiled (first run on a machine, with a note)
 # or loaded before anything else, so the first run's timings and progress are the run's.
-SIMULATING = {"run", "montecarlo", "compare"}
+SIMULATING = {"run", "montecarlo", "compare", "replay"}
 
 
 def _run(args) -> int:
     return run_hardware_command(args) if args.hardware else run_command(args)
 
 
-COMMANDS = {"run": _run, "hardware-sim": hardware_sim_command, "montecarlo": montecarlo_command,
+COMMANDS = {"run": _run, "hardware-sim": hardware_sim_command, "replay": replay_command, "montecarlo": montecarlo_command,
             "compare": compare_command, "diagrams": diagrams_command,
             "scenarios": scenarios_command, "target": target_command, "list": list_command}
 

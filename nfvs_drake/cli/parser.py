@@ -9,7 +9,7 @@ from ..kinds import CameraKind, ControllerKind, KindError, RobotKind, parse_kind
 from ..report.comparison import DEFAULT_SCENARIOS
 from ..scenarios import builtin_scenarios
 from . import exit_codes
-from .hardware_parser import HARDWARE_EPILOG, add_hardware_run_flags, add_hardware_sim
+from .hardware_parser import HARDWARE_EPILOG, add_hardware_run_flags, add_hardware_sim, add_replay
 
 DESCRIPTION = """Navigation-function-based visual servo control (Chen, Dawson, Dixon, Chitrakaran,
 Automatica 2007) simulated with Drake. `nfvs-drake COMMAND --help` shows the options of a
@@ -161,6 +161,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(command_name="compare")
     _add_montecarlo(sub)
     add_hardware_sim(sub, _formatter, positive_finite)
+    add_replay(sub, _formatter)
     p = sub.add_parser("diagrams", help="export block diagrams (.dot, .svg when graphviz is installed)",
                        formatter_class=_DefaultsFormatter, description="Export the block diagrams of the free-flying, "
                        "iiwa, rendered-iiwa, rendered AprilTag and filtered loops as Graphviz .dot (and .svg when "

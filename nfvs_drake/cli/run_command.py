@@ -138,6 +138,12 @@ def dry_run(scenario) -> int:
 
 
 def run_command(args) -> int:
+    hardware_only = [flag for flag, value in (("--arm", getattr(args, "arm", False)), ("--lcm", getattr(args, "lcm", None)),
+                                              ("--truth", getattr(args, "truth", None)),
+                                              ("--record", getattr(args, "record", None))) if value]
+    if hardware_only:
+        raise UserError(f"{', '.join(hardware_only)} {'is' if len(hardware_only) == 1 else 'are'} for hardware runs: "
+                        "add --hardware (docs/hardware.md)")
     scenario = scenario_for_run(args)
     if args.video and scenario.camera.kind != CameraKind.RENDERED:
         raise UserError("--video shows the rendered camera's view; use it with --camera rendered")

@@ -18,7 +18,7 @@ import numpy as np
 from pydrake.systems.framework import EventStatus
 
 from ..builders import ports
-from ..builders.hardware_loop import HardwareLoop
+from ..builders.loop import ServoLoop
 from ..systems.iiwa_position_commander import MODES, REASONS, CommanderMode, HoldReason
 from ..systems.lcm_inbox import LINK
 from .hardware_metrics import feature_error
@@ -29,13 +29,14 @@ from .status import FeaturesLostEvent, HardwareTimeoutEvent, InterruptedEvent, R
 class HardwareMonitor:
     """Call with the root context after every step (``Simulator.set_monitor``)."""
 
-    def __init__(self, loop: HardwareLoop, duration: float, progress: bool, stop: StopRequest, clock):
-        self.loop, self.duration, self.progress, self.stop, self.clock = loop, duration, progress, stop, clock
+    def __init__(self, loop: ServoLoop, duration: float, progress: bool, stop: StopRequest):
+        self.loop, self.duration, self.progress, self.stop = loop, duration, progress, stop
+        self.bus = loop.station.bus  # its clock, and the stop request as of its last drain (replayable)
         self.events = RunEvents()
         s = loop.scenario
         self.hold_s = s.camera.features_lost_hold_s
-        self.status_timeout_s = s.hardware.status_timeout_periods * s.hardware.command_period_s
-        self.image_timeout_s = s.hardware.image_timeout_frames / s.camera.frame_rate_hz
+        self.status_timeout_s = loop.station.watchdogs.status_timeout_s
+        self.image_timeout_s = loop.station.watchdogs.image_timeout_s
         d = loop.diagram
         self._mode, self._reason = d.GetOutputPort("hardware.mode"), d.GetOutputPort("hardware.hold_reason")
         self._link, self._valid = d.GetOutputPort("hardware.link"), d.GetOutputPort(ports.FEATURES_VALID)
@@ -50,9 +51,9 @@ class HardwareMonitor:
     def __call__(self, root_context):
         t = root_context.get_time()
         ev = self.events
-        if self.stop.requested:
+        if self.bus.stop_requested:
             self.loop.station.commander.request_hold(HoldReason.STOP_REQUESTED)
-            ev.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name)
+            ev.interrupted = InterruptedEvent(time_s=t, signal=self.stop.signal_name or "SIGINT")
             return self._end(ev.interrupted)
         if self.progress and t >= self.next_report:
             self._report(root_context, t)
@@ -66,7 +67,7 @@ class HardwareMonitor:
                     timeout_s=self.status_timeout_s)
                 return self._end(ev.hardware_timeout)
             if reason == HoldReason.IMAGE_TIMEOUT:
-                age = float(self.clock() - link[LINK["image_received_at"]])
+                age = float(self.bus.clock() - link[LINK["image_received_at"]])
                 ev.features_lost = FeaturesLostEvent(
                     time_s=t, missing_markers=[0, 1, 2, 3],
                     reasons=[f"no image on {self.loop.scenario.hardware.image_channel} for {1e3 * age:.0f} ms "

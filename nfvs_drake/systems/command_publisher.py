@@ -8,7 +8,6 @@ import time
 import numpy as np
 from drake import lcmt_iiwa_command
 from pydrake.systems.framework import LeafSystem
-from pydrake.systems.lcm import _Serializer_
 
 
 @dataclasses.dataclass
@@ -22,25 +21,36 @@ class CommandRecord:
     withheld: int = 0  # commands computed but not sent (not armed)
 
 
-class CommandPublisher(LeafSystem):
-    """A periodic publish event every ``period_s`` serialises the ``lcmt_iiwa_command`` input
-    (from Drake's IiwaCommandSender) — the command computed in the previous period, since a
-    publish event at t runs before the updates at t — and publishes it on ``channel`` when the ``publish``
-    input is 1 and the publisher is ``armed``; disarmed, it counts the commands it withholds.
-    :meth:`publish_hold` sends a hold command (a given position) outside the simulation —
-    after the loop ended, or on SIGINT/SIGTERM. Each send is recorded with ``clock()``
-    (:attr:`record`) and passed to ``on_publish(time, positions)``.
+def position_command(utime: int, q) -> bytes:
+    """The encoded ``lcmt_iiwa_command`` of a position-only command (no torques) at ``q``
+    (7, rad), as Drake's ``IiwaCommandSender(7, kPositionOnly)`` writes it."""
+    msg = lcmt_iiwa_command()
+    msg.utime, msg.num_joints = int(utime), 7
+    msg.joint_position = [float(v) for v in q]
+    msg.num_torques, msg.joint_torque = 0, []
+    return msg.encode()
 
-    Ports: inputs ``lcmt_iiwa_command`` (abstract, C++ type), ``publish`` (1).
+
+class CommandPublisher(LeafSystem):
+    """A periodic publish event every ``period_s`` encodes the ``position`` input (7, rad: the
+    commander's command, computed in the previous period, since a publish event at t runs
+    before the updates at t) as an ``lcmt_iiwa_command`` stamped with the event's time
+    (utime = ⌊t · 10⁶⌋ µs, exactly as Drake's IiwaCommandSender) and sends it on ``channel``
+    over ``bus`` when the ``publish`` input is 1 and the publisher is ``armed``; disarmed, it
+    counts the commands it withholds. :meth:`publish_hold` sends a hold command (a given
+    position) outside the simulation — after the loop ended, or on SIGINT/SIGTERM. Each send
+    is recorded with the bus's send time (:attr:`record`) and passed to
+    ``on_publish(time, positions)``.
+
+    Ports: inputs ``position`` (7, rad), ``publish`` (1).
     """
 
-    def __init__(self, lcm, channel: str, period_s: float, *, armed: bool, clock, on_publish=None):
+    def __init__(self, bus, channel: str, period_s: float, *, armed: bool, on_publish=None):
         super().__init__()
         self.wall_origin: float | None = None  # set_pacing(): send each command at wall time origin + t
         self.on_idle = None
-        self.lcm, self.channel, self.armed, self.clock, self.on_publish = lcm, channel, bool(armed), clock, on_publish
-        self._serializer = _Serializer_[lcmt_iiwa_command]()
-        self._command = self.DeclareAbstractInputPort("lcmt_iiwa_command", self._serializer.CreateDefaultValue())
+        self.bus, self.channel, self.armed, self.on_publish = bus, channel, bool(armed), on_publish
+        self._position = self.DeclareVectorInputPort("position", 7)
         self._publish = self.DeclareVectorInputPort("publish", 1)
         self.record = CommandRecord()
         self.DeclarePeriodicPublishEvent(period_s, 0.0, self._on_period)
@@ -67,27 +77,23 @@ class CommandPublisher(LeafSystem):
         if not self.armed:
             self.record.withheld += 1
             return
-        data = self._serializer.Serialize(self._command.EvalAbstract(context))
-        self._send(bytes(data), tuple(lcmt_iiwa_command.decode(bytes(data)).joint_position))
+        q = tuple(float(v) for v in self._position.Eval(context))
+        self._send(position_command(int(context.get_time() * 1e6), q), q)
 
     def publish_hold(self, q, utime: int) -> bool:
         """Send a position-hold command at ``q`` (7, rad); False when not armed (nothing sent)."""
         if not self.armed:
             return False
-        msg = lcmt_iiwa_command()
-        msg.utime, msg.num_joints = int(utime), 7
-        msg.joint_position = [float(v) for v in np.asarray(q, dtype=float).reshape(7)]
-        msg.num_torques, msg.joint_torque = 0, []
-        self._send(msg.encode(), tuple(msg.joint_position), hold=True)
+        q = tuple(float(v) for v in np.asarray(q, dtype=float).reshape(7))
+        self._send(position_command(utime, q), q, hold=True)
         return True
 
     def _send(self, data: bytes, positions: tuple, hold: bool = False) -> None:
-        self.lcm.Publish(self.channel, data)
-        now = self.clock()
+        now = self.bus.publish(self.channel, data)
         (self.record.hold_at if hold else self.record.published_at).append(now)
         (self.record.hold_positions if hold else self.record.positions).append(positions)
         if self.on_publish is not None and not hold:
             self.on_publish(now, positions)
 
 
-__all__ = ["CommandPublisher", "CommandRecord"]
+__all__ = ["CommandPublisher", "CommandRecord", "position_command"]

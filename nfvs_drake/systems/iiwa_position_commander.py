@@ -63,11 +63,19 @@ class IiwaPositionCommander(LeafSystem):
       IiwaStatusReceiver), ``link`` (8, the LcmInbox's).
       outputs ``position`` (7, rad: the command), ``publish`` (1: 1 once commands may be
       sent), ``mode`` (1: index in MODES), ``hold_reason`` (1: index in REASONS),
-      ``joint_velocity_command`` (7, rad/s), ``clamped`` (1: commands limited by the
+      ``joint_velocity_command`` (7, rad/s), ``desired_state`` (14: the command and q̇, as the
+      simulated station's CameraTwistToJointVelocity gives them), ``task_scale`` (1: share of
+      the twist realised at the last solve), ``requested_joint_speed_fraction`` (1: max_i
+      |q̇_i|/limit_i of the unlimited solution), ``clamped`` (1: commands limited by the
       measured-position clamp so far).
     State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
     ``first_status_at`` (1, s of ``clock``), ``clamped`` (1), ``ticks`` (1: running periods),
-    ``last_at`` (1, s of ``clock``: the last running period).
+    ``last_at`` (1, s of ``clock``: the last running period), ``task_scale`` (1),
+    ``requested_joint_speed_fraction`` (1).
+
+    ``clock()`` is the bus's drain time (:class:`~nfvs_drake.systems.message_bus.MessageBus`):
+    the inbox drains just before this update, so every reading within a period is the same
+    time, and the commands are a function of the messages and of their drain times.
     """
 
     def __init__(self, control_plant, camera_frame, limits: JointLimits, *, period_s: float, clock,
@@ -93,14 +101,18 @@ class IiwaPositionCommander(LeafSystem):
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
                         for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
                                             ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0]),
-                                            ("ticks", [0.0]), ("last_at", [-1.0])]}
+                                            ("ticks", [0.0]), ("last_at", [-1.0]), ("task_scale", [1.0]),
+                                            ("requested_joint_speed_fraction", [0.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
         xd = {self.xd_ticket()}
         for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
-                            ("joint_velocity_command", "qdot"), ("clamped", "clamped")]:
+                            ("joint_velocity_command", "qdot"), ("clamped", "clamped"), ("task_scale", "task_scale"),
+                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction")]:
             self.DeclareVectorOutputPort(name, len(self._group_default(group)),
                                          lambda c, o, g=group: o.SetFromVector(self._value(c, g)),
                                          prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("desired_state", 14, lambda c, o: o.SetFromVector(
+            np.concatenate([self._value(c, "q_command"), self._value(c, "qdot")])), prerequisites_of_calc=xd)
         self.DeclareVectorOutputPort("publish", 1, lambda c, o: o.SetFromVector(
             [1.0 if self._value(c, "mode")[0] >= MODES.index(CommanderMode.RUNNING) else 0.0]),
             prerequisites_of_calc=xd)
@@ -149,8 +161,11 @@ class IiwaPositionCommander(LeafSystem):
             # late period (a slow computation) then neither stalls the arm nor, followed by a
             # quick catch-up, sends it several periods' motion at once.
             dt = float(np.clip(now - x["last_at"][0], 0.0, 3 * self.h)) if x["last_at"][0] >= 0 else self.h
-            x["q_command"], x["qdot"], clamped = self._step(x["q_command"], x["qdot"], q_meas,
-                                                           self._twist.Eval(context) if solve else None, dt)
+            x["q_command"], x["qdot"], clamped, solved = self._step(x["q_command"], x["qdot"], q_meas,
+                                                                   self._twist.Eval(context) if solve else None, dt)
+            if solved is not None:
+                x["task_scale"], x["requested_joint_speed_fraction"] = [solved.task_scale], [
+                    float(np.max(np.abs(solved.requested) / self.limits.velocity_radps))]
             x["clamped"] = x["clamped"] + (1.0 if clamped else 0.0)
             x["ticks"], x["last_at"] = x["ticks"] + 1.0, [now]
         x["mode"] = [MODES.index(mode)]
@@ -170,12 +185,12 @@ class IiwaPositionCommander(LeafSystem):
         return None
 
     def _step(self, q, qdot_previous, q_meas, V, dt: float):
-        """(q_next, q̇, clamped) of one control period of clock time ``dt`` (see the class
-        docstring); ``V`` None: keep q̇ (between solves), only the clamps apply."""
+        """(q_next, q̇, clamped, solution) of one control period of clock time ``dt`` (see the
+        class docstring); ``V`` None: keep q̇ (between solves), only the clamps apply (solution None)."""
         lim = self.limits
         reach = lim.velocity_radps * self.h * self.reach_periods
         if V is None:
-            return self._clamp(q, q + dt * qdot_previous, q_meas, reach, dt)
+            return (*self._clamp(q, q + dt * qdot_previous, q_meas, reach, dt), None)
         lo, hi = joint_velocity_bounds(q, lim.lower_rad, lim.upper_rad, self.v_max, self.margin, 0.25)
         # The reach rule as a velocity box, so that the solver keeps the twist's direction (it
         # scales the whole motion down) rather than a clip bending it joint by joint.
@@ -189,7 +204,7 @@ class IiwaPositionCommander(LeafSystem):
         change = sol.qdot - qdot_previous
         worst = float(np.max(np.abs(change)))
         step = min(1.0, self.a_max * self.h / worst) if worst > 0 else 1.0
-        return self._clamp(q, q + dt * (qdot_previous + step * change), q_meas, reach, dt)
+        return (*self._clamp(q, q + dt * (qdot_previous + step * change), q_meas, reach, dt), sol)
 
     def _clamp(self, q, q_next, q_meas, reach, dt: float):
         lim = self.limits

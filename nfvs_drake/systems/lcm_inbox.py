@@ -3,61 +3,73 @@
 from __future__ import annotations
 
 import numpy as np
-from drake import lcmt_iiwa_status, lcmt_image_array
+from drake import lcmt_image_array
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.lcm import _Serializer_
 
-from .lcm_messages import CheckedChannel, check_image_array, check_status, drain
+from .lcm_messages import CheckedChannel, check_image_array, check_status
 
 # Rows of the ``link`` output.
 LINK_FIELDS = ("latched_at", "status_utime_s", "status_received_at", "status_count", "image_utime_s",
                "image_received_at", "image_count", "first_status_at")
 LINK = {name: i for i, name in enumerate(LINK_FIELDS)}
+NUM_JOINTS = 7
 
 
 class LcmInbox(LeafSystem):
-    """Drains ``lcm`` every ``period_s`` (every waiting message) and latches the newest
+    """Drains the bus every ``period_s`` (every waiting message) and latches the newest
     accepted ``lcmt_iiwa_status`` (channel ``status_channel``) and ``lcmt_image_array``
     (``image_channel``) that :class:`~nfvs_drake.systems.lcm_messages.CheckedChannel`
     accepted; every other message is counted and dropped.
 
-    ``clock()`` gives the time (s) messages are stamped with on arrival: ``time.monotonic``
-    against a robot at real time, the robot simulator's time in lockstep.
+    ``bus`` is the run's :class:`~nfvs_drake.systems.message_bus.MessageBus` (or a replay's):
+    its drain stamps the messages with one clock reading — ``time.monotonic`` against a
+    robot at real time, the robot simulator's time in lockstep — and that reading is the
+    latch time. A status is decoded once, when it arrives (the check decodes it); its joint
+    values are copied into the state at the latch.
 
     Ports:
-      outputs ``iiwa_status`` (Drake's C++ lcmt_iiwa_status, for IiwaStatusReceiver),
-      ``image_array`` (lcmt_image_array, for LcmImageArrayToImages), ``frame_stamp`` (1, s:
-      the latched image's header utime, −1 before the first), ``capture_age`` (1, s: that
-      image's age at the latch on the robot's clock — the newest status's utime plus its age
-      — minus its utime; 0 before both) and ``link`` (8, s / counts:
-      ``LINK_FIELDS`` — the clock at the latch, the status utime and arrival time, accepted
-      statuses, the image utime and arrival time, accepted images, the first status's arrival;
-      −1 where none yet).
-    State: abstract status and image messages, discrete ``link`` (8), all updated by the
-    periodic unrestricted update.
+      outputs ``iiwa_state`` (14: q rad, q̇ rad/s — the status's ``joint_position_measured``
+      and ``joint_velocity_estimated``, as Drake's IiwaStatusReceiver gives them; zeros before
+      the first), ``position_measured`` (7, rad), ``torque_commanded`` (7, N·m: the driver's
+      ``joint_torque_commanded``), ``image_array`` (lcmt_image_array, for
+      LcmImageArrayToImages), ``frame_stamp`` (1, s: the latched image's header utime, −1
+      before the first), ``capture_age`` (1, s: that image's age at the latch on the robot's
+      clock — the newest status's utime plus its age — minus its utime; 0 before both) and
+      ``link`` (8, s / counts: ``LINK_FIELDS`` — the clock at the latch, the status utime and
+      arrival time, accepted statuses, the image utime and arrival time, accepted images,
+      the first status's arrival; −1 where none yet).
+    State: discrete ``joints`` (21: q, q̇, τ commanded) and ``link`` (8), the abstract image
+    message, all updated by the periodic unrestricted update.
     """
 
-    def __init__(self, lcm, status_channel: str, image_channel: str, width: int, height: int, max_image_bytes: int,
-                 clock, period_s: float, on_status=None):
+    def __init__(self, bus, status_channel: str, image_channel: str, width: int, height: int, max_image_bytes: int,
+                 period_s: float, on_status=None):
         super().__init__()
-        self.lcm, self.clock, self.period = lcm, clock, float(period_s)
-        self.status = CheckedChannel(lcm, status_channel, check_status, lambda m: m.utime, clock, on_status)
-        self.images = CheckedChannel(lcm, image_channel,
+        self.bus, self.clock, self.period = bus, bus.clock, float(period_s)
+        self.status = CheckedChannel(bus, status_channel, check_status, lambda m: m.utime, on_status)
+        self.images = CheckedChannel(bus, image_channel,
                                      lambda b: check_image_array(b, width, height, max_image_bytes),
-                                     lambda m: m.header.utime, clock)
-        self._status_serializer = _Serializer_[lcmt_iiwa_status]()
+                                     lambda m: m.header.utime)
         self._image_serializer = _Serializer_[lcmt_image_array]()
-        self._status_index = self.DeclareAbstractState(self._status_serializer.CreateDefaultValue())
         self._image_index = self.DeclareAbstractState(self._image_serializer.CreateDefaultValue())
+        self._joints_index = self.DeclareDiscreteState(3 * NUM_JOINTS)
         initial = np.full(len(LINK_FIELDS), -1.0)
         initial[[LINK["status_count"], LINK["image_count"]]] = 0.0
         self._link_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.period, 0.0, self._latch)
-        self.DeclareStateOutputPort("iiwa_status", self._status_index)
+        xd = {self.xd_ticket()}
+        n = NUM_JOINTS
+        for name, rows in (("iiwa_state", slice(0, 2 * n)), ("position_measured", slice(0, n)),
+                           ("torque_commanded", slice(2 * n, 3 * n))):
+            self.DeclareVectorOutputPort(name, rows.stop - rows.start,
+                                         lambda c, o, r=rows: o.SetFromVector(
+                                             c.get_discrete_state(self._joints_index).value()[r]),
+                                         prerequisites_of_calc=xd)
         self.DeclareStateOutputPort("image_array", self._image_index)
         self.DeclareStateOutputPort("link", self._link_index)
-        self.DeclareVectorOutputPort("frame_stamp", 1, self._calc_stamp, prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort("capture_age", 1, self._calc_age, prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareVectorOutputPort("frame_stamp", 1, self._calc_stamp, prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("capture_age", 1, self._calc_age, prerequisites_of_calc=xd)
 
     def _calc_stamp(self, context, output):
         output.SetFromVector([context.get_discrete_state(self._link_index).value()[LINK["image_utime_s"]]])
@@ -78,7 +90,7 @@ class LcmInbox(LeafSystem):
         return {self.status.channel: self.status.counts(), self.images.channel: self.images.counts()}
 
     def _latch(self, context, state):
-        drain(self.lcm)
+        self.bus.drain()
         self._write(state, self.clock())
 
     def _write(self, state, now: float) -> None:
@@ -86,18 +98,21 @@ class LcmInbox(LeafSystem):
         link[LINK["latched_at"]] = now
         if self.status.first_received_at is not None:
             link[LINK["first_status_at"]] = self.status.first_received_at
-        for channel, index, serializer, fields in (
-                (self.status, self._status_index, self._status_serializer, ("status_utime_s", "status_received_at",
-                                                                              "status_count")),
-                (self.images, self._image_index, self._image_serializer, ("image_utime_s", "image_received_at",
-                                                                            "image_count"))):
-            latest = channel.latest
-            if latest is None or latest.count == link[LINK[fields[2]]]:
-                continue
-            serializer.Deserialize(latest.data, state.get_mutable_abstract_state().get_mutable_value(index))
-            link[LINK[fields[0]]] = latest.utime * 1e-6
-            link[LINK[fields[1]]] = latest.received_at
-            link[LINK[fields[2]]] = latest.count
+        status = self.status.latest
+        if status is not None and status.count != link[LINK["status_count"]]:
+            m = status.message
+            state.get_mutable_discrete_state(self._joints_index).set_value(
+                np.concatenate([m.joint_position_measured, m.joint_velocity_estimated, m.joint_torque_commanded]))
+            link[LINK["status_utime_s"]] = status.utime * 1e-6
+            link[LINK["status_received_at"]] = status.received_at
+            link[LINK["status_count"]] = status.count
+        image = self.images.latest
+        if image is not None and image.count != link[LINK["image_count"]]:
+            self._image_serializer.Deserialize(image.data,
+                                               state.get_mutable_abstract_state().get_mutable_value(self._image_index))
+            link[LINK["image_utime_s"]] = image.utime * 1e-6
+            link[LINK["image_received_at"]] = image.received_at
+            link[LINK["image_count"]] = image.count
 
 
-__all__ = ["LINK", "LINK_FIELDS", "LcmInbox"]
+__all__ = ["LINK", "LINK_FIELDS", "LcmInbox", "NUM_JOINTS"]

@@ -119,20 +119,22 @@ class Accepted:
 
 
 class CheckedChannel:
-    """Subscribes ``lcm`` to ``channel``; ``check(bytes)`` decodes and checks each message
+    """Subscribes to ``channel`` on ``bus`` (a :class:`~nfvs_drake.systems.message_bus.MessageBus`,
+    or anything with its ``subscribe(channel, handler)`` and ``clock()``: each message is
+    stamped with ``bus.clock()`` when handled); ``check(bytes)`` decodes and checks each message
     (raising :class:`Rejected`), ``utime_of(message)`` gives its time stamp. Keeps the
     newest accepted message (:attr:`latest`), counts the rejected ones by reason
     (:attr:`rejected`) and calls ``on_accept(accepted)`` for each accepted one."""
 
-    def __init__(self, lcm, channel: str, check, utime_of, clock, on_accept=None):
+    def __init__(self, bus, channel: str, check, utime_of, on_accept=None):
         self.channel = channel
-        self._check, self._utime_of, self._clock, self._on_accept = check, utime_of, clock, on_accept
+        self._check, self._utime_of, self._clock, self._on_accept = check, utime_of, bus.clock, on_accept
         self.latest: Accepted | None = None
         self.first_received_at: float | None = None  # clock time of the first accepted message, s
         self.accepted = 0
         self.rejected: collections.Counter = collections.Counter()
         self.last_rejection: str = ""
-        lcm.Subscribe(channel, self._handle)
+        bus.subscribe(channel, self._handle)
 
     def _handle(self, data: bytes) -> None:
         now = self._clock()

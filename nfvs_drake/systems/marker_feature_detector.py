@@ -36,6 +36,7 @@ class DetectorLog:
     detect_s: float = 0.0
     frames_timed: int = 0
     recorded_frames: list[tuple[float, np.ndarray, np.ndarray, bool]] = dataclasses.field(default_factory=list)
+    last_reasons: list[str] = dataclasses.field(default_factory=list)  # the latest detection's, per marker
 
 
 class MarkerFeatureDetector(LeafSystem):
@@ -130,6 +131,7 @@ class MarkerFeatureDetector(LeafSystem):
         log.render_s += t1 - t0
         log.detect_s += time.perf_counter() - t1
         log.frames_timed += 1
+        log.last_reasons = list(det.reasons)
         x = dict(x)
         if det.valid:
             x["features"] = det.features

@@ -238,3 +238,42 @@ def test_loop_joins_station_and_servo_by_port_name_only():
     names = {d.get_output_port(i).get_name() for i in range(d.num_output_ports())}
     assert set(CAMERA_PORT_SIZES) | {"servo.camera_twist"} | set(ports.MONITORED_SERVO_OUTPUTS) == names
     assert loop.planner is loop.servo.planner and loop.camera is loop.station.camera
+
+
+class _StillPeer:  # a lockstep clock at 0 (the interface station is only built and inspected)
+    def time(self):
+        return 0.0
+
+
+@pytest.mark.parametrize("name", ["iiwa_task4", "iiwa_apriltag"])
+def test_the_interface_station_exports_the_simulated_stations_ports_minus_ground_truth(name):
+    from pydrake.lcm import DrakeLcm
+
+    from nfvs_drake.builders.hardware_station import GROUND_TRUTH_PORTS, HardwareInterface
+    from nfvs_drake.systems.message_bus import MessageBus
+
+    s = apply_overlay(get_scenario(name), "{camera: {kind: rendered}}")
+    simulated = build_iiwa_station(s).diagram
+    bus = MessageBus(DrakeLcm("memq://"), period_s=s.hardware.command_period_s, peer=_StillPeer())
+    hardware = HardwareInterface(bus=bus, armed=False)
+    loop = build_loop(s, hardware=hardware)  # the hardware loop is build_loop on the interface station
+    interface = loop.station.diagram
+    assert loop.hardware and loop.camera is None and loop.detector is loop.station.detector
+
+    def outputs(d):
+        return {d.get_output_port(i).get_name(): d.get_output_port(i) for i in range(d.num_output_ports())}
+
+    def inputs(d):
+        return [(d.get_input_port(i).get_name(), d.get_input_port(i).size()) for i in range(d.num_input_ports())]
+
+    sim_out, hw_out = outputs(simulated), outputs(interface)
+    expected = set(sim_out) - set(GROUND_TRUTH_PORTS)
+    assert expected <= set(hw_out), f"missing on the interface: {sorted(expected - set(hw_out))}"
+    assert not set(GROUND_TRUTH_PORTS) & set(hw_out)
+    for port in expected:
+        if sim_out[port].get_data_type().name == "kVectorValued":
+            assert hw_out[port].size() == sim_out[port].size(), port
+    assert inputs(interface) == inputs(simulated)
+    extra = set(hw_out) - set(sim_out)  # the link's own, and nothing else
+    assert all(p.startswith(("hardware.", "camera.image_stamp", "camera.capture_age", "camera.frame_stamp",
+                             "iiwa.position_command")) for p in extra), sorted(extra)

@@ -61,16 +61,17 @@ def tx_packets() -> dict:
 class Rehearsal:
     """hardware-sim in the background, its ground truth in ``sim_dir``, the interface counters."""
 
-    def __init__(self, tmp: Path, sim_args=(), duration=40):
+    def __init__(self, tmp: Path, sim_args=(), duration=40, scenario=SCENARIO):
         loopback_route_or_skip()
+        self.scenario = scenario
         self.sim_dir, self.run_dir = tmp / "sim", tmp / "run"
         self.before = tx_packets()
-        self.sim = subprocess.Popen(CLI + ["hardware-sim", SCENARIO, "--out", str(self.sim_dir), "--duration",
+        self.sim = subprocess.Popen(CLI + ["hardware-sim", scenario, "--out", str(self.sim_dir), "--duration",
                                            str(duration), "--quiet", *RIG, *sim_args], stdout=subprocess.PIPE,
                                     stderr=subprocess.STDOUT, text=True, start_new_session=True)
 
     def controller(self, *args, duration=10):
-        return subprocess.Popen(CLI + ["run", SCENARIO, "--hardware", "--arm", "--truth", str(self.sim_dir),
+        return subprocess.Popen(CLI + ["run", self.scenario, "--hardware", "--arm", "--truth", str(self.sim_dir),
                                        "--out", str(self.run_dir), "--duration", str(duration), "--quiet", *RIG, *args],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
@@ -235,4 +236,29 @@ def test_sigint_sends_a_hold_command_then_exit_130(rehearsal):
     r.stop()
     assert np.max(np.abs(truth["joint_state"][-1, 7:])) < 1e-2  # held
     assert (r.run_dir / "log.npz").exists()
+    r.traffic_stayed_on_lo()
+
+
+def test_a_recorded_two_process_run_replays_to_the_same_joint_commands(rehearsal, tmp_path):
+    """`run --hardware --record` of iiwa_task4 over two processes at full rate, then `replay`:
+    the same joint-position commands, sample for sample (log.npz), and every sent command byte
+    for byte (replay.json)."""
+    r = rehearsal(scenario="iiwa_task4")
+    record = tmp_path / "run.lcmlog"
+    ctl = r.controller("--record", str(record), duration=4)
+    out, _ = ctl.communicate(timeout=180)
+    r.stop()
+    assert (r.run_dir / "metrics.json").exists() and record.exists(), out[-3000:]
+    assert r.metrics()["commands"]["published"] > 300, out[-2000:]  # it ran (whatever its status)
+    rep_dir = tmp_path / "replay"
+    done = subprocess.run(CLI + ["replay", str(record), "--out", str(rep_dir), "--quiet"], capture_output=True,
+                          text=True, timeout=180)
+    print(done.stdout[-1500:], done.stderr[-1500:])
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    report = json.loads((rep_dir / "replay.json").read_text())
+    assert report["reproduced"] and report["identical_commands"] == report["recorded_commands"] > 300
+    with np.load(r.run_dir / "log.npz") as live, np.load(rep_dir / "log.npz") as replayed:
+        np.testing.assert_array_equal(replayed["joint_position_command"], live["joint_position_command"])
+        np.testing.assert_array_equal(replayed["t"], live["t"])
+    assert json.loads((rep_dir / "metrics.json").read_text())["status"] == r.metrics()["status"]
     r.traffic_stayed_on_lo()

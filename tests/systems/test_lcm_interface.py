@@ -28,8 +28,8 @@ from nfvs_drake.systems.lcm_messages import (
     Rejected,
     check_image_array,
     check_status,
-    drain,
 )
+from nfvs_drake.systems.message_bus import MessageBus
 
 
 def status_bytes(utime=1000, q=None, num_joints=7) -> bytes:
@@ -78,11 +78,18 @@ def test_valid_messages_pass_and_each_defect_has_its_reason():
         assert err.value.reason == reason, (reason, str(err.value))
 
 
+class _TickingPeer:  # a lockstep clock that moves 1 ms at each reading
+    def __init__(self):
+        self._ticks = itertools.count()
+
+    def time(self):
+        return 0.001 * next(self._ticks)
+
+
 def _channel():
-    lcm = DrakeLcm("memq://")
-    ticks = itertools.count()
-    channel = CheckedChannel(lcm, "IIWA_STATUS", check_status, lambda m: m.utime, lambda: 0.001 * next(ticks))
-    return lcm, channel
+    bus = MessageBus(DrakeLcm("memq://"), period_s=0.005, peer=_TickingPeer())
+    channel = CheckedChannel(bus, "IIWA_STATUS", check_status, lambda m: m.utime)
+    return bus, channel
 
 
 @given(st.lists(st.one_of(
@@ -94,11 +101,11 @@ def _channel():
 ), max_size=40))
 @example([status_bytes(50), status_bytes(40), status_bytes(50), b"", b"\xff" * 5000])
 def test_fuzzed_status_channel_never_raises_and_accepts_only_newer_valid_messages(messages):
-    lcm, channel = _channel()
+    bus, channel = _channel()
     newest = -1
     for data in messages:
-        lcm.Publish("IIWA_STATUS", data)
-        drain(lcm)
+        bus.publish("IIWA_STATUS", data)
+        bus.drain()
         try:
             utime = check_status(data).utime
         except Rejected:
@@ -112,10 +119,10 @@ def test_fuzzed_status_channel_never_raises_and_accepts_only_newer_valid_message
 
 
 def test_out_of_order_and_duplicate_statuses_are_dropped():
-    lcm, channel = _channel()
+    bus, channel = _channel()
     for utime in (10, 30, 20, 30, 40):
-        lcm.Publish("IIWA_STATUS", status_bytes(utime))
-    drain(lcm)
+        bus.publish("IIWA_STATUS", status_bytes(utime))
+    bus.drain()
     assert channel.latest.utime == 40 and channel.counts()["accepted"] == 3
     assert channel.counts()[OUT_OF_ORDER] == 2
 
