@@ -128,6 +128,9 @@ class ReplayBus:
                 handled += 1
         return handled
 
+    def collect(self, timeout_ms: int = 0) -> None:
+        pass  # the recorded drains already hold what was collected between them
+
     def publish(self, channel: str, data: bytes) -> float:
         i = len(self.replayed)
         self.replayed.append((channel, bytes(data)))

@@ -19,7 +19,6 @@ a rehearsal can be judged even when the simulator is killed.
 from __future__ import annotations
 
 import dataclasses
-import gc
 import json
 import multiprocessing
 import os
@@ -40,7 +39,7 @@ from .interruption import stop_signals
 from .realtime_scheduling import ROBOT_FIFO_PRIORITY, ROBOT_NICENESS, quiet_gc, scheduled
 from .simulation import logs_of
 
-TRUTH_FLUSH_S = 0.5  # s of robot time between truth writes
+TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each pauses the robot 2-5 ms on the 2-core VM)
 CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
@@ -199,10 +198,12 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
                 if stop.requested:
                     break
                 # Between two chunks of the loop: the truth so far (uncompressed: a memory copy,
-                # not seconds of zlib at the end of a long run) and the young generation's garbage.
+                # not seconds of zlib at the end of a long run). No collection inside the loop: with
+                # the collector off, the young generation keeps every surviving object (the logs),
+                # and collecting it paused the robot 4 ms every 0.5 s, 20+ ms after 10 s (measured);
+                # the loop makes no cyclic garbage to speak of (RSS, docs/hardware.md).
                 write_truth(out, {**truth_arrays(sim, context), **commands.arrays()},
                             {"ended": "running", "sim_time_s": context.get_time()}, compress=False)
-                gc.collect(0)
                 if progress:
                     print(f"[hardware-sim {s.name}] t = {context.get_time():7.2f} s  commands received "
                           f"{len(commands.t)}", file=sys.stderr, flush=True)

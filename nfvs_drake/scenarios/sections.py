@@ -254,10 +254,12 @@ class HardwareConfig:
     # Watchdog: an image older than this many frame periods ends the run (features_lost).
     image_timeout_frames: float = 3.0
     # A command is at most this many control periods of the velocity limit from the measured
-    # position. 2: the status is up to one period old when read and the command applies over
-    # the next one; 1 caps the joints near 2/3 of their limits (the arm lags its command by
-    # about 1.5 periods) and roughly doubles iiwa_task4's time to converge.
-    command_reach_periods: float = 2.0
+    # position. 3: the status is up to one period old when read, the command applies over the
+    # next one, and a real link adds about one more (measured over two processes at 200 Hz: the
+    # arm lags its command by ~2 periods of its speed, 10 mrad at 0.7 rad/s, against 4.7 mrad in
+    # lockstep; with 2 the bound then capped joint 4 near 0.6 rad/s in iiwa_task4's fast phase
+    # and 6 rehearsals in 9 lost a feature). 1 caps the joints near 2/3 of their limits.
+    command_reach_periods: float = 3.0
     # Joint acceleration limit of the commanded positions, rad/s^2 (all joints).
     joint_acceleration_limit_radps2: float = 10.0
     # How long to wait for the first status and the first valid image before giving up, s.

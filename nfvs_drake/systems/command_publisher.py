@@ -61,7 +61,8 @@ class CommandPublisher(LeafSystem):
         the computation of the period happens to finish (Drake's real-time pacing only keeps
         the simulation from running ahead on average). None: send at once (lockstep).
         ``on_idle(idle_s)`` is called first with the idle time left before the tick (the
-        loop's garbage collection runs there, outside the tick's computation)."""
+        loop's garbage collection runs there, outside the tick's computation); the rest of the
+        wait takes arriving messages off the socket (``bus.collect``) rather than sleeping."""
         self.wall_origin, self.on_idle = wall_origin, on_idle
 
     def _on_period(self, context):
@@ -70,6 +71,9 @@ class CommandPublisher(LeafSystem):
             if self.on_idle is not None:
                 self.on_idle(tick - time.monotonic())
             wait = tick - time.monotonic()
+            while wait > 1e-3:  # whole ms: poll the socket (returns at the first message)
+                self.bus.collect(int(wait * 1e3))
+                wait = tick - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
         if self._publish.Eval(context)[0] < 0.5:

@@ -102,6 +102,13 @@ class MessageBus:
             self._handlers[channel](data)
         return len(pending)
 
+    def collect(self, timeout_ms: int = 0) -> None:
+        """Take the waiting messages off the socket (``timeout_ms`` > 0: wait that long for the
+        first) and keep them for the next :meth:`drain`, which stamps and hands them over. Called
+        in a tick's idle time: DrakeLcm on udpm keeps one waiting message per channel and drops
+        the later ones, so a status that arrives mid-period must be taken before the next comes."""
+        drain(self.lcm, timeout_ms)
+
     def publish(self, channel: str, data: bytes) -> float:
         """Send ``data`` on ``channel``; returns the send time (the live clock, s)."""
         self.lcm.Publish(channel, data)

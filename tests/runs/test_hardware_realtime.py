@@ -165,7 +165,12 @@ def test_stopping_only_the_images_holds_the_arm_features_lost(rehearsal):
     m = r.metrics()
     assert ctl.returncode == 4, out[-2000:]  # features_lost
     assert m["status"] == "features_lost" and "no image" in m["message"]
-    time.sleep(1.5)  # the simulator goes on; its truth is flushed every 0.5 s
+    # the simulator goes on; wait for a truth write 1.5 s of robot time after the run's end
+    ended_at = json.loads((r.sim_dir / "truth.json").read_text())["sim_time_s"]
+    deadline = time.monotonic() + 15
+    while json.loads((r.sim_dir / "truth.json").read_text())["sim_time_s"] < ended_at + 1.5:
+        assert time.monotonic() < deadline, "hardware-sim wrote no truth for 15 s"
+        time.sleep(0.2)
     truth = r.truth()
     r.stop()
     assert np.max(np.abs(truth["joint_state"][-1, 7:])) < 1e-2  # the arm stands
