@@ -77,11 +77,12 @@ def wait_for_first_messages(loop, context, bus, stop: StopRequest) -> object | N
             images_tried = image.accepted
             arrivals = (arrivals + [image.latest.received_at])[-STREAMING_FRAMES:]
             inbox.latch(context)
+            loop.detector.detect_now(context)
             if valid.Eval(context)[0] > 0.5:
                 streaming = len(arrivals) == STREAMING_FRAMES and max(np.diff(arrivals)) <= limits.image_timeout_s
                 if streaming and bus.clock() - status.first_received_at >= limits.start_guard_s:
                     return None
-            else:  # the detection just run for the port says why (the detector's log keeps it)
+            else:  # the detection just run says why (the detector's log keeps it)
                 reasons = [r for r in loop.detector.FindLog(context).last_reasons if r]
         if bus.clock() > deadline:
             break

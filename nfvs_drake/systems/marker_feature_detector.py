@@ -67,8 +67,9 @@ class MarkerFeatureDetector(LeafSystem):
     With ``stamped`` (frames that arrive from a camera driver, e.g. over LCM) the update runs
     every ``poll_period_s`` instead and detects only when the extra input ``frame_stamp``
     (1, s: the capture time of the frame on ``color_image``, < 0 while there is none) has
-    changed; state group and output ``frame_stamp`` hold the processed frame's stamp, and
-    before the first frame the outputs are the initial features, not valid.
+    changed; state group and output ``frame_stamp`` hold the processed frame's stamp; every
+    output is then the state (before the first frame the initial features, not valid), and
+    :meth:`detect_now` processes the current frame outside the simulation.
     Per-context log (:meth:`FindLog`, a :class:`DetectorLog`): marker-loss events with
     their reasons, render/detect wall times, and every ``record_every``-th frame (0 = none).
     """
@@ -95,10 +96,16 @@ class MarkerFeatureDetector(LeafSystem):
                         for name, v in initial.items()}
         self._log = declare_context_log(self, "detector log", DetectorLog)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
-        deps = {self.xd_ticket(), self._image.ticket()} | ({self._stamp_in.ticket()} if self.stamped else set())
-        for name in ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time", *self.extra_outputs,
-                     *(["frame_stamp"] if self.stamped else [])):
-            self.DeclareVectorOutputPort(name, len(initial[name]), self._make_output(name), prerequisites_of_calc=deps)
+        names = ("features", "valid", "marker_valid", "marker_pixel_counts", "frame_time", *self.extra_outputs,
+                 *(["frame_stamp"] if self.stamped else []))
+        if self.stamped:  # frames come when they come: every output is state (no Python call to evaluate one)
+            for name in names:
+                self.DeclareStateOutputPort(name, self._groups[name])
+        else:
+            deps = {self.xd_ticket(), self._image.ticket()}
+            for name in names:
+                self.DeclareVectorOutputPort(name, len(initial[name]), self._make_output(name),
+                                             prerequisites_of_calc=deps)
 
     def FindLog(self, context) -> DetectorLog:
         """The detector's log in ``context`` (its own or the root Context)."""
@@ -107,6 +114,17 @@ class MarkerFeatureDetector(LeafSystem):
     def state(self, context) -> dict[str, np.ndarray]:
         """The discrete state by group name (copies)."""
         return {name: context.get_discrete_state(i).value().copy() for name, i in self._groups.items()}
+
+    def detect_now(self, context) -> None:
+        """Stamped: detect in the current frame now and hold the result (``context``: the root
+        Context) — the hardware run's wait for a detected target, before the simulation's
+        first update."""
+        mine = self.GetMyMutableContextFromRoot(context)
+        if not self._has_frame(mine):
+            return
+        x = self._detect(mine, self.state(mine), mine.get_time(), record=False)
+        for name, index in self._groups.items():
+            mine.get_mutable_discrete_state(index).SetFromVector(x[name])
 
     def _make_output(self, name):
         group, frames = self._groups[name], self._groups["frames"]
@@ -152,10 +170,11 @@ class MarkerFeatureDetector(LeafSystem):
         return x
 
     def _update(self, context, discrete_state):
-        x = self.state(context)
-        if self.stamped and not (self._has_frame(context) and self._stamp_in.Eval(context)[0] != x["frame_stamp"][0]):
-            return  # no new frame since the last one processed
-        x = self._detect(context, x, context.get_time())
+        if self.stamped:
+            stamp = self._stamp_in.Eval(context)[0]
+            if stamp < 0 or stamp == context.get_discrete_state(self._groups["frame_stamp"]).value()[0]:
+                return  # no new frame since the last one processed (checked before any copy: most polls)
+        x = self._detect(context, self.state(context), context.get_time())
         for name, index in self._groups.items():
             discrete_state.get_mutable_vector(index).SetFromVector(x[name])
 
