@@ -53,7 +53,8 @@ class IiwaPositionCommander(LeafSystem):
       as the simulated station converts the twist) and held in between; the clamps and the
       watchdogs run every period;
     - watchdogs: a status older than ``status_timeout_s`` or an image older than
-      ``image_timeout_s`` at the inbox's latch (arrival and latch times from its ``link``, on
+      ``image_timeout_s`` (ages on the drain grid: whole periods, half a period of
+      tolerance for the drains' jitter) at the inbox's latch (arrival and latch times from its ``link``, on
       ``clock()``: a slow computation between the latch and this update is not a silent
       robot), or :meth:`request_hold`, switch to HOLDING: the command becomes the last
       measured position and stays there, ``hold_reason`` says why.
@@ -173,9 +174,15 @@ class IiwaPositionCommander(LeafSystem):
         latched = link[LINK["latched_at"]]
         if self._hold_request is not None:
             return self._hold_request
-        if latched - link[LINK["status_received_at"]] > self.status_timeout_s:
+        # Ages are read on the drain grid (every period h): a message's arrival is stamped with
+        # the drain that took it, so an age is a whole number of periods plus the drains'
+        # jitter. Half a period of tolerance makes "older than n periods" mean n whole periods
+        # whatever µs of jitter the clock shows (in lockstep the grid is exact; without it a real-
+        # time run held one period earlier than lockstep did on the same silence).
+        grid = 0.5 * self.h
+        if latched - link[LINK["status_received_at"]] > self.status_timeout_s + grid:
             return HoldReason.STATUS_TIMEOUT
-        if link[LINK["image_count"]] < 1 or latched - link[LINK["image_received_at"]] > self.image_timeout_s:
+        if link[LINK["image_count"]] < 1 or latched - link[LINK["image_received_at"]] > self.image_timeout_s + grid:
             return HoldReason.IMAGE_TIMEOUT
         return None
 
