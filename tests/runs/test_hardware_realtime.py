@@ -27,19 +27,24 @@ pytestmark = pytest.mark.realtime
 
 GROUP = "239.241.129.92"
 URL = f"udpm://{GROUP}:20185?ttl=0"
-# Full rate (200 Hz commands and statuses, 30 frames/s, an image older than 3 frames holds
-# the arm), hardware-sim's camera synthetic (its default). first_message_timeout_s: the
-# simulator's camera process may take over 10 s to start on a loaded VM. status_timeout_periods:
-# hardware-sim's simulated robot, sharing 2 cores with its camera and the controller, still
-# leaves status gaps of 15-31 ms now and then (measured on the 2-core CI VM: at start-up and
-# once 5.8 s into a run), so the rehearsal's status watchdog is 12 periods (60 ms, the
-# tolerance the earlier 100 Hz rehearsals had); the default 3 is tested exactly in lockstep
-# (tests/runs/test_hardware_lockstep.py), and docs/hardware.md reports full-rate rehearsals with it.
-WATCHDOG_PERIODS = 12
-RIG = ["--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}"]
-# Task 2 (translation along the optical axis). Task 4 over two processes converged in about
-# half the rehearsals at full rate on the 2-core VM (docs/hardware.md); it runs in lockstep
-# in tests/runs/test_hardware_lockstep.py.
+# Full rate (200 Hz commands and statuses, 30 frames/s), hardware-sim's camera synthetic (its
+# default). first_message_timeout_s: the simulator's camera process may take over 10 s to start
+# on a loaded VM. The watchdogs: hardware-sim's simulated robot and the controller, sharing 2
+# cores with the camera, stall now and then (measured on the 2-core VM: robot status gaps of
+# 15-31 ms a few times a minute, and 60-120 ms pauses of either process about once in ten
+# rehearsals: a fresh-clone CI run failed on a 121 ms image gap at t = 0.32 s, another on a
+# status gap over 60 ms). These tests are about the two processes and their faults (a kill, a
+# 0.5 s freeze, the images stopped, junk, SIGINT), all far beyond these limits, so the
+# rehearsal's watchdogs are 24 periods (120 ms) and 6 frames (200 ms); the defaults (3 and 3)
+# are tested exactly in lockstep (tests/runs/test_hardware_lockstep.py), and docs/hardware.md
+# reports full-rate rehearsals with them.
+WATCHDOG_PERIODS = 24
+IMAGE_WATCHDOG_FRAMES = 6
+RIG = ["--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}",
+       "--set", f"hardware.image_timeout_frames: {IMAGE_WATCHDOG_FRAMES}"]
+# Task 2 (translation along the optical axis). Task 4 over two processes converged in 16 of 20
+# rehearsals at full rate with the default watchdogs on the 2-core VM (docs/hardware.md); it runs
+# in lockstep in tests/runs/test_hardware_lockstep.py, and here in the record-and-replay test.
 SCENARIO = "iiwa_task2"
 CLI = [sys.executable, "-m", "nfvs_drake.cli"]
 
@@ -231,6 +236,8 @@ def test_sigint_sends_a_hold_command_then_exit_130(rehearsal):
     r = rehearsal()
     ctl = r.controller(duration=30)
     _wait_for_commands(r, 150, ctl)
+    if ctl.poll() is not None:  # ended on its own (then it may be writing its results): not a SIGINT test
+        raise AssertionError(f"the controller ended before the signal: {r.metrics().get('message')}")
     ctl.send_signal(signal.SIGINT)
     out, _ = ctl.communicate(timeout=60)
     assert ctl.returncode == 130, out[-2000:]
