@@ -98,20 +98,20 @@ def replay_command(args) -> int:
     if not path.is_file():
         raise UserError(f"replay: '{path}' is not a file: pass the FILE.lcmlog that `run --hardware --record` wrote")
     try:
-        bus_header = ReplayBus(path).header
+        bus = ReplayBus(path)  # the log is read once
+        scenario = load_scenario(bus.header["scenario_yaml"])
     except (LcmLogError, KeyError, ValueError) as err:
         raise UserError(f"replay: {err}") from None
-    scenario = load_scenario(bus_header["scenario_yaml"])
     out = Path(args.out or f"out/replay_{scenario.name}")
     created = prepare_output_folder(out, "--out")
     try:
-        result, report = replay(path, progress=not args.quiet)
+        result, report = replay(bus, progress=not args.quiet)
     except BaseException:
         remove_if_empty(out, created)
         raise
     code = write_results(result.scenario, result, out)
     (out / "replay.json").write_text(json.dumps(report.as_dict(), indent=2) + "\n")
-    print(f"  replay of {path} ({bus_header['clock']} run): {report.identical_commands} of {report.recorded_commands} "
+    print(f"  replay of {path} ({bus.follows} run): {report.identical_commands} of {report.recorded_commands} "
           f"recorded commands reproduced byte for byte ({report.replayed_commands} replayed); wrote {out}/replay.json")
     for reason in report.reasons:
         print(f"  not reproduced: {reason}")

@@ -204,15 +204,18 @@ def compare(bus: ReplayBus) -> ReplayReport:
                         reasons=reasons)
 
 
-def replay(path: str | Path, *, progress: bool = True) -> tuple[RunResult, ReplayReport]:
-    """Re-run the controller on the record at ``path``; the run's result and the comparison."""
-    bus = ReplayBus(path)
+def replay(record: str | Path | ReplayBus, *, progress: bool = True) -> tuple[RunResult, ReplayReport]:
+    """Re-run the controller on ``record`` (a log's path, or its :class:`ReplayBus` not yet
+    replayed); the run's result and the comparison."""
+    bus = record if isinstance(record, ReplayBus) else ReplayBus(record)
+    if bus.drains_used or bus.replayed:
+        raise ValueError(f"the ReplayBus of '{bus.path}' was already replayed: read the log again")
     h = bus.header
     scenario = load_scenario(h["scenario_yaml"])
     result = run_hardware(scenario, lcm_url=h["lcm_url"], armed=bool(h["armed"]), duration=float(h["duration_s"]),
                           progress=progress, bus=bus)
     report = compare(bus)
-    result.metrics["replay"] = {"of": str(path), "recorded_clock": bus.follows, **report.as_dict()}
+    result.metrics["replay"] = {"of": str(bus.path), "recorded_clock": bus.follows, **report.as_dict()}
     return result, report
 
 

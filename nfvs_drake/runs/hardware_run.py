@@ -138,7 +138,7 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
                           "lcm_url": url, "control_period_s": h})
     warm_up()
     real_time = bus.kind == "real_time"  # a replay follows the recorded run's path, unpaced
-    follows_real_time = getattr(bus, "follows", bus.kind) == "real_time"
+    follows_real_time = bus.follows == "real_time"
     loop = build_loop(s, hardware=HardwareInterface(bus=bus, armed=sends))
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(s.simulator, simulator)

@@ -72,8 +72,8 @@ class IiwaPositionCommander(LeafSystem):
     State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
     ``first_status_at`` (1, s of ``clock``), ``clamped`` (1), ``ticks`` (1: running periods),
     ``last_at`` (1, s of ``clock``: the last running period), ``task_scale`` (1),
-    ``requested_joint_speed_fraction`` (1), ``publish`` (1) and ``desired_state`` (14): each
-    output is a state group.
+    ``requested_joint_speed_fraction`` (1). ``publish`` and ``desired_state`` are computed
+    from the state; every other output is a state group.
 
     ``clock()`` is the bus's drain time (:class:`~nfvs_drake.systems.message_bus.MessageBus`):
     the inbox drains just before this update, so every reading within a period is the same
@@ -104,15 +104,19 @@ class IiwaPositionCommander(LeafSystem):
                         for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
                                             ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0]),
                                             ("ticks", [0.0]), ("last_at", [-1.0]), ("task_scale", [1.0]),
-                                            ("requested_joint_speed_fraction", [0.0]), ("publish", [0.0]),
-                                            ("desired_state", np.zeros(14))]}
+                                            ("requested_joint_speed_fraction", [0.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
-        # Every output is a state group (no Python call to evaluate one).
+        # The outputs that are a state group are state output ports (no Python call to read one).
         for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
                             ("joint_velocity_command", "qdot"), ("clamped", "clamped"), ("task_scale", "task_scale"),
-                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction"),
-                            ("desired_state", "desired_state"), ("publish", "publish")]:
+                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction")]:
             self.DeclareStateOutputPort(name, self._groups[group])
+        xd = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("desired_state", 14, lambda c, o: o.SetFromVector(
+            np.concatenate([self._value(c, "q_command"), self._value(c, "qdot")])), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("publish", 1, lambda c, o: o.SetFromVector(
+            [1.0 if self._value(c, "mode")[0] >= MODES.index(CommanderMode.RUNNING) else 0.0]),
+            prerequisites_of_calc=xd)
 
     def _value(self, context, name) -> np.ndarray:
         return context.get_discrete_state(self._groups[name]).value()
@@ -163,8 +167,6 @@ class IiwaPositionCommander(LeafSystem):
             x["clamped"] = x["clamped"] + (1.0 if clamped else 0.0)
             x["ticks"], x["last_at"] = x["ticks"] + 1.0, [now]
         x["mode"] = [MODES.index(mode)]
-        x["publish"] = [1.0 if MODES.index(mode) >= MODES.index(CommanderMode.RUNNING) else 0.0]
-        x["desired_state"] = np.concatenate([x["q_command"], x["qdot"]])
         for name, index in self._groups.items():
             discrete_state.get_mutable_vector(index).SetFromVector(x[name])
 

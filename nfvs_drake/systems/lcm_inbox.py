@@ -39,9 +39,9 @@ class LcmInbox(LeafSystem):
       ``link`` (8, s / counts: ``LINK_FIELDS`` — the clock at the latch, the status utime and
       arrival time, accepted statuses, the image utime and arrival time, accepted images,
       the first status's arrival; −1 where none yet).
-    State: one discrete group per vector output (``iiwa_state``, ``position_measured``,
-    ``torque_commanded``, ``frame_stamp``, ``capture_age``) and ``link`` (8), the abstract image
-    message, all updated by the periodic unrestricted update (each output is a state output).
+    State: discrete ``iiwa_state`` (14), ``torque_commanded`` (7) and ``link`` (8), the abstract
+    image message, all updated by the periodic unrestricted update; ``position_measured``,
+    ``frame_stamp`` and ``capture_age`` are computed from them.
     """
 
     def __init__(self, bus, status_channel: str, image_channel: str, width: int, height: int, max_image_bytes: int,
@@ -56,18 +56,30 @@ class LcmInbox(LeafSystem):
         self._image_index = self.DeclareAbstractState(self._image_serializer.CreateDefaultValue())
         n = NUM_JOINTS
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
-                        for name, value in [("iiwa_state", np.zeros(2 * n)), ("position_measured", np.zeros(n)),
-                                            ("torque_commanded", np.zeros(n)), ("frame_stamp", [-1.0]),
-                                            ("capture_age", [0.0])]}
+                        for name, value in [("iiwa_state", np.zeros(2 * n)), ("torque_commanded", np.zeros(n))]}
         initial = np.full(len(LINK_FIELDS), -1.0)
         initial[[LINK["status_count"], LINK["image_count"]]] = 0.0
         self._link_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicUnrestrictedUpdateEvent(self.period, 0.0, self._latch)
-        # Every output is state (no Python call to evaluate one).
         for name, index in self._groups.items():
             self.DeclareStateOutputPort(name, index)
         self.DeclareStateOutputPort("image_array", self._image_index)
         self.DeclareStateOutputPort("link", self._link_index)
+        xd = {self.xd_ticket()}
+        self.DeclareVectorOutputPort("position_measured", n, lambda c, o: o.SetFromVector(
+            c.get_discrete_state(self._groups["iiwa_state"]).value()[:n]), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("frame_stamp", 1, self._calc_stamp, prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("capture_age", 1, self._calc_age, prerequisites_of_calc=xd)
+
+    def _calc_stamp(self, context, output):
+        output.SetFromVector([context.get_discrete_state(self._link_index).value()[LINK["image_utime_s"]]])
+
+    def _calc_age(self, context, output):
+        # the image's age at the latch on the robot's clock: the newest status's utime plus its age
+        link = context.get_discrete_state(self._link_index).value()
+        robot_now = link[LINK["status_utime_s"]] + link[LINK["latched_at"]] - link[LINK["status_received_at"]]
+        known = link[LINK["image_count"]] > 0 and link[LINK["status_count"]] > 0
+        output.SetFromVector([robot_now - link[LINK["image_utime_s"]] if known else 0.0])
 
     def latch(self, context) -> None:
         """Latch the newest accepted messages into ``context`` now (before the simulator's
@@ -93,7 +105,6 @@ class LcmInbox(LeafSystem):
             group = state.get_mutable_discrete_state
             group(self._groups["iiwa_state"]).set_value(
                 np.concatenate([m.joint_position_measured, m.joint_velocity_estimated]))
-            group(self._groups["position_measured"]).set_value(np.asarray(m.joint_position_measured, dtype=float))
             group(self._groups["torque_commanded"]).set_value(np.asarray(m.joint_torque_commanded, dtype=float))
             link[LINK["status_utime_s"]] = status.utime * 1e-6
             link[LINK["status_received_at"]] = status.received_at
@@ -105,12 +116,6 @@ class LcmInbox(LeafSystem):
             link[LINK["image_utime_s"]] = image.utime * 1e-6
             link[LINK["image_received_at"]] = image.received_at
             link[LINK["image_count"]] = image.count
-        state.get_mutable_discrete_state(self._groups["frame_stamp"]).set_value([link[LINK["image_utime_s"]]])
-        # the image's age at this latch on the robot's clock: the newest status's utime plus its age
-        robot_now = link[LINK["status_utime_s"]] + link[LINK["latched_at"]] - link[LINK["status_received_at"]]
-        known = link[LINK["image_count"]] > 0 and link[LINK["status_count"]] > 0
-        state.get_mutable_discrete_state(self._groups["capture_age"]).set_value(
-            [robot_now - link[LINK["image_utime_s"]] if known else 0.0])
 
 
 __all__ = ["LINK", "LINK_FIELDS", "LcmInbox", "NUM_JOINTS"]

@@ -60,6 +60,7 @@ class MessageBus:
     def __init__(self, lcm, *, period_s: float, peer=None, recorder=None):
         self.lcm, self.peer, self.period, self.recorder = lcm, peer, float(period_s), recorder
         self.kind = "lockstep" if peer is not None else "real_time"
+        self.follows = self.kind  # the path the run takes (a replay's bus follows its recorded run's)
         self._source = peer.time if peer is not None else time.monotonic
         self.now = self._source()
         self.stop_requested = False
