@@ -35,7 +35,8 @@ def make_frame_detector(s: Scenario):
     undistorting = s.camera.undistort and not is_identity(d)
     A_cal = s.A_estimated()  # the calibration the lab measured
     if s.target.kind == TargetKind.APRILTAG_BOARD:
-        return TagBoardDetector(s.target.board.layout(), A_cal if undistorting else None, d if undistorting else None)
+        return TagBoardDetector(s.target.board.layout(), A_cal if undistorting else None, d if undistorting else None,
+                                quad_decimate=s.target.board.quad_decimate)
     undistort = (lambda p: undistort_pixels(A_cal, d, p)) if undistorting else None
     return MarkerDetector(MARKER_COLORS, undistort=undistort)
 

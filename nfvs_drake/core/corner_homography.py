@@ -26,6 +26,9 @@ import dataclasses
 import numpy as np
 
 from .homography import _normalising_transform, dlt_matrix
+from .kernels import board_fit_kernel
+from .kernels.jit import kernels_enabled
+from .kernels.status_codes import OK
 
 
 @dataclasses.dataclass(frozen=True)
@@ -56,8 +59,10 @@ class CornerFit:
 
 
 def weighted_dlt(board_xy: np.ndarray, pixels: np.ndarray, weights: np.ndarray) -> np.ndarray:
-    """G (‖G‖_F = 1) minimising Σ w_i² ‖algebraic error_i‖² in normalised coordinates
-    (Hartley's normalisation of both point sets); ValueError when a set's points coincide."""
+    """G (‖G‖_F = 1, G[2, 2] ≥ 0) minimising Σ w_i² ‖algebraic error_i‖² in normalised
+    coordinates (Hartley's normalisation of both point sets); ValueError when a set's points
+    coincide. (The sign is free — G and −G project alike —; G[2, 2] ≥ 0 is the board origin's
+    depth in front of the camera.)"""
     Tb, Tp = _normalising_transform(board_xy), _normalising_transform(pixels)
     xb = np.column_stack([board_xy, np.ones(len(board_xy))]) @ Tb.T
     xp = np.column_stack([pixels, np.ones(len(pixels))]) @ Tp.T
@@ -67,7 +72,8 @@ def weighted_dlt(board_xy: np.ndarray, pixels: np.ndarray, weights: np.ndarray) 
     # keep MᵀM well conditioned).
     _, V = np.linalg.eigh(M.T @ M)
     G = np.linalg.solve(Tp, V[:, 0].reshape(3, 3) @ Tb)
-    return G / np.linalg.norm(G)
+    G = G / np.linalg.norm(G)
+    return -G if G[2, 2] < 0 else G  # the sign that puts the board's origin at a positive scale
 
 
 def apply_homography(G: np.ndarray, xy: np.ndarray) -> np.ndarray:
@@ -98,7 +104,29 @@ def hull_area(xy: np.ndarray) -> float:
 
 def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerFitSettings = CornerFitSettings()
                          ) -> CornerFit:
-    """Fit G_T to the detected corners (see the module docstring).
+    """Fit G_T to the detected corners (see the module docstring): the compiled kernel
+    (:mod:`~nfvs_drake.core.kernels.board_fit_kernel`) when it gives a valid fit, else — and
+    with ``NFVS_DRAKE_KERNELS=numpy`` — the reference :func:`fit_board_homography_reference`,
+    which words the reason of an invalid fit. Arguments as the reference's."""
+    if kernels_enabled():
+        board = np.ascontiguousarray(board_xy, dtype=float)
+        px = np.ascontiguousarray(pixels, dtype=float).reshape(-1, 2)
+        outer = np.ascontiguousarray(outer_xy, dtype=float)
+        detected_rows = np.ascontiguousarray(detected, dtype=np.bool_)
+        if board.ndim == 2 and board.shape[1] == 2 and px.shape == board.shape and outer.shape == (4, 2) \
+                and detected_rows.shape == (len(board),):
+            status, G, features, inliers, residual, spread = board_fit_kernel.fit(
+                board, px, detected_rows, outer, int(settings.min_corners), float(settings.min_spread),
+                float(settings.max_residual_px), bool(settings.robust), float(settings.robust_scale_px),
+                int(settings.iterations))
+            if status == OK:
+                return CornerFit(G, features, True, inliers, float(residual), float(spread), "")
+    return fit_board_homography_reference(board_xy, pixels, detected, outer_xy, settings)
+
+
+def fit_board_homography_reference(board_xy, pixels, detected, outer_xy,
+                                   settings: CornerFitSettings = CornerFitSettings()) -> CornerFit:
+    """Fit G_T to the detected corners (see the module docstring): the numpy reference.
 
     ``board_xy`` (N, 2, m) and ``pixels`` (N, 2, px) row by row; ``detected`` (N bool: the
     corners the detector reported — rows not detected are ignored, their pixels may be NaN);
@@ -161,4 +189,5 @@ def fit_board_homography(board_xy, pixels, detected, outer_xy, settings: CornerF
     return CornerFit(G, features, not reason, inliers, residual, spread, reason)
 
 
-__all__ = ["CornerFit", "CornerFitSettings", "apply_homography", "fit_board_homography", "hull_area", "weighted_dlt"]
+__all__ = ["CornerFit", "CornerFitSettings", "apply_homography", "fit_board_homography",
+           "fit_board_homography_reference", "hull_area", "weighted_dlt"]

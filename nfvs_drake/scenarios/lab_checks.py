@@ -69,6 +69,9 @@ def check_board(s: Scenario) -> str | None:
                 "so that each tag keeps its white border")
     if b.margin_m < cell - 1e-12:
         return f"target.board.margin_m ({b.margin_m} m) must be at least one tag cell (tag_size_m / 8 = {cell:.4g} m)"
+    if not (isinstance(b.quad_decimate, (int, float)) and math.isfinite(b.quad_decimate) and b.quad_decimate >= 1):
+        return (f"target.board.quad_decimate must be a number >= 1 (1 = no decimation; 3 is the default), got "
+                f"{b.quad_decimate!r}")
     if b.family not in SUPPORTED_FAMILIES:
         return f"target.board.family must be one of {', '.join(SUPPORTED_FAMILIES)}; got {b.family!r}"
     if b.ids and (len(b.ids) != b.rows * b.cols or len(set(b.ids)) != len(b.ids)):

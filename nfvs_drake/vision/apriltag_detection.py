@@ -19,13 +19,16 @@ Pipeline for one 8-bit RGB(A) frame:
 
 from __future__ import annotations
 
+import ctypes
 import dataclasses
 
 import cv2
 import numpy as np
 import pupil_apriltags
+from pupil_apriltags.bindings import _ApriltagDetection, _ImageU8, _ZArray
 
 from ..core.corner_homography import CornerFit, CornerFitSettings, fit_board_homography
+from ..core.kernels import board_fit_kernel, kernels_enabled
 from ..core.lens_distortion import is_identity
 from ..core.tag_board import TagBoardLayout
 from .undistortion import undistort_pixels
@@ -51,11 +54,47 @@ class TagBoardDetection:
     fit: CornerFit
 
 
+_CORNERS_OFFSET = _ApriltagDetection.p.offset  # bytes from a detection's start to its corners p[4][2]
+_DETECTION_ARRAY = ctypes.POINTER(ctypes.POINTER(_ApriltagDetection))
+
+
 class _Detector(pupil_apriltags.Detector):
-    """pupil_apriltags' Detector, freed in the order the C library needs: the detector (whose
-    destroy walks its tag families) before the families. The library's own ``__del__`` frees
-    the families first, a use-after-free that segfaults within a few dozen dropped detectors
-    (upstream pupil-labs/apriltags#46) — wherever the garbage collector happens to run it."""
+    """pupil_apriltags' Detector, freed in the order the C library needs, and called directly.
+
+    Teardown: the detector (whose destroy walks its tag families) before the families. The
+    library's own ``__del__`` frees the families first, a use-after-free that segfaults within
+    a few dozen dropped detectors (upstream pupil-labs/apriltags#46) — wherever the garbage
+    collector happens to run it.
+
+    Detection (:meth:`detect_tags`): the same C call as the library's ``detect``, on an
+    ``image_u8`` that points at the caller's grey buffer (row stride = width; the library
+    reads rows through the stride) instead of a copy, and only the fields the board needs
+    (id, Hamming distance, the 4 corners) read back — not each tag's homography and centre."""
+
+    def __init__(self, **settings):
+        super().__init__(**settings)
+        self.libc.apriltag_detector_detect.restype = ctypes.POINTER(_ZArray)
+        self.libc.apriltag_detections_destroy.restype = None
+
+    def detect_tags(self, gray: np.ndarray) -> tuple[list[int], list[int], np.ndarray]:
+        """Tag ids, Hamming distances and corners ((n, 4, 2) px, the library's corner order)
+        of the C-contiguous uint8 H×W image ``gray``."""
+        H, W = gray.shape
+        image = _ImageU8(W, H, W, gray.ctypes.data_as(ctypes.POINTER(ctypes.c_uint8)))
+        found = self.libc.apriltag_detector_detect(self.tag_detector_ptr, ctypes.byref(image))
+        try:
+            n = found.contents.size
+            ids, hamming, corners = [], [], np.empty((n, 4, 2))
+            if n:
+                tags = ctypes.cast(found.contents.data, _DETECTION_ARRAY)
+                for i in range(n):
+                    tag = tags[i].contents
+                    ids.append(tag.id)
+                    hamming.append(tag.hamming)
+                    ctypes.memmove(corners[i].ctypes.data, ctypes.addressof(tag) + _CORNERS_OFFSET, 64)
+            return ids, hamming, corners
+        finally:
+            self.libc.apriltag_detections_destroy(found)
 
     def __del__(self):
         ptr = getattr(self, "tag_detector_ptr", None)
@@ -72,9 +111,10 @@ class _Detector(pupil_apriltags.Detector):
 
 class TagBoardDetector:
     """Detects the board ``layout`` (tag36h11) in frames. ``A`` and ``distortion`` (8
-    coefficients): the calibration used to undistort corners (None: no undistortion)."""
+    coefficients): the calibration used to undistort corners (None: no undistortion);
+    ``quad_decimate``: the library's (see ``AprilTagBoardConfig.quad_decimate``)."""
 
-    def __init__(self, layout: TagBoardLayout, A=None, distortion=None, *, quad_decimate: float = 2.0,
+    def __init__(self, layout: TagBoardLayout, A=None, distortion=None, *, quad_decimate: float = 3.0,
                  max_hamming: int = 0, border_px: float = 2.0, fit: CornerFitSettings = CornerFitSettings(),
                  threads: int = 1):
         self.layout = layout
@@ -89,33 +129,53 @@ class TagBoardDetector:
                                    refine_edges=1)
         n = 4 * layout.count
         self.extra_outputs = {"corners": 2 * n, "corner_valid": n, "residual_px": 1, "tags_seen": 1}
+        self._slot_of_id = np.full(max(layout.ids) + 1, -1, dtype=np.int64)  # the kernel's id → tag index
+        self._slot_of_id[list(layout.ids)] = np.arange(layout.count)
+        self._gray = None  # the grey frame's buffer, reused frame after frame (no allocation per frame)
 
-    def detect(self, rgb: np.ndarray) -> TagBoardDetection:
-        rgb = np.asarray(rgb)
-        if rgb.ndim == 3 and rgb.shape[2] in (3, 4):  # RgbdSensor's RGBA converts in place of a copy
-            gray = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGBA2GRAY if rgb.shape[2] == 4 else cv2.COLOR_RGB2GRAY)
-        elif rgb.ndim == 2:
-            gray = rgb
-        else:
-            raise ValueError(f"AprilTag detection needs an H×W grey or H×W×3 (or ×4) image, got shape {rgb.shape}")
-        gray = np.ascontiguousarray(gray, dtype=np.uint8)
-        H, W = gray.shape
-        n = 4 * self.layout.count
+    def _grey(self, rgb: np.ndarray) -> np.ndarray:
+        """The C-contiguous uint8 grey image of an H×W×3 (or ×4) frame, in this detector's buffer."""
+        if self._gray is None or self._gray.shape != rgb.shape[:2]:
+            self._gray = np.empty(rgb.shape[:2], dtype=np.uint8)
+        code = cv2.COLOR_RGBA2GRAY if rgb.shape[2] == 4 else cv2.COLOR_RGB2GRAY
+        cv2.cvtColor(np.ascontiguousarray(rgb, dtype=np.uint8), code, dst=self._gray)
+        return self._gray
+
+    def _select(self, ids, hamming, tag_corners, W: int, H: int):
+        """The board's tags among the library's detections (module docstring, steps 2–3):
+        corner pixels (4·count, 2; NaN where not seen), seen (count) and areas (count, px²)."""
+        if kernels_enabled():
+            return board_fit_kernel.board_pixels(np.asarray(ids, dtype=np.int64), np.asarray(hamming, dtype=np.int64),
+                                                 tag_corners, self._slot_of_id, self.max_hamming, self.border_px,
+                                                 float(W), float(H))
+        n = 4 * self.layout.count  # the reference
         pixels = np.full((n, 2), np.nan)
         seen = np.zeros(self.layout.count, dtype=bool)
         areas = np.zeros(self.layout.count)
         b = self.border_px
-        for det in self._detector.detect(gray):
-            k = self.index.get(det.tag_id)
-            if k is None or det.hamming > self.max_hamming:
+        for tag_id, errors, corners in zip(ids, hamming, tag_corners):
+            k = self.index.get(tag_id)
+            if k is None or errors > self.max_hamming:
                 continue
-            c = np.asarray(det.corners, dtype=float)[PUPIL_TO_BOARD_CORNERS]
-            if np.any(c < b) or np.any(c[:, 0] > W - b) or np.any(c[:, 1] > H - b):
+            c = corners[PUPIL_TO_BOARD_CORNERS]
+            if c.min() < b or c[:, 0].max() > W - b or c[:, 1].max() > H - b:
                 continue
             pixels[4 * k:4 * k + 4] = c
             seen[k] = True
             x, y = c[:, 0], c[:, 1]  # the tag's area (its 4 corners in order): shoelace
             areas[k] = 0.5 * abs(float(x @ y[[1, 2, 3, 0]] - y @ x[[1, 2, 3, 0]]))
+        return pixels, seen, areas
+
+    def detect(self, rgb: np.ndarray) -> TagBoardDetection:
+        rgb = np.asarray(rgb)
+        if rgb.ndim == 3 and rgb.shape[2] in (3, 4):  # RgbdSensor's RGBA converts in place of a copy
+            gray = self._grey(rgb)
+        elif rgb.ndim == 2:
+            gray = np.ascontiguousarray(rgb, dtype=np.uint8)
+        else:
+            raise ValueError(f"AprilTag detection needs an H×W grey or H×W×3 (or ×4) image, got shape {rgb.shape}")
+        H, W = gray.shape
+        pixels, seen, areas = self._select(*self._detector.detect_tags(gray), W, H)
         if self.d is not None and seen.any():
             pixels = undistort_pixels(self.A, self.d, pixels)
         detected = np.repeat(seen, 4)

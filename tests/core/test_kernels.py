@@ -213,7 +213,7 @@ def _kernel_signatures() -> dict:
     from numba.core.registry import CPUDispatcher
 
     from nfvs_drake.core import kernels
-    modules = [getattr(kernels, n) for n in ("camera_kernel", "homography_kernel", "marker_kernel", "planner_kernel",
+    modules = [getattr(kernels, n) for n in ("board_fit_kernel", "camera_kernel", "homography_kernel", "marker_kernel", "planner_kernel",
                                              "rotation_kernels", "small_linalg", "tracking_kernel")]
     return {f"{m.__name__}.{n}": set(map(str, getattr(m, n).signatures)) for m in modules for n in dir(m)
             if isinstance(getattr(m, n), CPUDispatcher)}
@@ -337,3 +337,78 @@ def test_logging_costs_no_second_law_evaluation(monkeypatch, build):
     evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
     assert r.status.value in ("converged", "timeout")
     assert evals - 2 <= calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps
+
+
+def test_symmetric_jacobi_eigensolver_against_numpy():
+    """The 9×9 eigenproblem of the board fit's DLT: eigenvalues to 1e-13 relative, S v = λ v."""
+    from nfvs_drake.core.kernels.small_linalg import sym_eig
+    rng = np.random.default_rng(11)
+    for n in (2, 3, 9):
+        for _ in range(30):
+            B = rng.normal(size=(n, n)) * rng.uniform(1e-3, 1e3)
+            S = B @ B.T
+            w, V = sym_eig(S)
+            assert np.all(np.diff(w) >= 0)
+            assert _rel(w, np.linalg.eigvalsh(S)) < 1e-13
+            np.testing.assert_allclose(V.T @ V, np.eye(n), atol=1e-13)
+            assert np.abs(S @ V - V * w).max() < 1e-12 * np.abs(w).max()
+
+
+def test_board_fit_kernel_matches_the_reference_and_leaves_invalid_fits_to_it():
+    """The N-point fit (features, inliers, residual, spread, G) of random views — every tag,
+    random subsets, outliers, noise — against the numpy reference; every frame the kernel
+    does not call valid comes from the reference, with its reason."""
+    from nfvs_drake.core.corner_homography import CornerFitSettings, fit_board_homography, fit_board_homography_reference
+    from nfvs_drake.core.kernels import board_fit_kernel
+    from nfvs_drake.core.tag_board import TagBoardLayout
+    rng = np.random.default_rng(5)
+    layout = TagBoardLayout.make(3, 4, 0.03, 0.01)
+    xy, outer = layout.corners_xy(), layout.corners_xy()[layout.outer_corner_rows()]
+    compared = invalid = 0
+    for _ in range(300):
+        R = random_rotation(rng, 0.7)
+        P = np.column_stack([xy, np.zeros(len(xy))]) @ R.T + np.r_[rng.uniform(-0.05, 0.05, 2), rng.uniform(0.3, 0.9)]
+        pix = project_points(A, P) + rng.normal(0, rng.choice([0.0, 0.3, 1.0]), (len(xy), 2))
+        seen = rng.random(layout.count) < rng.choice([1.0, 0.6, 0.25])
+        detected = np.repeat(seen, 4)
+        if rng.random() < 0.3:
+            pix[rng.integers(len(xy))] += rng.normal(0, 15, 2)  # an outlier
+        settings = CornerFitSettings(robust=bool(rng.random() < 0.8))
+        ref = fit_board_homography_reference(xy, np.where(detected[:, None], pix, np.nan), detected, outer, settings)
+        got = fit_board_homography(xy, np.where(detected[:, None], pix, np.nan), detected, outer, settings)
+        status = board_fit_kernel.fit(xy, np.where(detected[:, None], pix, np.nan), detected, outer, 4, 0.3, 2.0,
+                                      settings.robust, 2.0, 5)[0]
+        assert got.valid == ref.valid and got.reason == ref.reason
+        np.testing.assert_array_equal(got.inliers, ref.inliers)
+        if ref.valid:
+            assert status == 0
+            assert _rel(got.features, ref.features) < 1e-12 and _rel(got.G, ref.G) < 1e-12
+            assert abs(got.residual_px - ref.residual_px) < 1e-9 and abs(got.spread - ref.spread) < 1e-12
+            compared += 1
+        else:
+            assert status != 0  # the reference's answer, reason and all
+            invalid += 1
+    assert compared > 150 and invalid > 10
+
+
+def test_board_pixel_selection_kernel_matches_the_reference(monkeypatch):
+    """The detector's tag selection (board ids, Hamming bound, border rule, corner order,
+    shoelace areas), compiled against the reference, on random detections with foreign ids,
+    bit errors and tags cut by the border."""
+    from nfvs_drake.core.tag_board import TagBoardLayout
+    from nfvs_drake.vision.apriltag_detection import TagBoardDetector
+    rng = np.random.default_rng(2)
+    detector = TagBoardDetector(TagBoardLayout.make(2, 3, 0.03, 0.01, first_id=5), max_hamming=1)
+    for _ in range(200):
+        n = int(rng.integers(0, 9))
+        ids = rng.integers(0, 14, n).tolist()
+        hamming = rng.integers(0, 3, n).tolist()
+        centres = rng.uniform(-10, 522, (n, 1, 2))
+        corners = centres + rng.uniform(-25, 25, (n, 4, 2))
+        got = detector._select(ids, hamming, corners, 512, 512)
+        monkeypatch.setenv("NFVS_DRAKE_KERNELS", "numpy")
+        ref = detector._select(ids, hamming, corners, 512, 512)
+        monkeypatch.delenv("NFVS_DRAKE_KERNELS")
+        np.testing.assert_array_equal(got[0], ref[0])
+        np.testing.assert_array_equal(got[1], ref[1])
+        np.testing.assert_allclose(got[2], ref[2], rtol=1e-12, atol=1e-9)  # px²: shoelace sums of ~1e5 px² terms

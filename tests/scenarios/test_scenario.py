@@ -137,6 +137,8 @@ def _modified(**changes):
     ({"gains__k1": -1.0}, "k1"),
     ({"z1_hat_initial_m": 0.0}, "z1_hat"),
     ({"duration_s": 0.0}, "duration"),
+    ({"target__kind": "apriltag_board", "target__board__quad_decimate": 0.5}, r"target.board.quad_decimate must be a number >= 1"),
+    ({"target__kind": "apriltag_board", "target__board__quad_decimate": float("nan")}, "quad_decimate"),
 ])
 def test_invalid_scenarios_are_rejected_with_a_reason(changes, match):
     with pytest.raises(ScenarioError, match=match):

@@ -1,7 +1,7 @@
 """Small dense linear algebra for the kernels, without BLAS or LAPACK (numba compiles
 ``@`` and np.linalg through SciPy's bindings; these sizes — 3×3 to 8×8 — are faster as
 loops anyway): products (``mm``, ``mv``, ``vm``, ``dot``), the 3×3 determinant, the
-symmetric 3×3 eigenproblem (cyclic Jacobi) and Gaussian elimination with partial pivoting.
+symmetric eigenproblem (cyclic Jacobi; n×n and 3×3) and Gaussian elimination with partial pivoting.
 ``gauss_solve`` returns an ``ok`` flag (False for a near-singular system; callers then fall
 back to the numpy reference); ``sym_eig3`` always converges on a symmetric input, and
 callers check its eigenvalues (finite, the sign or gap they need)."""
@@ -61,40 +61,55 @@ def det3(M):
 
 
 @njit
-def sym_eig3(S):
-    """(eigenvalues in descending order, unit eigenvectors as columns) of a symmetric 3×3
-    matrix ``S`` by cyclic Jacobi rotations, to round-off (at most 50 sweeps; it converges
-    quadratically, in a few). Repeated eigenvalues are returned repeated, with an orthonormal
-    basis of their eigenspace. There is no ok flag: a non-finite ``S`` gives non-finite
-    values, which the callers test."""
+def sym_eig(S):
+    """(eigenvalues ascending, unit eigenvectors as columns) of a symmetric n×n ``S`` by
+    cyclic Jacobi rotations, to round-off (at most 50 sweeps; it converges quadratically)."""
+    n = S.shape[0]
     A = S.copy()
-    V = np.eye(3)
+    V = np.eye(n)
     for _ in range(50):
-        off = A[0, 1] ** 2 + A[0, 2] ** 2 + A[1, 2] ** 2
-        if off <= 1e-36 * (A[0, 0] ** 2 + A[1, 1] ** 2 + A[2, 2] ** 2) or off == 0.0:
+        off, diag = 0.0, 0.0
+        for p in range(n):
+            diag += A[p, p] * A[p, p]
+            for q in range(p + 1, n):
+                off += A[p, q] * A[p, q]
+        if off == 0.0 or off <= 1e-36 * diag:
             break
-        for p, q in ((0, 1), (0, 2), (1, 2)):
-            if A[p, q] == 0.0:
-                continue
-            tau = (A[q, q] - A[p, p]) / (2.0 * A[p, q])
-            t = (1.0 if tau >= 0 else -1.0) / (abs(tau) + np.sqrt(1.0 + tau * tau))
-            c = 1.0 / np.sqrt(1.0 + t * t)
-            s = t * c
-            for k in range(3):  # A ← Jᵀ A J
-                akp, akq = A[k, p], A[k, q]
-                A[k, p], A[k, q] = c * akp - s * akq, s * akp + c * akq
-            for k in range(3):
-                apk, aqk = A[p, k], A[q, k]
-                A[p, k], A[q, k] = c * apk - s * aqk, s * apk + c * aqk
-            for k in range(3):
-                vkp, vkq = V[k, p], V[k, q]
-                V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
-    w = np.array([A[0, 0], A[1, 1], A[2, 2]])
-    order = np.argsort(w)[::-1]
-    out = np.empty((3, 3))
-    for j in range(3):
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                if A[p, q] == 0.0:
+                    continue
+                tau = (A[q, q] - A[p, p]) / (2.0 * A[p, q])
+                t = (1.0 if tau >= 0 else -1.0) / (abs(tau) + np.sqrt(1.0 + tau * tau))
+                c = 1.0 / np.sqrt(1.0 + t * t)
+                s = t * c
+                for k in range(n):  # A ← Jᵀ A J
+                    akp, akq = A[k, p], A[k, q]
+                    A[k, p], A[k, q] = c * akp - s * akq, s * akp + c * akq
+                for k in range(n):
+                    apk, aqk = A[p, k], A[q, k]
+                    A[p, k], A[q, k] = c * apk - s * aqk, s * apk + c * aqk
+                for k in range(n):
+                    vkp, vkq = V[k, p], V[k, q]
+                    V[k, p], V[k, q] = c * vkp - s * vkq, s * vkp + c * vkq
+    w = np.empty(n)
+    for i in range(n):
+        w[i] = A[i, i]
+    order = np.argsort(w)
+    out = np.empty((n, n))
+    for j in range(n):
         out[:, j] = V[:, order[j]]
     return w[order], out
+
+
+@njit
+def sym_eig3(S):
+    """(eigenvalues in descending order, unit eigenvectors as columns) of a symmetric 3×3
+    matrix ``S``: :func:`sym_eig`'s, in the reverse order. Repeated eigenvalues are returned
+    repeated, with an orthonormal basis of their eigenspace. There is no ok flag: a non-finite
+    ``S`` gives non-finite values, which the callers test."""
+    w, V = sym_eig(S)
+    return w[::-1].copy(), V[:, ::-1].copy()
 
 
 @njit
@@ -132,4 +147,4 @@ def gauss_solve(M, b, min_pivot_ratio):
     return x, True
 
 
-__all__ = ["det3", "dot", "gauss_solve", "mm", "mv", "sym_eig3", "vm"]
+__all__ = ["det3", "dot", "gauss_solve", "mm", "mv", "sym_eig", "sym_eig3", "vm"]

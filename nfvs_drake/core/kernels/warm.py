@@ -24,6 +24,7 @@ import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
 from . import (
+    board_fit_kernel,
     camera_kernel,
     homography_kernel,
     marker_kernel,
@@ -42,7 +43,7 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
-            camera_kernel.body_view, marker_kernel.coarse_boxes)
+            camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit)
 
 
 def _cached_on_disk() -> bool:
@@ -162,6 +163,10 @@ def _call_every_kernel(group: int | None = None) -> None:
     marker_kernel.coarse_boxes(rgb, 4, chroma, 50, 40, 0.0144)
     marker_kernel.blob_moments(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144)
     marker_kernel.max_mahalanobis2(rgb, 0, 0, 8, 0, 8, chroma, 50, 40, 0.0144, 1.0, 1.0, np.eye(2))
+    board = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [0.0, 0.2]])
+    board_fit_kernel.fit(board, 100.0 * board + 250.0, np.ones(5, dtype=np.bool_), board[:4], 4, 0.3, 2.0, True, 2.0, 5)
+    board_fit_kernel.board_pixels(np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.full((1, 4, 2), 9.0),
+                                  np.zeros(1, dtype=np.int64), 0, 2.0, 16.0, 16.0)
 
 
 __all__ = ["ensure_compiled", "warm_up"]
