@@ -106,6 +106,14 @@ class HomographyEstimator:
         """Whether the compiled kernels serve this estimator (and the tracking law using it)."""
         return self._compiled
 
+    def kernel_arguments(self) -> tuple:
+        """The goal image and calibration as the decomposition kernel takes them (Hartley's T
+        and points of the goal image, its normalised coordinates, A, A⁻¹), then the
+        plausibility bound (the unit prior normal, cos of the largest deviation) — for a kernel
+        that decomposes and filters in one call (the fused loop's)."""
+        return (self._goal[1], self._goal[2], self.goal_normalized, self.A, self.A_inv, self._n_prior_unit,
+                self._cos_max)
+
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
         (default: the estimator's prior). The decompositions of the last few images are
@@ -156,8 +164,7 @@ class HomographyEstimator:
         p = np.asarray(pixels, dtype=float)
         if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
             p = np.ascontiguousarray(p.reshape(4, 2))
-            Ts, xs = self._goal[1], self._goal[2]
-            k = homography_kernel.decompose(Ts, xs, self.goal_normalized, self.A, self.A_inv, p)
+            k = homography_kernel.decompose(*self.kernel_arguments()[:5], p)
             if k.status == OK:
                 return Decomposition(k.G, k.H, k.alphas, None, k)
             # Degenerate input (the reference raises with the words for it) or a case left to it.

@@ -73,6 +73,11 @@ class CameraKinematics(LeafSystem):
     def _compute_view(self, context):
         return self.view_of_state(context.get_continuous_state_vector().CopyToVector())
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled camera kernel computes the view and ẋ (else numpy)."""
+        return self._compiled
+
     def view_of_state(self, x):
         """(m̄_i (4, 3) m, p̄ (8,) px) for the state ``x`` (7: quaternion, p_WC): the compiled
         kernel, or numpy."""

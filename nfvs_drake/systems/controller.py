@@ -199,8 +199,7 @@ class AdaptiveHomographyController(LeafSystem):
         if k is not None:  # the decomposition kernel's solutions, all of them: the kernel chooses
             r = tracking_kernel.evaluate_branch(
                 self.A, self._estimator.A_inv, p, d.alphas, k.count, k.Rs, k.ns, np.array(n_ref, dtype=float), y_d,
-                yd_dot, z1_hat, g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit,
-                float(g.adaptation_normaliser))
+                yd_dot, z1_hat, *self.law_kernel_gains())
             if r.status != OK:
                 return None
             return LawOutputs(r.twist, r.e_v, r.e_omega, r.upsilon, float(d.alphas[0]), d.gamma, r.saturation,
@@ -217,6 +216,18 @@ class AdaptiveHomographyController(LeafSystem):
             return None
         return self._saturated(r.twist[:3], r.twist[3:], r.e_v, r.e_omega, r.upsilon, float(est.alphas[0]), est.gamma,
                                est.n_star, float(r.z1_hat_dot))
+
+    @property
+    def estimator(self) -> HomographyEstimator:
+        """The homography estimator of the measured images (compiled or reference)."""
+        return self._estimator
+
+    def law_kernel_gains(self) -> tuple:
+        """The tracking kernel's arguments after ẑ1*: K_ω, K_v, k2, the twist limits and the
+        adaptation's normaliser (assembled here only: :meth:`law` and the fused loop's kernel)."""
+        g = self.gains
+        return (g.K_omega_array, g.K_v_array, float(g.k2), self._v_limit, self._omega_limit,
+                float(g.adaptation_normaliser))
 
     def _saturated(self, v_c, omega_c, e_v, e_omega, upsilon, alpha1, gamma, n_star, z1_hat_dot) -> LawOutputs:
         """The outputs of an unsaturated law evaluation, its twist saturated as a whole vector

@@ -7,6 +7,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
 from ..core.camera_pose import pose_to_vector, unit_pose
+from ..core.kernels import loop_kernel
+from ..core.kernels.status_codes import OK
 from ..core.normal_estimator_model import STATE_SIZE
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
@@ -86,6 +88,11 @@ class FreeFlyingServoLoop(LeafSystem):
             self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
         self._memo: tuple | None = None  # (state, evaluation) of the last evaluate()
+        # The derivative in one compiled call (core/kernels/loop_kernel.py) when every part is compiled.
+        self._kernel_constants = None
+        if camera.compiled and planner.compiled and controller.estimator.compiled:
+            self._kernel_constants = (camera.points_W, camera.A), controller.estimator.kernel_arguments(), (
+                controller.A,)
         if len(planner.log_record.sources) != 1 or len(controller.log_record.sources) != 1:
             raise ValueError("FreeFlyingServoLoop fills the planner's and the controller's log records from one "
                              "evaluation each (PlannerEvaluation, LawOutputs); a record with more sources needs them here")
@@ -156,12 +163,36 @@ class FreeFlyingServoLoop(LeafSystem):
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
+        if self._kernel_constants is not None:
+            x = context.get_continuous_state_vector().CopyToVector()
+            d = context.get_discrete_state(0).value()
+            if self._memo is None or self._memo[0] != (x.tobytes(), d.tobytes()):
+                x_dot = self._compiled_derivative(x, d)
+                if x_dot is not None:
+                    derivatives.get_mutable_vector().SetFromVector(x_dot)
+                    return
         e = self.evaluate(context)
         x_dot = np.empty(14)
         x_dot[CAMERA] = self.camera.state_derivative(e.x[CAMERA], e.law.twist)
         x_dot[UPSILON_D] = e.plan.upsilon_d_dot
         x_dot[Z1_HAT] = e.law.z1_hat_dot
         derivatives.get_mutable_vector().SetFromVector(x_dot)
+
+    def _compiled_derivative(self, x, d) -> np.ndarray | None:
+        """ẋ at (``x``, ``d``) in one call of ``loop_kernel.nf_derivative``: the same compiled
+        functions on the same arguments as :meth:`evaluate`, so the same ẋ; None when a kernel
+        leaves the case to the Python path (which :meth:`DoCalcTimeDerivatives` then takes)."""
+        n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
+        held = bool(self.frame_rate_hz)
+        if held and not (d[FRAMES] > 0 and d[UPSILON_D_SAMPLES] > 0):
+            return None  # before the first frame, frame 0 is measured now (evaluate does it)
+        camera, estimator, law = self._kernel_constants
+        n_ref = branch if finite_vector(branch) else n_star
+        features = d[FEATURES_HELD].copy() if held else _NO_HOLD[0]
+        upsilon_d = d[UPSILON_D_HELD].copy() if held else _NO_HOLD[1]
+        status, x_dot = loop_kernel.nf_derivative(x, *camera, *self.planner.kernel_arguments(n_star), *estimator, *law,
+                                                  n_ref, *self.controller.law_kernel_gains(), features, upsilon_d, held)
+        return x_dot if status == OK else None
 
     def _planner_record(self, e) -> np.ndarray:
         states = {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star}
@@ -220,6 +251,9 @@ class FreeFlyingServoLoop(LeafSystem):
         n_s = context.get_discrete_state(0).value()[BRANCH]
         # The evaluation at the step's end is the one the loggers and the next step's first stage use.
         return self.controller.branches.witness_value(self.evaluate(context).measured, n_s) if finite_vector(n_s) else 1.0
+
+
+_NO_HOLD = (np.zeros(8), np.zeros(6))  # the kernel's held-frame arguments of a continuous camera (unused)
 
 
 class LoopEvaluation:

@@ -165,6 +165,21 @@ class NavigationFunctionPlanner(LeafSystem):
         state.get_mutable_discrete_state(self._seen_index).SetFromVector([count])
         return EventStatus.Succeeded()
 
+    @property
+    def compiled(self) -> bool:
+        """Whether the compiled planner kernel evaluates eq. (28) (else the numpy reference)."""
+        return self._compiled
+
+    def kernel_arguments(self, n_star) -> tuple:
+        """The planner kernel's arguments before Υ_d, for the plane normal ``n_star``: the
+        pose-image map's A, A⁻¹, m_i*, n*, φ's parameters, k1, the hold and the speed limits
+        (the one place they are assembled: :meth:`evaluate` and the fused loop's kernel)."""
+        pim = self.pose_image_map(n_star)
+        lim = self.speed_limits
+        return (pim.A, pim.A_inv, pim.m_star, pim.n_star, *self._nav_parameters, self.k1, self.phi_hold,
+                lim.z1_star_max_m if lim else 1.0, lim.v_max_mps if lim else np.inf,
+                lim.omega_max_radps if lim else np.inf)
+
     def evaluate(self, upsilon_d, n_star) -> PlannerEvaluation:
         """Evaluate eq. (28) (with time scaling) at Υ_d for the plane normal n*.
 
@@ -175,11 +190,7 @@ class NavigationFunctionPlanner(LeafSystem):
         pim = self.pose_image_map(n_star)
         if self._compiled:
             y = np.asarray(upsilon_d, dtype=float).reshape(6)
-            lim = self.speed_limits
-            k = planner_kernel.evaluate(
-                pim.A, pim.A_inv, pim.m_star, pim.n_star, *self._nav_parameters, self.k1, self.phi_hold,
-                lim.z1_star_max_m if lim else 1.0, lim.v_max_mps if lim else np.inf,
-                lim.omega_max_radps if lim else np.inf, y)
+            k = planner_kernel.evaluate(*self.kernel_arguments(n_star), y)
             if k.status == OK:
                 return PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k.upsilon_d_dot, features=k.features,
                                          phi=k.phi, scale=k.scale, v_cd=k.v_cd, omega_cd=k.omega_cd,

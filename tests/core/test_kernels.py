@@ -12,7 +12,7 @@ from nfvs_drake.builders.servo_controller import make_planner
 from nfvs_drake.core import rotations
 from nfvs_drake.core.camera_model import intrinsic_matrix, project_points, project_points_or_nan
 from nfvs_drake.core.homography_estimator import HomographyEstimator
-from nfvs_drake.core.kernels import camera_kernel, rotation_kernels, tracking_kernel, warm_up
+from nfvs_drake.core.kernels import camera_kernel, loop_kernel, rotation_kernels, tracking_kernel, warm_up
 from nfvs_drake.core.pose_image_map import PoseImageMap
 from nfvs_drake.core.time_scaling import SpeedLimits
 from nfvs_drake.core.tracking_law import TrackingGains, tracking_law
@@ -213,7 +213,8 @@ def _kernel_signatures() -> dict:
     from numba.core.registry import CPUDispatcher
 
     from nfvs_drake.core import kernels
-    modules = [getattr(kernels, n) for n in ("board_fit_kernel", "camera_kernel", "homography_kernel", "marker_kernel", "planner_kernel",
+    modules = [getattr(kernels, n) for n in ("board_fit_kernel", "camera_kernel", "homography_kernel", "loop_kernel",
+                                             "marker_kernel", "planner_kernel",
                                              "rotation_kernels", "small_linalg", "tracking_kernel")]
     return {f"{m.__name__}.{n}": set(map(str, getattr(m, n).signatures)) for m in modules for n in dir(m)
             if isinstance(getattr(m, n), CPUDispatcher)}
@@ -333,10 +334,15 @@ def test_logging_costs_no_second_law_evaluation(monkeypatch, build):
     monkeypatch.setattr(controller_module, "tracking_law", counting(controller_module.tracking_law))
     monkeypatch.setattr(controller_module.tracking_kernel, "evaluate_branch",
                         counting(controller_module.tracking_kernel.evaluate_branch))
+    # The fused loop's derivative kernel evaluates the law inside (core/kernels/loop_kernel.py).
+    monkeypatch.setattr(loop_kernel, "nf_derivative", counting(loop_kernel.nf_derivative))
     r = run(get_scenario("task4"), progress=False, duration=2.0, build=build)
     evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
     assert r.status.value in ("converged", "timeout")
-    assert evals - 2 <= calls["law"] <= evals + 2 < evals + steps  # without the memo: ≈ evals + steps
+    # At most one law evaluation per derivative evaluation (without the memo: ≈ evals + steps);
+    # the fused loop's kernel leaves the memo with the step-end state, so a rejected step's retry
+    # from it costs none (fewer than evals).
+    assert steps <= calls["law"] <= evals + 2 < evals + steps
 
 
 def test_symmetric_jacobi_eigensolver_against_numpy():

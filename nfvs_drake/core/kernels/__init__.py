@@ -1,7 +1,16 @@
 
-from . import board_fit_kernel, camera_kernel, homography_kernel, marker_kernel, planner_kernel, rotation_kernels, tracking_kernel
+from . import (
+           board_fit_kernel,
+           camera_kernel,
+           homography_kernel,
+           loop_kernel,
+           marker_kernel,
+           planner_kernel,
+           rotation_kernels,
+           tracking_kernel,
+)
 from .jit import kernels_enabled
 from .warm import ensure_compiled, warm_up
 
-__all__ = ["board_fit_kernel", "camera_kernel", "homography_kernel", "marker_kernel", "kernels_enabled", "planner_kernel",
-           "rotation_kernels", "tracking_kernel", "ensure_compiled", "warm_up"]
+__all__ = ["board_fit_kernel", "camera_kernel", "homography_kernel", "loop_kernel", "marker_kernel", "kernels_enabled",
+           "planner_kernel", "rotation_kernels", "tracking_kernel", "ensure_compiled", "warm_up"]

@@ -27,6 +27,7 @@ from . import (
     board_fit_kernel,
     camera_kernel,
     homography_kernel,
+    loop_kernel,
     marker_kernel,
     planner_kernel,
     rotation_kernels,
@@ -43,7 +44,7 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
-            camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit)
+            camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative)
 
 
 def _cached_on_disk() -> bool:
@@ -146,6 +147,7 @@ def _call_every_kernel(group: int | None = None) -> None:
     m = np.column_stack([goal, np.ones(4)]) @ np.linalg.inv(A).T  # numpy here, outside the kernels
     if group != 1:
         homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
+        loop_kernel.warm(A, goal, m, T, x)
     if group == 0:
         return
     rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
