@@ -1,15 +1,17 @@
-"""The fused free-flying loop: :class:`~nfvs_drake.systems.FreeFlyingServoLoop` (camera,
-planner and controller in one LeafSystem) with the ports and loggers of ``build_loop``.
+"""The fused free-flying loops: :class:`~nfvs_drake.systems.FreeFlyingServoLoop` (camera,
+planner and NF controller in one LeafSystem) and :class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`
+(camera and a baseline law: IBVS, PBVS, 2.5D), with the ports and loggers of ``build_loop``.
 
-    FreeFlyingServoLoop ─► camera.*, planner.*, controller.*, servo.camera_twist
+    FreeFlying*Loop ─► camera.*, planner.*, controller.*, servo.camera_twist
     constant 1 ─► camera.features_valid            log_record ─► one VectorLogSink
 
-:func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: this loop
-for a scenario it stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
-continuous, or sampled at its frame rate with pixel noise —, the NF controller),
-``build_loop`` otherwise. Both give the same trajectories and logs
-(``tests/test_fused_loop.py`` compares them sample for sample); the fused one costs one
-Python call per derivative evaluation, the modular one about ten. Use ``run(scenario,
+:func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: a fused loop
+for a scenario one stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
+continuous, or sampled at its frame rate with pixel noise, a lens, a board —, no dropped
+tags, no measurement filter, a controller that needs no ground truth), ``build_loop``
+otherwise. Both give the same trajectories and logs (``tests/systems/test_fused_loop.py``
+compares them sample for sample); the fused one costs one Python call per derivative
+evaluation (NF: one compiled call inside it), the modular one about ten. Use ``run(scenario,
 build=build_loop)`` for the modular diagram (its systems' own contexts, ports and events).
 """
 
@@ -20,9 +22,9 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from ..kinds import CameraKind, ControllerKind, FilterKind, RobotKind
+from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind
 from ..scenarios import Scenario, validate
-from ..systems import CameraKinematics, FreeFlyingServoLoop
+from ..systems import CameraKinematics, FreeFlyingBaselineLoop, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
 from . import ports
 from .free_flying_station import ideal_camera_measurement, make_free_camera
@@ -38,7 +40,7 @@ class FusedServoLoop:
     (``loggers[name].FindLog(context)`` as for :class:`~nfvs_drake.builders.ServoLoop`)."""
 
     diagram: Diagram
-    system: FreeFlyingServoLoop
+    system: FreeFlyingServoLoop | FreeFlyingBaselineLoop
     loggers: dict
     scenario: Scenario
     station = None  # no separate station: the camera is inside ``system``
@@ -64,7 +66,8 @@ class FusedServoLoop:
         return self.system.camera
 
     def branch_log(self, context):
-        """The controller's branch switches (BranchLog) in the root ``context``."""
+        """The controller's branch switches (BranchLog) in the root ``context``; None for a
+        baseline (no branch is tracked)."""
         return self.system.FindLog(context)
 
     def monitored_signals(self) -> MonitoredSignals:
@@ -84,13 +87,18 @@ class FusedServoLoop:
 
 
 def fused_loop_applies(scenario: Scenario) -> bool:
-    """Whether :class:`~nfvs_drake.systems.FreeFlyingServoLoop` stands for the scenario's
-    loop: a free-flying ideal camera (continuous, or sampled: noise, lens, board) whose frames
-    are always valid (no dropped tags), with the NF controller."""
+    """Whether a fused loop stands for the scenario's loop: a free-flying ideal camera
+    (continuous, or sampled: noise, lens, board) whose frames are always valid (no dropped
+    tags), no measurement filter, and the NF controller
+    (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline — IBVS, PBVS, 2.5D —
+    whose law needs no ground truth (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not
+    IBVS with the true depths)."""
     s = scenario
-    return (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
-            and s.controller == ControllerKind.NF and s.camera.tag_dropout == 0
-            and s.measurement_filter.kind == FilterKind.NONE)
+    camera = (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
+              and s.camera.tag_dropout == 0 and s.measurement_filter.kind == FilterKind.NONE)
+    law = s.controller == ControllerKind.NF or not (s.controller == ControllerKind.IBVS
+                                                     and s.baseline.ibvs_depth == IbvsDepth.TRUE)
+    return camera and law
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -98,8 +106,9 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     ``scenario.log_period_s`` is 0). Raises ValueError for a scenario it does not stand for."""
     s = validate(scenario)
     if not fused_loop_applies(s):
-        raise ValueError(f"scenario '{s.name}': the fused loop stands only for a free-flying ideal camera with "
-                         "controller nf; build it with build_loop")
+        raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera without "
+                         "dropped tags or a measurement filter, and a controller that needs no ground truth; build "
+                         "it with build_loop")
     return _fused_loop(s, log)
 
 
@@ -108,9 +117,10 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
     camera = make_free_camera(s)  # the free-flying station's camera, used as a library
     builder = DiagramBuilder()
     rate = frame_rate_of(s)  # a sampled camera (frames, noise), else None
-    system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate,
-                                                   ideal_camera_measurement(s) if rate else None))
-    system.set_name("free_flying_servo_loop")
+    fused = FreeFlyingServoLoop if s.controller == ControllerKind.NF else FreeFlyingBaselineLoop
+    system = builder.AddSystem(fused(camera, make_planner(s), make_controller(s), rate,
+                                     ideal_camera_measurement(s) if rate else None))
+    system.set_name("free_flying_servo_loop" if s.controller == ControllerKind.NF else "free_flying_baseline_loop")
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")
     builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)

@@ -13,6 +13,7 @@ from .command_publisher import CommandPublisher
 from .controller import AdaptiveHomographyController
 from .feature_filter import FeatureKalmanFilter
 from .frame_sample_hold import FrameSampleHold, frame_noise
+from .free_flying_baseline_loop import FreeFlyingBaselineLoop
 from .free_flying_servo_loop import FreeFlyingServoLoop
 from .goal_reference import GoalReference
 from .iiwa_position_commander import IiwaPositionCommander
@@ -26,6 +27,6 @@ from .twist_to_joint_velocity import CameraTwistToJointVelocity
 
 __all__ = ["AdaptiveHomographyController", "ArmCamera", "BaselineController", "CameraFramePose", "CameraKinematics",
            "CameraTwistToJointVelocity", "CommandPublisher", "DetectorLog", "FeatureKalmanFilter", "FrameSampleHold",
-           "FreeFlyingServoLoop", "GoalReference", "IiwaPositionCommander", "LcmInbox", "LensWarp",
+           "FreeFlyingBaselineLoop", "FreeFlyingServoLoop", "GoalReference", "IiwaPositionCommander", "LcmInbox", "LensWarp",
            "MarkerFeatureDetector", "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation",
            "ReferenceAtCapture", "TwistHold", "frame_noise"]

@@ -75,6 +75,7 @@ class BaselineController(LeafSystem):
                         if (kind == ControllerKind.IBVS and depth == IbvsDepth.TRUE) else None)
         deps = {self.all_input_ports_ticket()}
         self._law = declare_object_cache(self, "baseline law", self._compute, deps)
+        self._memo: tuple | None = None  # (image, n*) and the outputs of the last law_memoised()
 
         record = LogRecord(self)
         for name, size in [("camera_twist", 6), ("e_v", 3), ("e_omega", 3), ("upsilon", 6), ("alpha1", 1),
@@ -83,13 +84,36 @@ class BaselineController(LeafSystem):
             record.output(name, size, lambda r, key=name: r[key], deps, source=self._law)
         record.declare(deps)
 
+    @property
+    def fusable(self) -> bool:
+        """Whether the law is a function of the image and n* alone (not of the station's true
+        point depths: IBVS with ``depth: true``) — what the fused free-flying loop needs."""
+        return self._depths is None
+
     def _compute(self, context):
-        p = self._features.Eval(context).reshape(4, 2)
-        est = self._estimator.estimate(p, self._n_star.Eval(context) if self._n_star.HasValue(context) else None)
+        n_star = self._n_star.Eval(context) if self._n_star.HasValue(context) else None
+        return self.law(self._features.Eval(context), n_star,
+                        self._depths.Eval(context) if self._depths is not None else None)
+
+    def law_memoised(self, p, n_star) -> dict:
+        """:meth:`law` of ``p`` and ``n_star`` (no true depths), answered from the last call for
+        the same values (a pure function of them: a held frame is asked at every derivative
+        evaluation of its frame period)."""
+        key = (np.asarray(p, dtype=float).tobytes(), np.asarray(n_star, dtype=float).tobytes())
+        if self._memo is None or self._memo[0] != key:
+            self._memo = (key, self.law(p, n_star, None))
+        return self._memo[1]
+
+    def law(self, features, n_star, depths) -> dict:
+        """The outputs (by port name) for the measured ``features`` (8, px), the planner's
+        ``n_star`` (the decomposition branch nearest it; None: the prior) and, for IBVS with
+        ``depth: true``, the true point ``depths`` (4, m)."""
+        p = np.asarray(features, dtype=float).reshape(4, 2)
+        est = self._estimator.estimate(p, n_star)
         m = normalized_coordinates(self.A, p)
         if self.kind == ControllerKind.IBVS:
             if self.depth == IbvsDepth.TRUE:
-                Z = self._depths.Eval(context)
+                Z = depths
             elif self.depth == IbvsDepth.ESTIMATED:
                 Z = self.Z_star / est.alphas
             else:

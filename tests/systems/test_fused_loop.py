@@ -1,7 +1,8 @@
-"""The fused free-flying loop (FreeFlyingServoLoop) against the modular diagram it stands
-for (free-flying station + servo controller joined by port name), with the continuous and
-the sampled (noisy) ideal camera: the same runs, sample for sample — trajectories, every
-logged signal, branch switches, statuses and metrics."""
+"""The fused free-flying loops (FreeFlyingServoLoop for NF, FreeFlyingBaselineLoop for IBVS,
+PBVS and 2.5D) against the modular diagram they stand for (free-flying station + servo
+controller joined by port name), with the continuous and the sampled (noisy) ideal camera:
+the same runs, sample for sample — trajectories, every logged signal, branch switches,
+statuses and metrics."""
 
 import numpy as np
 import pytest
@@ -43,6 +44,20 @@ CASES = {
         get_scenario("rot160"), "{workspace_max_distance_m: 0.45, log_period_s: 0.02}"),
     "sampled camera, no noise": lambda: apply_overlay(apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
                                                       "{duration_s: 3.0, camera: {sampled: true}}"),
+    # The baselines (FreeFlyingBaselineLoop): the noise sweep's cells, a continuous camera with
+    # saturation, and a sampled board with a lens.
+    "ibvs, sampled noisy camera": lambda: apply_overlay(apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
+                                                        "{controller: ibvs, camera: {pixel_noise_px: 0.5, noise_seed: 5,"
+                                                        " frame_rate_hz: 30.0}}"),
+    "pbvs, continuous, saturated": lambda: apply_overlay(get_scenario("task2"), "{controller: pbvs, duration_s: 4.0,"
+                                                         " speed_limits: {twist_v_max_mps: 0.05}}"),
+    "2.5d, sampled board with a lens": lambda: apply_overlay(
+        apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
+        "{controller: 2.5d, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
+        " pixel_noise_px: 0.3, distortion_model: plumb_bob, distortion_coefficients: [-0.2, 0.05, 0.0, 0.0, 0.0]}}"),
+    "ibvs desired interaction, goal depths": lambda: apply_overlay(
+        get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
+                                " ibvs_depth: goal}}"),
 }
 TIMING = {"wall_time_s", "realtime_factor"}
 
@@ -81,7 +96,8 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
     if name == "tilt35_wrong" and fused.scenario.camera.pixel_noise_px == 0:
         assert len(fused.metrics["branch_switches"]) == 1 and fused.status == "converged"
     camera = fused.scenario.camera
-    if fused.scenario.measures_at_frame_rate():  # held frames at 30 Hz, frame k with noise(k)
+    points = fused.scenario.target.kind == "points" and fused.scenario.camera.distortion_model == "none"
+    if fused.scenario.measures_at_frame_rate() and points:  # held frames at 30 Hz, frame k with noise(k)
         measured, true, t = fused.logs["measured_features"], fused.logs["features"], fused.logs["t"]
         np.testing.assert_array_equal(measured[0], true[0] + frame_noise(camera.noise_seed, 0, camera.pixel_noise_px))
         checked = 0
@@ -92,7 +108,7 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
             assert np.array_equal(measured[i], expected), (i, t[i], k)
             checked += 1
         assert checked > 20
-        if camera.pixel_noise_px > 0:
+        if camera.pixel_noise_px > 0 and fused.scenario.controller == "nf":
             assert len(fused.metrics["branch_switches"]) > 1
     if name == "rot180":
         assert fused.status == "self_occlusion"
@@ -105,8 +121,9 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
         assert limits.twist_v_max_mps * (1 - 1e-9) < np.max(v) <= limits.twist_v_max_mps * (1 + 1e-9)
 
 
-def test_the_fused_loop_exports_the_modular_loop_s_port_names():
-    s = get_scenario("task4")
+@pytest.mark.parametrize("controller", ["nf", "ibvs", "2.5d"])
+def test_the_fused_loop_exports_the_modular_loop_s_port_names(controller):
+    s = apply_overlay(get_scenario("task4"), f"{{controller: {controller}}}")
     fused, modular = build_fused_loop(s, log=False), build_loop(s, log=False)
     names = {fused.diagram.get_output_port(i).get_name() for i in range(fused.diagram.num_output_ports())}
     expected = {modular.diagram.get_output_port(i).get_name() for i in range(modular.diagram.num_output_ports())}
@@ -125,7 +142,9 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names():
 
 
 @pytest.mark.parametrize("overlay, reason", [
-    ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs}", "baseline"), ("{controller: pbvs}", "baseline"),
+    ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs, baseline: {ibvs_depth: 'true'}}", "ground truth"),
+    ("{measurement_filter: {kind: kalman}, camera: {sampled: true}}", "filter"),
+    ("{camera: {tag_dropout: 0.1, sampled: true}, target: {kind: apriltag_board}}", "dropout"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
     s = apply_overlay(get_scenario("task4"), overlay)

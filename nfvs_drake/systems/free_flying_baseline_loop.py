@@ -1,0 +1,154 @@
+"""FreeFlyingBaselineLoop: the free-flying loop of a baseline controller (IBVS, PBVS, 2.5D) —
+camera (eq. 14), the goal reference that stands for the planner, and the baseline law — as
+one LeafSystem, for speed."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from ..core.camera_pose import pose_to_vector, unit_pose
+from .baseline_controller import BaselineController
+from .camera_kinematics import CameraKinematics
+from .frame_sample_hold import frame_value
+from .goal_reference import GoalReference
+from .log_record import record_slices
+
+# Rows of the discrete state of a sampled camera: the held frame (8, px) and frames taken —
+# the modular loop's FrameSampleHold. A continuous camera has no discrete state.
+FEATURES_HELD, FRAMES = slice(0, 8), 8
+
+
+class FreeFlyingBaselineLoop(LeafSystem):
+    """The closed loop ``build_loop`` makes of a free-flying station and a baseline servo
+    controller (CameraKinematics → BaselineController → TwistHold → CameraKinematics, with a
+    GoalReference for the planner), in one system, as
+    :class:`~nfvs_drake.systems.FreeFlyingServoLoop` is for NF: the same equations, computed
+    by the same methods of those systems (used as libraries, never simulated), with the same
+    events — so a run gives the same trajectory, sample for sample.
+
+    The law is evaluated once per image (it is a function of the measured features and the
+    reference's n* only: once per frame of a sampled camera) and the framework's calls between
+    the systems are gone. The modular loop's Υ_d hold feeds an input the law ignores and is
+    not repeated.
+
+    The camera is the ideal one (always valid), measuring continuously or — with
+    ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k)`` (frames
+    always valid: noise, lens, board fit, no dropped tags).
+
+    State: continuous, the camera pose (7: quaternion w, x, y, z of R_WC; p_WC m); with a
+    sampled camera, discrete: the held frame (8) and frames taken (1), updated at the frame
+    times. Output ports carry the names the modular loop exports (see FreeFlyingServoLoop),
+    the reference's and the baseline's records as ``planner.log_record`` and
+    ``controller.log_record``, and ``log_record``: every logged signal in one vector
+    (:attr:`log_layout`).
+    """
+
+    def __init__(self, camera: CameraKinematics, planner: GoalReference, controller: BaselineController,
+                 frame_rate_hz: float | None = None, measurement=None):
+        super().__init__()
+        if not controller.fusable:
+            raise ValueError("FreeFlyingBaselineLoop: IBVS with the true point depths reads the station's ground "
+                             "truth; build that loop with build_loop")
+        self.camera, self.planner, self.controller = camera, planner, controller
+        self.frame_rate_hz, self._measurement = frame_rate_hz, measurement
+        self.DeclareContinuousState(BasicVector(pose_to_vector(camera.X_WC_initial)))
+        if frame_rate_hz:
+            self.DeclareDiscreteState(BasicVector(np.zeros(9)))
+            self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
+        if len(controller.log_record.sources) != 1:
+            raise ValueError("FreeFlyingBaselineLoop fills the controller's log record from one evaluation; a record "
+                             "with more sources needs them here")
+        # The reference's values are constants (no source, no state): its record once.
+        self._reference = planner.log_record.fill([], lambda name, fn: fn(None))
+        fields = {name: self._reference[rows] for name, rows in record_slices(planner.log_record_layout).items()}
+        self.n_star = fields["n_star"].copy()  # what the modular loop connects to the law's n_star
+        self._memo: tuple | None = None  # (state, evaluation) of the last evaluate()
+        state = {self.all_state_ticket()}
+
+        def port(name, size, fn):
+            self.DeclareVectorOutputPort(name, size, lambda c, o: o.SetFromVector(fn(self.evaluate(c))),
+                                         prerequisites_of_calc=state)
+
+        def constant(name, value):
+            self.DeclareVectorOutputPort(name, len(value), lambda c, o, v=value: o.SetFromVector(v),
+                                         prerequisites_of_calc={self.nothing_ticket()})
+
+        port("camera.features", 8, lambda e: e.measured)
+        port("camera.true_features", 8, lambda e: e.features)
+        port("camera.pose", 7, lambda e: e.pose())
+        port("camera.point_depths", 4, lambda e: e.points_C[:, 2])
+        port("servo.camera_twist", 6, lambda e: e.law["camera_twist"])
+        for name, field in (("planner.upsilon_d", "upsilon_d"), ("planner.gamma_d", "gamma_d"),
+                            ("planner.navigation_function", "navigation_function"),
+                            ("planner.stall_measure", "stall_measure")):
+            constant(name, fields[field].copy())
+        port("controller.gamma", 1, lambda e: [e.law["gamma"]])
+        constant("planner.log_record", self._reference.copy())
+        port("controller.log_record", controller.log_record.size, self._controller_record)
+        blocks = [([("features", 8)], lambda e: e.features), ([("camera_pose", 7)], BaselineLoopEvaluation.pose),
+                  ([("point_depths", 4)], lambda e: e.points_C[:, 2]),
+                  ([(f"planner.{n}", k) for n, k in planner.log_record_layout], lambda e: self._reference),
+                  ([(f"controller.{n}", k) for n, k in controller.log_record_layout], self._controller_record),
+                  ([("applied_camera_twist", 6)], lambda e: e.law["camera_twist"])]
+        if frame_rate_hz:
+            blocks.append(([("measured_features", 8)], lambda e: e.measured))
+        self.log_layout = [field for fields_, _ in blocks for field in fields_]
+        port("log_record", sum(size for _, size in self.log_layout),
+             lambda e: np.concatenate([value(e) for _, value in blocks]))
+
+    def FindLog(self, context):  # noqa: N802 (the loops' interface)
+        """No branch log: a baseline tracks no decomposition branch."""
+        return None
+
+    def evaluate(self, context) -> BaselineLoopEvaluation:
+        """Camera view and the baseline law at ``context`` (memoised: the loggers and the monitor
+        ask at the step's end, the integrator again at the next step's start)."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        d = context.get_discrete_state(0).value() if self.frame_rate_hz else _NO_STATE
+        key = (x.tobytes(), d.tobytes())
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        points_C, features = self.camera.view_of_state(x)
+        measured = features
+        if self.frame_rate_hz:  # what the hold gives: the last frame (frame 0 before it)
+            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
+        law = self.controller.law_memoised(measured, self.n_star)
+        self._memo = (key, BaselineLoopEvaluation(x, points_C, features, law, measured))
+        return self._memo[1]
+
+    def _take_frame(self, context, discrete_state):
+        """The hold's periodic update at t_k = k/f_c: frame k."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        d = context.get_discrete_state(0).value().copy()
+        k = int(d[FRAMES])
+        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x)[1], k, self._measurement), k + 1
+        discrete_state.get_mutable_vector(0).SetFromVector(d)
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        e = self.evaluate(context)
+        derivatives.get_mutable_vector().SetFromVector(self.camera.state_derivative(e.x, e.law["camera_twist"]))
+
+    def _controller_record(self, e) -> np.ndarray:
+        return self.controller.log_record.fill([e.law], None)
+
+
+_NO_STATE = np.zeros(0)  # the discrete state of a continuous camera
+
+
+class BaselineLoopEvaluation:
+    """One evaluation of :class:`FreeFlyingBaselineLoop`: the camera state ``x``, its m̄_i
+    (``points_C``, m) and p̄ (``features``, px, true), the baseline law's outputs (a dict by port
+    name) and what the camera measures (``measured``: the held frame when sampled)."""
+
+    __slots__ = ("x", "points_C", "features", "law", "measured")
+
+    def __init__(self, x, points_C, features, law, measured):
+        self.x, self.points_C, self.features, self.law, self.measured = x, points_C, features, law, measured
+
+    def pose(self) -> np.ndarray:
+        """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
+        return unit_pose(self.x)
+
+
+__all__ = ["BaselineLoopEvaluation", "FreeFlyingBaselineLoop"]
