@@ -58,13 +58,22 @@ class CornerFit:
     reason: str
 
 
-def weighted_dlt(board_xy: np.ndarray, pixels: np.ndarray, weights: np.ndarray) -> np.ndarray:
+def normalised_board(board_xy: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Hartley's similarity T_b of the board points ``board_xy`` (N, 2) and the normalised
+    homogeneous points (N, 3): the board side of :func:`weighted_dlt`, for a caller that fits
+    the same points frame after frame."""
+    Tb = _normalising_transform(board_xy)
+    return Tb, np.column_stack([board_xy, np.ones(len(board_xy))]) @ Tb.T
+
+
+def weighted_dlt(board_xy: np.ndarray, pixels: np.ndarray, weights: np.ndarray, board=None) -> np.ndarray:
     """G (‖G‖_F = 1, G[2, 2] ≥ 0) minimising Σ w_i² ‖algebraic error_i‖² in normalised
     coordinates (Hartley's normalisation of both point sets); ValueError when a set's points
     coincide. (The sign is free — G and −G project alike —; G[2, 2] ≥ 0 is the board origin's
-    depth in front of the camera.)"""
-    Tb, Tp = _normalising_transform(board_xy), _normalising_transform(pixels)
-    xb = np.column_stack([board_xy, np.ones(len(board_xy))]) @ Tb.T
+    depth in front of the camera.) ``board``: :func:`normalised_board` of ``board_xy``, when
+    the caller holds it (the same numbers)."""
+    Tb, xb = normalised_board(board_xy) if board is None else board
+    Tp = _normalising_transform(pixels)
     xp = np.column_stack([pixels, np.ones(len(pixels))]) @ Tp.T
     M = dlt_matrix(xb, xp) * np.repeat(weights, 2)[:, None]
     # The null vector of M: the eigenvector of MᵀM (9×9) with the smallest eigenvalue — the
@@ -190,4 +199,4 @@ def fit_board_homography_reference(board_xy, pixels, detected, outer_xy,
 
 
 __all__ = ["CornerFit", "CornerFitSettings", "apply_homography", "fit_board_homography",
-           "fit_board_homography_reference", "hull_area", "weighted_dlt"]
+           "fit_board_homography_reference", "hull_area", "normalised_board", "weighted_dlt"]

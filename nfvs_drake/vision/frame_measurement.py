@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..core.corner_homography import CornerFitSettings, apply_homography, fit_board_homography, weighted_dlt
+from ..core.corner_homography import CornerFitSettings, fit_board_homography, normalised_board, weighted_dlt
 from ..core.lens_distortion import distort_pixels, is_identity
 from ..core.tag_board import TagBoardLayout
 from .undistortion import undistort_pixels
@@ -52,6 +52,9 @@ class FrameMeasurement:
         if board is not None:
             self.corners_xy = board.corners_xy()
             self.outer_xy = self.corners_xy[board.outer_corner_rows()]
+            # Constant every frame: the outer corners' side of the DLT, the corners homogeneous.
+            self._outer_normalised = normalised_board(self.outer_xy)
+            self._corners_h = np.column_stack([self.corners_xy, np.ones(len(self.corners_xy))])
         self.last_fit = None  # the CornerFit of the latest frame (diagnostics)
 
     @property
@@ -65,8 +68,10 @@ class FrameMeasurement:
 
     def corner_pixels(self, features) -> np.ndarray:
         """The true (pinhole) pixels of every corner (N, 2, px) given the outer ones (8, px)."""
-        G = weighted_dlt(self.outer_xy, np.asarray(features, dtype=float).reshape(4, 2), np.ones(4))
-        return apply_homography(G, self.corners_xy)
+        G = weighted_dlt(self.outer_xy, np.asarray(features, dtype=float).reshape(4, 2), np.ones(4),
+                         self._outer_normalised)
+        q = self._corners_h @ G.T  # apply_homography(G, corners_xy)
+        return q[:, :2] / q[:, 2:3]
 
     def __call__(self, features, k: int) -> tuple[np.ndarray, bool]:
         u = np.asarray(features, dtype=float).reshape(8)

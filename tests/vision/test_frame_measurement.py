@@ -60,3 +60,17 @@ def test_the_lens_round_trips_and_not_undistorting_is_biased():
     without = FrameMeasurement(A, A, LENS, undistort=False)
     assert np.abs(with_undistortion(u, 0)[0] - u).max() < 1e-6
     assert np.abs(without(u, 0)[0] - u).max() > 0.3  # k1 = −0.25 on the paper camera's narrow view: ~0.5 px
+
+
+def test_the_board_s_corners_come_from_the_plain_dlt_bit_for_bit():
+    """corner_pixels holds the outer corners' normalisation and the corners' homogeneous
+    coordinates across frames: the same numbers as the DLT and apply_homography computed whole."""
+    from nfvs_drake.core.corner_homography import apply_homography, weighted_dlt
+    layout = TagBoardLayout.make(3, 4, 0.03, 0.01)
+    fm = FrameMeasurement(np.eye(3) * [1267.5, 1267.5, 1.0], np.eye(3) * [1267.5, 1267.5, 1.0], np.zeros(8),
+                          board=layout)
+    rng = np.random.default_rng(4)
+    for _ in range(100):
+        f = np.array([130.0, 380.0, 390.0, 367.0, 400.0, 127.0, 143.0, 114.0]) + rng.normal(0, 20, 8)
+        whole = apply_homography(weighted_dlt(fm.outer_xy, f.reshape(4, 2), np.ones(4)), fm.corners_xy)
+        np.testing.assert_array_equal(fm.corner_pixels(f), whole)
