@@ -56,17 +56,22 @@ class FrameCandidates:
         """The frame's valid decompositions with their covariances (finite differences of y
         and of t/d* through the decomposition, σ = ``pixel_noise_px`` per coordinate)."""
         p = np.asarray(p, dtype=float).reshape(-1)
-        base = self._normals(p)
+        h = self.settings.fd_step_px
+        images = [p]
+        for j in range(p.size):
+            q = p.copy()
+            q[j] += h
+            images.append(q)
+        # The image and its 2N perturbations decomposed in one compiled call where possible.
+        branches = self.estimator.plausible_branches(images) if p.size == 8 else [None] * len(images)
+        base = self._normals(p, branches=branches[0])
         if not base:
             return []
-        h = self.settings.fd_step_px
         grads = [np.zeros((2, p.size)) for _ in base]
         t_grads = [np.zeros((3, p.size)) for _ in base]
         ys = [self.to_y(n) for n, _, _ in base]
         for j in range(p.size):
-            q = p.copy()
-            q[j] += h
-            moved = self._normals(q)
+            moved = self._normals(images[j + 1], branches=branches[j + 1])
             if len(moved) != len(base):
                 return []  # at the edge of validity: the frame is not fused
             for i, (n, _, t) in enumerate(base):
@@ -110,28 +115,37 @@ class FrameCandidates:
             out.append((self.estimator.with_intrinsics(Ap), step, sigma))
         return out
 
-    def _normals(self, p, est: HomographyEstimator | None = None) -> list[tuple[np.ndarray, float, np.ndarray]]:
+    def _normals(self, p, est: HomographyEstimator | None = None,
+                 branches=None) -> list[tuple[np.ndarray, float, np.ndarray]]:
         """(unit n*, visibility margin, t/d*) of the valid decompositions of ``p`` by ``est``
-        (default: the loop's), unmemoised (the estimator's memo holds the step's images)."""
+        (default: the loop's), unmemoised (the estimator's memo holds the step's images).
+        ``branches``: the loop's estimator's :meth:`~HomographyEstimator.plausible_branches`
+        entry for ``p`` when the caller decomposed it (the same solutions, as arrays)."""
         est = est or self.estimator
-        try:
-            d = est.plausible_decomposition(p)
-        except ValueError:
-            return []
+        if branches is not None:
+            count, ns, ts, margins = branches
+            solutions = [(ns[k], ts[k], float(margins[k]), None) for k in range(count)]
+        else:
+            try:
+                d = est.plausible_decomposition(p)
+            except ValueError:
+                return []
+            solutions = [(s.n_star, s.t, s.margin, s) for s in d.solutions]
         out = []
         m_cur = None
-        for s in d.solutions:
-            n = np.asarray(s.n_star, dtype=float)
+        for n_star, t, margin, s in solutions:
+            n = np.asarray(n_star, dtype=float)
             if not np.all(np.isfinite(n)) or float(n @ self.n_prior) <= 0.05:
                 continue
-            if float(np.linalg.norm(s.t)) < self.settings.min_translation:
+            if float(np.linalg.norm(t)) < self.settings.min_translation:
                 return []  # n* is not determined by such a frame (and a calibration error fakes one)
-            margin = s.margin
+            if s is None and not math.isfinite(margin):  # the solution object the margin needs
+                return self._normals(p, est)
             if not math.isfinite(margin):
                 if m_cur is None:
                     m_cur = np.column_stack([p.reshape(-1, 2), np.ones(p.size // 2)]) @ est.A_inv.T
                 margin = visibility_margin(s, est.goal_normalized, m_cur)
-            out.append((n / np.linalg.norm(n), float(margin), np.asarray(s.t, dtype=float).reshape(3)))
+            out.append((n / np.linalg.norm(n), float(margin), np.asarray(t, dtype=float).reshape(3)))
         return out
 
 

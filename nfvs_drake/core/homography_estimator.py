@@ -140,6 +140,33 @@ class HomographyEstimator:
         the loop's own, e.g. the finite differences of the n* estimator)."""
         return self._plausible(self._decompose(pixels))
 
+    def plausible_branches(self, images) -> list:
+        """For each image of ``images`` (m, 8 or m, 4, 2, px), what :meth:`plausible_decomposition`
+        gives as arrays — (count, ns (count, 3), ts (count, 3), margins (count)) of its
+        plausible solutions, in their order — or None where that image needs the Python path
+        (a case the kernel leaves to the reference, or no plausible branch: the caller then
+        calls :meth:`plausible_decomposition` for it). One compiled call for all the images
+        (the n* estimator's finite differences decompose 9 images a frame)."""
+        P = np.ascontiguousarray(np.asarray(images, dtype=float).reshape(-1, 4, 2))
+        if not self._compiled:
+            return [None] * len(P)
+        status, _, _, _, count, _, ts, ns, margins = homography_kernel.decompose_batch(*self.kernel_arguments()[:5], P)
+        out = []
+        for i in range(len(P)):
+            if status[i] != OK:
+                out.append(None)
+                continue
+            keep = [k for k in range(count[i]) if float(ns[i, k] @ self._n_prior_unit) >= self._cos_max]
+            if not keep:
+                out.append(None)  # answered as a rotation by _plausible
+            elif len(keep) == count[i]:
+                out.append((int(count[i]), ns[i], ts[i], margins[i]))
+            else:
+                idx = np.array(keep)
+                out.append((len(keep), np.ascontiguousarray(ns[i][idx]), np.ascontiguousarray(ts[i][idx]),
+                            np.ascontiguousarray(margins[i][idx])))
+        return out
+
     def _plausible(self, d: Decomposition) -> Decomposition:
         """``d`` without the branches whose n* is implausibly far from the prior (see
         PLAUSIBLE_NORMAL_DEG); a rotation when none is left."""

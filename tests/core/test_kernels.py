@@ -418,3 +418,26 @@ def test_board_pixel_selection_kernel_matches_the_reference(monkeypatch):
         np.testing.assert_array_equal(got[0], ref[0])
         np.testing.assert_array_equal(got[1], ref[1])
         np.testing.assert_allclose(got[2], ref[2], rtol=1e-12, atol=1e-9)  # px²: shoelace sums of ~1e5 px² terms
+
+
+def test_batched_plausible_branches_are_the_estimator_s_solutions_exactly():
+    """HomographyEstimator.plausible_branches (one compiled call for many images, the n*
+    estimator's finite differences) gives, image by image, the solutions of
+    plausible_decomposition bit for bit — or None where that image needs the Python path."""
+    compared = 0
+    for tgt, _, _, _, p in random_views(A, 40, seed=8, rotation_scale=0.6):
+        estimator = HomographyEstimator(tgt.goal_pixels, A, tgt.n_star)
+        p = np.asarray(p, dtype=float).reshape(8)
+        images = [p] + [p + 0.05 * np.eye(8)[j] for j in range(8)] + [np.full(8, np.nan)]
+        for image, got in zip(images, estimator.plausible_branches(images)):
+            if got is None:
+                continue
+            solutions = estimator.plausible_decomposition(image).solutions
+            count, ns, ts, margins = got
+            assert count == len(solutions)
+            compared += 1
+            for k, sol in enumerate(solutions):
+                assert np.array_equal(ns[k], sol.n_star) and np.array_equal(ts[k], sol.t)
+                assert float(margins[k]) == sol.margin
+        assert estimator.plausible_branches([np.full(8, np.nan)]) == [None]
+    assert compared > 300  # of 360 decomposable images

@@ -172,7 +172,25 @@ def _decompose(goal_T, goal_x, goal_m, A, A_inv, pixels):
     return (OK, G, H, alphas, count, Rs, ts, ns, margins)
 
 
-__all__ = ["HomographyDecomposition", "decompose", "dlt", "normalise"]
+@njit
+def decompose_batch(goal_T, goal_x, goal_m, A, A_inv, images):
+    """:func:`decompose` of each of ``images`` (m, 4, 2) against the same goal image, in one
+    call: (status (m), G, H (m, 3, 3), alphas (m, 4), count (m), Rs (m, 4, 3, 3), ts, ns
+    (m, 4, 3), margins (m, 4)) — image i's entries are ``_decompose``'s for it, unchanged."""
+    m = images.shape[0]
+    status = np.zeros(m, dtype=np.int64)
+    count = np.zeros(m, dtype=np.int64)
+    G, H = np.zeros((m, 3, 3)), np.zeros((m, 3, 3))
+    alphas, margins = np.zeros((m, 4)), np.zeros((m, 4))
+    Rs, ts, ns = np.zeros((m, 4, 3, 3)), np.zeros((m, 4, 3)), np.zeros((m, 4, 3))
+    for i in range(m):
+        r = _decompose(goal_T, goal_x, goal_m, A, A_inv, images[i].copy())
+        status[i], G[i], H[i], alphas[i], count[i] = r[0], r[1], r[2], r[3], r[4]
+        Rs[i], ts[i], ns[i], margins[i] = r[5], r[6], r[7], r[8]
+    return status, G, H, alphas, count, Rs, ts, ns, margins
+
+
+__all__ = ["HomographyDecomposition", "decompose", "decompose_batch", "dlt", "normalise"]
 
 
 def decompose(*args) -> HomographyDecomposition:

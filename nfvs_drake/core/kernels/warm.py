@@ -147,6 +147,7 @@ def _call_every_kernel(group: int | None = None) -> None:
     m = np.column_stack([goal, np.ones(4)]) @ np.linalg.inv(A).T  # numpy here, outside the kernels
     if group != 1:
         homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
+        homography_kernel.decompose_batch(T, x, m, A, np.linalg.inv(A), np.stack([goal + 3.0, goal + 4.0]))
         loop_kernel.warm(A, goal, m, T, x)
     if group == 0:
         return
