@@ -28,7 +28,7 @@ from ..systems import CameraKinematics, FreeFlyingBaselineLoop, FreeFlyingServoL
 from ..systems.log_record import record_slices
 from . import ports
 from .free_flying_station import ideal_camera_measurement, make_free_camera
-from .loop import RecordFieldLogger, build_loop
+from .loop import RecordFieldLogger, build_loop, make_feature_filter
 from .monitored_signals import MonitoredSample, MonitoredSignals
 from .servo_controller import frame_rate_of, make_controller, make_planner
 
@@ -89,16 +89,16 @@ class FusedServoLoop:
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether a fused loop stands for the scenario's loop: a free-flying ideal camera
     (continuous, or sampled: noise, lens, board) whose frames are always valid (no dropped
-    tags), no measurement filter, and the NF controller
+    tags), and the NF controller without a measurement filter
     (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline — IBVS, PBVS, 2.5D —
     whose law needs no ground truth (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not
-    IBVS with the true depths)."""
+    IBVS with the true depths), which also runs the Kalman feature filter."""
     s = scenario
-    camera = (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
-              and s.camera.tag_dropout == 0 and s.measurement_filter.kind == FilterKind.NONE)
-    law = s.controller == ControllerKind.NF or not (s.controller == ControllerKind.IBVS
-                                                     and s.baseline.ibvs_depth == IbvsDepth.TRUE)
-    return camera and law
+    camera = s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL and s.camera.tag_dropout == 0
+    if s.controller == ControllerKind.NF:
+        return camera and s.measurement_filter.kind == FilterKind.NONE
+    ground_truth = s.controller == ControllerKind.IBVS and s.baseline.ibvs_depth == IbvsDepth.TRUE
+    return camera and not ground_truth
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -117,9 +117,13 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
     camera = make_free_camera(s)  # the free-flying station's camera, used as a library
     builder = DiagramBuilder()
     rate = frame_rate_of(s)  # a sampled camera (frames, noise), else None
-    fused = FreeFlyingServoLoop if s.controller == ControllerKind.NF else FreeFlyingBaselineLoop
-    system = builder.AddSystem(fused(camera, make_planner(s), make_controller(s), rate,
-                                     ideal_camera_measurement(s) if rate else None))
+    measurement = ideal_camera_measurement(s) if rate else None
+    if s.controller == ControllerKind.NF:
+        system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate, measurement))
+    else:
+        feature_filter = make_feature_filter(s) if s.measurement_filter.kind == FilterKind.KALMAN else None
+        system = builder.AddSystem(FreeFlyingBaselineLoop(camera, make_planner(s), make_controller(s), rate, measurement,
+                                                          feature_filter))
     system.set_name("free_flying_servo_loop" if s.controller == ControllerKind.NF else "free_flying_baseline_loop")
     valid = builder.AddSystem(ConstantVectorSource([1.0]))
     valid.set_name("features_valid")

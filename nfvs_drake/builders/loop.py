@@ -124,17 +124,22 @@ def logged_signals(station: Station | HardwareStation) -> list[tuple[str, str, s
     return signals
 
 
+def make_feature_filter(s: Scenario) -> FeatureKalmanFilter:
+    """The scenario's FeatureKalmanFilter (``measurement_filter.kind: kalman``), named ``feature_filter``."""
+    f = s.measurement_filter
+    feature_filter = FeatureKalmanFilter(s.A_estimated(), np.asarray(s.target.points)[:, :2], s.camera.frame_rate_hz,
+                                         f.process_noise_px2_per_s, f.measurement_noise_px)
+    feature_filter.set_name("feature_filter")
+    return feature_filter
+
+
 def insert_measurement_filter(builder: DiagramBuilder, s: Scenario, features, valid, servo_sys):
     """camera ─► FeatureKalmanFilter ─► servo when ``s.measurement_filter.kind`` is ``kalman``
     (driven by the servo's commanded twist, exported as ``filter.features``); returns the
     (features, valid) output ports the servo reads."""
     if s.measurement_filter.kind != FilterKind.KALMAN:
         return features, valid
-    f = s.measurement_filter
-    feature_filter = builder.AddSystem(FeatureKalmanFilter(s.A_estimated(), np.asarray(s.target.points)[:, :2],
-                                                           s.camera.frame_rate_hz, f.process_noise_px2_per_s,
-                                                           f.measurement_noise_px))
-    feature_filter.set_name("feature_filter")
+    feature_filter = builder.AddSystem(make_feature_filter(s))
     builder.Connect(features, feature_filter.GetInputPort("features"))
     builder.Connect(valid, feature_filter.GetInputPort("valid"))
     builder.Connect(servo_sys.GetOutputPort(ports.SERVO_CAMERA_TWIST), feature_filter.GetInputPort("camera_twist"))
@@ -240,4 +245,4 @@ def add_loggers(builder, signals, owners, servo: ServoController, period: float)
 
 
 __all__ = ["RecordFieldLogger", "ServoLoop", "add_loggers", "build_loop", "build_station", "insert_measurement_filter",
-           "logged_signals"]
+           "logged_signals", "make_feature_filter"]

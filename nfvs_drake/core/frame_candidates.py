@@ -56,22 +56,22 @@ class FrameCandidates:
         """The frame's valid decompositions with their covariances (finite differences of y
         and of t/d* through the decomposition, σ = ``pixel_noise_px`` per coordinate)."""
         p = np.asarray(p, dtype=float).reshape(-1)
+        batched = p.size == 8  # the kernel's 4 points: the decompositions as arrays, in one call each
+        base = self._normals(p, branches=self.estimator.plausible_branches([p])[0] if batched else None)
+        if not base:
+            return []  # (most frames near the goal: t/d* too small to tell n*)
         h = self.settings.fd_step_px
-        images = [p]
+        images = []
         for j in range(p.size):
             q = p.copy()
             q[j] += h
             images.append(q)
-        # The image and its 2N perturbations decomposed in one compiled call where possible.
-        branches = self.estimator.plausible_branches(images) if p.size == 8 else [None] * len(images)
-        base = self._normals(p, branches=branches[0])
-        if not base:
-            return []
+        branches = self.estimator.plausible_branches(images) if batched else [None] * len(images)
         grads = [np.zeros((2, p.size)) for _ in base]
         t_grads = [np.zeros((3, p.size)) for _ in base]
         ys = [self.to_y(n) for n, _, _ in base]
         for j in range(p.size):
-            moved = self._normals(images[j + 1], branches=branches[j + 1])
+            moved = self._normals(images[j], branches=branches[j])
             if len(moved) != len(base):
                 return []  # at the edge of validity: the frame is not fused
             for i, (n, _, t) in enumerate(base):

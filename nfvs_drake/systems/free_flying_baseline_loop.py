@@ -10,13 +10,17 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from ..core.camera_pose import pose_to_vector, unit_pose
 from .baseline_controller import BaselineController
 from .camera_kinematics import CameraKinematics
+from .feature_filter import FeatureKalmanFilter
 from .frame_sample_hold import frame_value
 from .goal_reference import GoalReference
 from .log_record import record_slices
 
 # Rows of the discrete state of a sampled camera: the held frame (8, px) and frames taken —
-# the modular loop's FrameSampleHold. A continuous camera has no discrete state.
+# the modular loop's FrameSampleHold —, then with a feature filter its estimate (8, px),
+# variance (px²), the twist of its last update (6) and updates (1). A continuous camera has
+# no discrete state.
 FEATURES_HELD, FRAMES = slice(0, 8), 8
+ESTIMATE, VARIANCE, LAST_TWIST, UPDATES = slice(9, 17), 17, slice(18, 24), 24
 
 
 class FreeFlyingBaselineLoop(LeafSystem):
@@ -45,17 +49,22 @@ class FreeFlyingBaselineLoop(LeafSystem):
     """
 
     def __init__(self, camera: CameraKinematics, planner: GoalReference, controller: BaselineController,
-                 frame_rate_hz: float | None = None, measurement=None):
+                 frame_rate_hz: float | None = None, measurement=None, feature_filter: FeatureKalmanFilter | None = None,
+                 filter_delay_s: float = 1e-4):
         super().__init__()
         if not controller.fusable:
             raise ValueError("FreeFlyingBaselineLoop: IBVS with the true point depths reads the station's ground "
                              "truth; build that loop with build_loop")
+        if feature_filter is not None and not frame_rate_hz:
+            raise ValueError("FreeFlyingBaselineLoop: the feature filter runs on a sampled camera's frames")
         self.camera, self.planner, self.controller = camera, planner, controller
-        self.frame_rate_hz, self._measurement = frame_rate_hz, measurement
+        self.frame_rate_hz, self._measurement, self.feature_filter = frame_rate_hz, measurement, feature_filter
         self.DeclareContinuousState(BasicVector(pose_to_vector(camera.X_WC_initial)))
         if frame_rate_hz:
-            self.DeclareDiscreteState(BasicVector(np.zeros(9)))
+            self.DeclareDiscreteState(BasicVector(np.zeros(25 if feature_filter is not None else 9)))
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
+        if feature_filter is not None:  # FeatureKalmanFilter's update, its delay after each frame time
+            self.DeclarePeriodicDiscreteUpdateEvent(feature_filter.period, float(filter_delay_s), self._filter_frame)
         if len(controller.log_record.sources) != 1:
             raise ValueError("FreeFlyingBaselineLoop fills the controller's log record from one evaluation; a record "
                              "with more sources needs them here")
@@ -84,6 +93,8 @@ class FreeFlyingBaselineLoop(LeafSystem):
                             ("planner.stall_measure", "stall_measure")):
             constant(name, fields[field].copy())
         port("controller.gamma", 1, lambda e: [e.law["gamma"]])
+        if feature_filter is not None:
+            port("filter.features", 8, lambda e: e.filtered)
         constant("planner.log_record", self._reference.copy())
         port("controller.log_record", controller.log_record.size, self._controller_record)
         blocks = [([("features", 8)], lambda e: e.features), ([("camera_pose", 7)], BaselineLoopEvaluation.pose),
@@ -113,9 +124,26 @@ class FreeFlyingBaselineLoop(LeafSystem):
         measured = features
         if self.frame_rate_hz:  # what the hold gives: the last frame (frame 0 before it)
             measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
-        law = self.controller.law_memoised(measured, self.n_star)
-        self._memo = (key, BaselineLoopEvaluation(x, points_C, features, law, measured))
+        filtered = measured  # the feature filter's output: its input before its first update
+        if self.feature_filter is not None and d[UPDATES] > 0:
+            filtered = d[ESTIMATE].copy()
+        law = self.controller.law_memoised(filtered, self.n_star)
+        self._memo = (key, BaselineLoopEvaluation(x, points_C, features, law, measured, filtered))
         return self._memo[1]
+
+    def _filter_frame(self, context, discrete_state):
+        """FeatureKalmanFilter's periodic update: the held frame (always valid) and the twist
+        commanded now."""
+        e = self.evaluate(context)
+        f = self.feature_filter
+        d = context.get_discrete_state(0).value().copy()
+        twist = e.law["camera_twist"]
+        if d[UPDATES] == 0:
+            estimate, variance = e.measured.copy(), f.r2
+        else:
+            estimate, variance = f.step(d[ESTIMATE].copy(), d[VARIANCE], d[LAST_TWIST].copy(), twist, e.measured, True)
+        d[ESTIMATE], d[VARIANCE], d[LAST_TWIST], d[UPDATES] = estimate, variance, twist, d[UPDATES] + 1
+        discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def _take_frame(self, context, discrete_state):
         """The hold's periodic update at t_k = k/f_c: frame k."""
@@ -141,10 +169,11 @@ class BaselineLoopEvaluation:
     (``points_C``, m) and p̄ (``features``, px, true), the baseline law's outputs (a dict by port
     name) and what the camera measures (``measured``: the held frame when sampled)."""
 
-    __slots__ = ("x", "points_C", "features", "law", "measured")
+    __slots__ = ("x", "points_C", "features", "law", "measured", "filtered")
 
-    def __init__(self, x, points_C, features, law, measured):
+    def __init__(self, x, points_C, features, law, measured, filtered):
         self.x, self.points_C, self.features, self.law, self.measured = x, points_C, features, law, measured
+        self.filtered = filtered  # what the law reads: the feature filter's output (``measured`` without one)
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

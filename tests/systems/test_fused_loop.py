@@ -55,6 +55,10 @@ CASES = {
         apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
         "{controller: 2.5d, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
         " pixel_noise_px: 0.3, distortion_model: plumb_bob, distortion_coefficients: [-0.2, 0.05, 0.0, 0.0, 0.0]}}"),
+    "ibvs, noisy board with the Kalman filter": lambda: apply_overlay(
+        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
+        "{controller: ibvs, duration_s: 4.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
+        " camera: {pixel_noise_px: 0.5, noise_seed: 2, frame_rate_hz: 30.0}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
                                 " ibvs_depth: goal}}"),
@@ -121,9 +125,10 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
         assert limits.twist_v_max_mps * (1 - 1e-9) < np.max(v) <= limits.twist_v_max_mps * (1 + 1e-9)
 
 
-@pytest.mark.parametrize("controller", ["nf", "ibvs", "2.5d"])
-def test_the_fused_loop_exports_the_modular_loop_s_port_names(controller):
-    s = apply_overlay(get_scenario("task4"), f"{{controller: {controller}}}")
+@pytest.mark.parametrize("overlay", ["{}", "{controller: ibvs}", "{controller: 2.5d}",
+                                     "{controller: pbvs, measurement_filter: {kind: kalman}, camera: {sampled: true}}"])
+def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
+    s = apply_overlay(get_scenario("task4"), overlay)
     fused, modular = build_fused_loop(s, log=False), build_loop(s, log=False)
     names = {fused.diagram.get_output_port(i).get_name() for i in range(fused.diagram.num_output_ports())}
     expected = {modular.diagram.get_output_port(i).get_name() for i in range(modular.diagram.num_output_ports())}
