@@ -7,8 +7,8 @@ planner and NF controller in one LeafSystem) and :class:`~nfvs_drake.systems.Fre
 
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: a fused loop
 for a scenario one stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
-continuous, or sampled at its frame rate with pixel noise, a lens, a board —, no dropped
-tags, no measurement filter, a controller that needs no ground truth), ``build_loop``
+continuous, or sampled at its frame rate with pixel noise or a lens — on the 4 points, a
+controller that needs no ground truth; NF without a measurement filter), ``build_loop``
 otherwise. Both give the same trajectories and logs (``tests/systems/test_fused_loop.py``
 compares them sample for sample); the fused one costs one Python call per derivative
 evaluation (NF: one compiled call inside it), the modular one about ten. Use ``run(scenario,
@@ -22,7 +22,7 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind
+from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind, TargetKind
 from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FreeFlyingBaselineLoop, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
@@ -88,13 +88,17 @@ class FusedServoLoop:
 
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether a fused loop stands for the scenario's loop: a free-flying ideal camera
-    (continuous, or sampled: noise, lens, board) whose frames are always valid (no dropped
-    tags), and the NF controller without a measurement filter
+    (continuous, or sampled: noise, a lens) on the 4-point target — whose frames are always
+    valid (a board's may not be) —, and the NF controller without a measurement filter
     (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline — IBVS, PBVS, 2.5D —
     whose law needs no ground truth (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not
     IBVS with the true depths), which also runs the Kalman feature filter."""
     s = scenario
-    camera = s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL and s.camera.tag_dropout == 0
+    # A board's frame can be invalid even without dropped tags (a noisy fit fails its residual
+    # or spread test): the modular hold then keeps the last valid frame and the TwistHold
+    # commands zero, which the fused loops do not model — a board is modular.
+    camera = (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
+              and s.target.kind == TargetKind.POINTS)
     if s.controller == ControllerKind.NF:
         return camera and s.measurement_filter.kind == FilterKind.NONE
     ground_truth = s.controller == ControllerKind.IBVS and s.baseline.ibvs_depth == IbvsDepth.TRUE
@@ -106,9 +110,9 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     ``scenario.log_period_s`` is 0). Raises ValueError for a scenario it does not stand for."""
     s = validate(scenario)
     if not fused_loop_applies(s):
-        raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera without "
-                         "dropped tags or a measurement filter, and a controller that needs no ground truth; build "
-                         "it with build_loop")
+        raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera on the "
+                         "4-point target and a controller that needs no ground truth (NF: without a measurement "
+                         "filter); build it with build_loop")
     return _fused_loop(s, log)
 
 

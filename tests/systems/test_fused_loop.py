@@ -51,13 +51,13 @@ CASES = {
                                                         " frame_rate_hz: 30.0}}"),
     "pbvs, continuous, saturated": lambda: apply_overlay(get_scenario("task2"), "{controller: pbvs, duration_s: 4.0,"
                                                          " speed_limits: {twist_v_max_mps: 0.05}}"),
-    "2.5d, sampled board with a lens": lambda: apply_overlay(
+    "2.5d, sampled noisy camera with a lens": lambda: apply_overlay(
         apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
-        "{controller: 2.5d, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
+        "{controller: 2.5d, duration_s: 3.0, camera: {sampled: true,"
         " pixel_noise_px: 0.3, distortion_model: plumb_bob, distortion_coefficients: [-0.2, 0.05, 0.0, 0.0, 0.0]}}"),
-    "ibvs, noisy board with the Kalman filter": lambda: apply_overlay(
+    "ibvs, noisy camera with the Kalman filter": lambda: apply_overlay(
         apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-        "{controller: ibvs, duration_s: 4.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
+        "{controller: ibvs, duration_s: 4.0, measurement_filter: {kind: kalman},"
         " camera: {pixel_noise_px: 0.5, noise_seed: 2, frame_rate_hz: 30.0}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
@@ -150,6 +150,8 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
     ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs, baseline: {ibvs_depth: 'true'}}", "ground truth"),
     ("{measurement_filter: {kind: kalman}, camera: {sampled: true}}", "filter"),
     ("{camera: {tag_dropout: 0.1, sampled: true}, target: {kind: apriltag_board}}", "dropout"),
+    ("{camera: {pixel_noise_px: 1.0, sampled: true}, target: {kind: apriltag_board}}", "a board's frames can be invalid"),
+    ("{controller: ibvs, camera: {sampled: true}, target: {kind: apriltag_board}}", "a board's frames can be invalid"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
     s = apply_overlay(get_scenario("task4"), overlay)
