@@ -108,11 +108,17 @@ class HomographyEstimator:
 
     def kernel_arguments(self) -> tuple:
         """The goal image and calibration as the decomposition kernel takes them (Hartley's T
-        and points of the goal image, its normalised coordinates, A, A⁻¹), then the
-        plausibility bound (the unit prior normal, cos of the largest deviation) — for a kernel
-        that decomposes and filters in one call (the fused loop's)."""
-        return (self._goal[1], self._goal[2], self.goal_normalized, self.A, self.A_inv, self._n_prior_unit,
-                self._cos_max)
+        and points of the goal image, its normalised coordinates, A, A⁻¹)."""
+        return self._goal[1], self._goal[2], self.goal_normalized, self.A, self.A_inv
+
+    def plausibility_bound(self) -> tuple:
+        """(the unit prior normal, cos of the largest deviation a plausible n* may have): the
+        bound of :meth:`_plausible`, for a kernel that decomposes and filters in one call."""
+        return self._n_prior_unit, self._cos_max
+
+    def _plausible_rows(self, count: int, ns) -> list[int]:
+        """The rows k < ``count`` of the normals ``ns`` within the plausibility bound."""
+        return [k for k in range(count) if float(ns[k] @ self._n_prior_unit) >= self._cos_max]
 
     def estimate(self, pixels, n_prior=None) -> HomographyEstimate:
         """The estimate for ``pixels``, with the branch whose n* is nearest to ``n_prior``
@@ -150,13 +156,13 @@ class HomographyEstimator:
         P = np.ascontiguousarray(np.asarray(images, dtype=float).reshape(-1, 4, 2))
         if not self._compiled:
             return [None] * len(P)
-        status, _, _, _, count, _, ts, ns, margins = homography_kernel.decompose_batch(*self.kernel_arguments()[:5], P)
+        status, _, _, _, count, _, ts, ns, margins = homography_kernel.decompose_batch(*self.kernel_arguments(), P)
         out = []
         for i in range(len(P)):
             if status[i] != OK:
                 out.append(None)
                 continue
-            keep = [k for k in range(count[i]) if float(ns[i, k] @ self._n_prior_unit) >= self._cos_max]
+            keep = self._plausible_rows(count[i], ns[i])
             if not keep:
                 out.append(None)  # answered as a rotation by _plausible
             elif len(keep) == count[i]:
@@ -172,7 +178,7 @@ class HomographyEstimator:
         PLAUSIBLE_NORMAL_DEG); a rotation when none is left."""
         a = d.arrays
         if a is not None:
-            keep = [k for k in range(a.count) if float(a.ns[k] @ self._n_prior_unit) >= self._cos_max]
+            keep = self._plausible_rows(a.count, a.ns)
             if len(keep) == a.count:
                 return d
             if keep:
@@ -191,7 +197,7 @@ class HomographyEstimator:
         p = np.asarray(pixels, dtype=float)
         if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
             p = np.ascontiguousarray(p.reshape(4, 2))
-            k = homography_kernel.decompose(*self.kernel_arguments()[:5], p)
+            k = homography_kernel.decompose(*self.kernel_arguments(), p)
             if k.status == OK:
                 return Decomposition(k.G, k.H, k.alphas, None, k)
             # Degenerate input (the reference raises with the words for it) or a case left to it.

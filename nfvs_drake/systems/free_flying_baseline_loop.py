@@ -38,7 +38,8 @@ class FreeFlyingBaselineLoop(LeafSystem):
 
     The camera is the ideal one (always valid), measuring continuously or — with
     ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k)`` (frames
-    always valid: noise, lens, board fit, no dropped tags).
+    always valid: the 4-point target with noise or a lens; a board's may not be, and boards are
+    modular).
 
     State: continuous, the camera pose (7: quaternion w, x, y, z of R_WC; p_WC m); with a
     sampled camera, discrete: the held frame (8) and frames taken (1), updated at the frame

@@ -41,8 +41,8 @@ class FreeFlyingServoLoop(LeafSystem):
 
     The camera is the ideal one (always valid: the TwistHold passes the twist through),
     measuring continuously or — with ``frame_rate_hz`` — sampled at the frame times k/f_c
-    through ``measurement(p̄, k)`` (a FrameMeasurement whose frames are always valid: noise,
-    lens, board fit, no dropped tags), Υ_d then sampled at the same instants for the
+    through ``measurement(p̄, k)`` (a FrameMeasurement of the 4-point target, whose frames are
+    always valid: noise, lens; a board's may not be, and boards are modular), Υ_d then sampled at the same instants for the
     controller (the modular loop's two FrameSampleHolds, whose periodic update this system
     repeats; before the first frame, frame 0's value).
 
@@ -91,8 +91,9 @@ class FreeFlyingServoLoop(LeafSystem):
         # The derivative in one compiled call (core/kernels/loop_kernel.py) when every part is compiled.
         self._kernel_constants = None
         if camera.compiled and planner.compiled and controller.estimator.compiled:
-            self._kernel_constants = (camera.points_W, camera.A), controller.estimator.kernel_arguments(), (
-                controller.A,)
+            estimator = controller.estimator
+            self._kernel_constants = ((camera.points_W, camera.A),
+                                      estimator.kernel_arguments() + estimator.plausibility_bound(), (controller.A,))
         if len(planner.log_record.sources) != 1 or len(controller.log_record.sources) != 1:
             raise ValueError("FreeFlyingServoLoop fills the planner's and the controller's log records from one "
                              "evaluation each (PlannerEvaluation, LawOutputs); a record with more sources needs them here")
@@ -148,7 +149,7 @@ class FreeFlyingServoLoop(LeafSystem):
             measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
             y_d = d[UPSILON_D_HELD].copy() if d[UPSILON_D_SAMPLES] > 0 else y_d
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        n_ref = branch if finite_vector(branch) else n_star  # the controller's reference_normal
+        n_ref = _reference_normal(branch, n_star)
         law = self.controller.law(measured, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
         self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy()))
         return self._memo[1]
@@ -187,7 +188,7 @@ class FreeFlyingServoLoop(LeafSystem):
         if held and not (d[FRAMES] > 0 and d[UPSILON_D_SAMPLES] > 0):
             return None  # before the first frame, frame 0 is measured now (evaluate does it)
         camera, estimator, law = self._kernel_constants
-        n_ref = branch if finite_vector(branch) else n_star
+        n_ref = _reference_normal(branch, n_star)
         features = d[FEATURES_HELD].copy() if held else _NO_HOLD[0]
         upsilon_d = d[UPSILON_D_HELD].copy() if held else _NO_HOLD[1]
         status, x_dot = loop_kernel.nf_derivative(x, *camera, *self.planner.kernel_arguments(n_star), *estimator, *law,
@@ -254,6 +255,12 @@ class FreeFlyingServoLoop(LeafSystem):
 
 
 _NO_HOLD = (np.zeros(8), np.zeros(6))  # the kernel's held-frame arguments of a continuous camera (unused)
+
+
+def _reference_normal(branch, n_star):
+    """The normal the law chooses its branch by: the branch decided at the step's start, else
+    (NaN before the first decision) the planner's n* — the controller's reference_normal."""
+    return branch if finite_vector(branch) else n_star
 
 
 class LoopEvaluation:

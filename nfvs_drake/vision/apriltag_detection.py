@@ -146,8 +146,8 @@ class TagBoardDetector:
         corner pixels (4·count, 2; NaN where not seen), seen (count) and areas (count, px²)."""
         if kernels_enabled():
             return board_fit_kernel.board_pixels(np.asarray(ids, dtype=np.int64), np.asarray(hamming, dtype=np.int64),
-                                                 tag_corners, self._slot_of_id, self.max_hamming, self.border_px,
-                                                 float(W), float(H))
+                                                 tag_corners, self._slot_of_id, PUPIL_TO_BOARD_CORNERS,
+                                                 self.max_hamming, self.border_px, float(W), float(H))
         n = 4 * self.layout.count  # the reference
         pixels = np.full((n, 2), np.nan)
         seen = np.zeros(self.layout.count, dtype=bool)

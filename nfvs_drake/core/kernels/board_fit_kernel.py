@@ -240,20 +240,20 @@ def fit(board_xy, pixels, detected, outer_xy, min_corners, min_spread, max_resid
 
 
 @njit
-def board_pixels(ids, hamming, corners, slot_of_id, max_hamming, border_px, width, height):
+def board_pixels(ids, hamming, corners, slot_of_id, order, max_hamming, border_px, width, height):
     """The detector's selection (:meth:`~nfvs_drake.vision.apriltag_detection.TagBoardDetector.detect`,
     the reference): for the library's tags (``ids``, ``hamming``, ``corners`` (n, 4, 2) px in
     its corner order), those of the board (``slot_of_id[id]`` ≥ 0) decoded with at most
     ``max_hamming`` bit errors and no corner within ``border_px`` of the edge, reordered to
-    the board's corner order. Returns the corner pixels (4·count, 2; NaN where not seen), the
-    tags seen (count) and their areas (count, px², shoelace)."""
+    the board's corner order (``order[j]``: the library's corner that is the board's j).
+    Returns the corner pixels (4·count, 2; NaN where not seen), the tags seen (count) and
+    their areas (count, px², shoelace)."""
     count = 0
     for i in range(slot_of_id.shape[0]):
         count = max(count, slot_of_id[i] + 1)
     pixels = np.full((4 * count, 2), np.nan)
     seen = np.zeros(count, dtype=np.bool_)
     areas = np.zeros(count)
-    order = (2, 3, 0, 1)  # the library's corner k → the board's (PUPIL_TO_BOARD_CORNERS)
     for i in range(ids.shape[0]):
         tag = ids[i]
         if tag < 0 or tag >= slot_of_id.shape[0] or slot_of_id[tag] < 0 or hamming[i] > max_hamming:

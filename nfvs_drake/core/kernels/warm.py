@@ -169,7 +169,7 @@ def _call_every_kernel(group: int | None = None) -> None:
     board = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0], [0.0, 0.2]])
     board_fit_kernel.fit(board, 100.0 * board + 250.0, np.ones(5, dtype=np.bool_), board[:4], 4, 0.3, 2.0, True, 2.0, 5)
     board_fit_kernel.board_pixels(np.zeros(1, dtype=np.int64), np.zeros(1, dtype=np.int64), np.full((1, 4, 2), 9.0),
-                                  np.zeros(1, dtype=np.int64), 0, 2.0, 16.0, 16.0)
+                                  np.zeros(1, dtype=np.int64), np.array([2, 3, 0, 1]), 0, 2.0, 16.0, 16.0)
 
 
 __all__ = ["ensure_compiled", "warm_up"]
