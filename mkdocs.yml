@@ -19,6 +19,7 @@ nav:
       - Tutorial notebook: tutorial.md
       - Scenarios: scenarios.md
       - Scenario fields: scenario-fields.md
+      - Command-line reference: cli.md
       - The method: method.md
       - The eye-in-hand iiwa: iiwa.md
       - The rendered loop: rendered.md

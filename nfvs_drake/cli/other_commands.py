@@ -30,8 +30,13 @@ def compare_command(args) -> int:
 
 def diagrams_command(args) -> int:
     prepare_output_folder(Path(args.out), "--out")
-    for path in export_diagrams(args.out):
+    written = export_diagrams(args.out)
+    for path in written:
         print(path)
+    if not any(p.suffix == ".svg" for p in written):
+        print(f"note: wrote only .dot files: Graphviz's `dot` is not on PATH, so no .svg was drawn (install "
+              f"Graphviz, e.g. `apt-get install graphviz`, and rerun, or `dot -Tsvg {args.out}/NAME.dot -o NAME.svg`)",
+              file=sys.stderr)
     return exit_codes.CONVERGED
 
 

@@ -87,10 +87,13 @@ def _add_run(sub) -> None:
     p.add_argument("--robot", choices=spellings(RobotKind), help="what carries the camera (overlay robot.kind)")
     p.add_argument("--robot-model", metavar="PATH|URL",
                    help="robot model: an SDF/URDF file path, or a file:// or package:// URL (overlay "
-                        "robot.model_url), e.g. ../shared/drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf")
+                        "robot.model_url); the packages a file's meshes use are found in a package.xml folder above "
+                        "it, else give them with --robot-package (nothing is downloaded), e.g. "
+                        "../shared/drake_models/iiwa_description/sdf/iiwa14_no_collision.sdf")
     p.add_argument("--robot-package", metavar="NAME=DIR", action="append",
                    help="folder of a package the robot model uses (repeatable), e.g. drake_models=/path/drake_models")
-    p.add_argument("--camera", choices=spellings(CameraKind), help="analytic features or RgbdSensor + marker detector")
+    p.add_argument("--camera", choices=spellings(CameraKind),
+                   help="analytic features or RgbdSensor + marker detector (overlay camera.kind)")
     p.add_argument("--camera-info", metavar="FILE.yaml",
                    help="camera calibration: a ROS camera_info or OpenCV FileStorage YAML (overlay "
                         "camera.calibration_file: image size, intrinsics, distortion)")
@@ -176,7 +179,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("target", help="write a scenario's target as a printable PDF at true scale",
                        formatter_class=_DefaultsFormatter,
                        description="Write the scenario's target (AprilTag board or marker discs) at 1:1 scale with a "
-                                   "scale bar, the tag family, ids and sizes: print it at 100 %% and check the bar.")
+                                   "scale bar, the tag family, ids and sizes: print it at 100 % and check the bar.")
     p.add_argument("scenario", help="a built-in scenario or a scenario YAML file")
     p.add_argument("--out", default="target.pdf", metavar="FILE.pdf", help="output file (.pdf, .svg or .png)")
     p.set_defaults(command_name="target")

@@ -23,6 +23,8 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex
 
+from nfvs_drake.robot.model_packages import forbid_downloads, packages_for_model
+
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 PACKAGE_NAME = "nfvs_drake_models"
 DEFAULT_IIWA_URL = f"package://{PACKAGE_NAME}/iiwa14/iiwa14.sdf"
@@ -93,8 +95,14 @@ def add_iiwa(plant: MultibodyPlant, *, model_url: str = DEFAULT_IIWA_URL, X_L7C:
     """Load the arm into ``plant``, weld ``iiwa_link_0`` to the world and add the camera frame
     ``camera`` on ``iiwa_link_7`` at X_L7C (m). Call before ``plant.Finalize()``."""
     parser = Parser(plant)
-    register_models(parser.package_map(), extra_packages)
     model_url = model_url_from(model_url)
+    if model_url.startswith("file://"):  # its meshes' packages, found beside it when not given
+        try:
+            extra_packages = packages_for_model(Path(model_url[len("file://"):]), extra_packages or {}, {PACKAGE_NAME})
+        except LookupError as err:
+            raise RobotModelError(str(err)) from None
+    register_models(parser.package_map(), extra_packages)
+    forbid_downloads(parser.package_map(), extra_packages or {})
     if model_url.startswith("package://"):
         package = model_url[len("package://"):].split("/", 1)[0]
         if package == "drake_models" and "drake_models" not in (extra_packages or {}):

@@ -16,7 +16,7 @@ import copy
 import difflib
 from pathlib import Path
 
-from pydrake.common.yaml import yaml_dump_typed, yaml_load, yaml_load_typed
+from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load_typed
 
 from .builtins import builtin_scenarios
 from .lab_checks import board_points_conflict
@@ -32,16 +32,43 @@ def _load(text: str | None, filename: str | None, defaults: Scenario, what: str)
         data = yaml_load(filename=filename) if filename is not None else yaml_load(data=text)
     except Exception as err:  # a YAML syntax error, or a file that cannot be read
         raise ScenarioError(f"invalid {what}: cannot read it as YAML: {_one_line(err)}") from None
+    if _expand_shorthands(data):  # typed loading reads the rewritten text
+        text, filename = yaml_dump(data), None
     try:
         check_yaml_fields(data, Scenario)
     except ScenarioError as err:
         raise ScenarioError(f"invalid {what}: {err}") from None
     try:
         if filename is not None:
-            return yaml_load_typed(schema=Scenario, filename=filename, defaults=copy.deepcopy(defaults))
-        return yaml_load_typed(schema=Scenario, data=text, defaults=copy.deepcopy(defaults))
+            s = yaml_load_typed(schema=Scenario, filename=filename, defaults=copy.deepcopy(defaults))
+        else:
+            s = yaml_load_typed(schema=Scenario, data=text, defaults=copy.deepcopy(defaults))
     except Exception as err:  # yaml_load_typed raises RuntimeError / TypeError for schema errors
         raise ScenarioError(f"invalid {what}: {err}") from None
+    # target.points beside a board, named in the same YAML or kept from before the kind became
+    # a board: refused on every path (file, overlay file, --set), as a file alone is
+    target = data.get("target") if isinstance(data.get("target"), dict) else {}
+    kind_changed = "kind" in target and str(defaults.target.kind) != str(s.target.kind)
+    conflict = board_points_conflict(s) if ("points" in target or kind_changed) else None
+    if conflict:
+        raise ScenarioError(f"invalid {what}: {conflict}")
+    return s
+
+
+# Sections that may be given by their kind alone: ``robot: iiwa`` means ``robot: {kind: iiwa}``.
+SHORTHAND_SECTIONS = ("robot",)
+
+
+def _expand_shorthands(data) -> bool:
+    """Rewrite ``SECTION: word`` as ``SECTION: {kind: word}`` for the sections in
+    ``SHORTHAND_SECTIONS``, in place; True if anything was rewritten."""
+    changed = False
+    if isinstance(data, dict):
+        for section in SHORTHAND_SECTIONS:
+            if isinstance(data.get(section), str):
+                data[section] = {"kind": data[section]}
+                changed = True
+    return changed
 
 
 def _one_line(err: Exception) -> str:

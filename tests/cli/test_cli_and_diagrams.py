@@ -26,15 +26,24 @@ def test_diagram_export_is_reproducible_within_a_process():
     assert normalized_graphviz(build()) == normalized_graphviz(build())
 
 
-def test_diagrams_command_writes_dot_and_svg_when_dot_exists(tmp_path):
+def test_diagrams_command_writes_dot_and_svg_when_dot_exists(tmp_path, capsys):
     assert main(["diagrams", "--out", str(tmp_path)]) == 0
     assert (tmp_path / "free_flying.dot").exists()
     if shutil.which("dot"):
+        assert "wrote only .dot" not in capsys.readouterr().err
         for name in ("free_flying", "iiwa", "iiwa_rendered"):
             svg = (tmp_path / f"{name}.svg").read_text()
             assert svg.lstrip().startswith("<?xml")
             width_pt = float(re.search(r'<svg width="([0-9.]+)pt"', svg).group(1))
             assert width_pt * 96 / 72 <= 1400, f"{name}.svg is {width_pt * 96 / 72:.0f} px wide"
+
+
+def test_diagrams_says_when_it_could_only_write_dot(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(shutil, "which", lambda name: None)  # no Graphviz on PATH
+    assert main(["diagrams", "--out", str(tmp_path)]) == 0
+    out, err = capsys.readouterr()
+    assert (tmp_path / "free_flying.dot").exists() and not list(tmp_path.glob("*.svg"))
+    assert "wrote only .dot files" in err and "Graphviz" in err and err.count("\n") == 1
 
 
 def test_run_command_writes_metrics_log_and_figures(tmp_path):

@@ -1,5 +1,7 @@
 """The shipped iiwa14 model, its camera frame, inverse kinematics and joint-velocity solver."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
@@ -155,3 +157,47 @@ def test_drakes_remote_package_without_a_local_folder_is_a_clear_error(capsys):
         make_arm_plant(model_url=OFFICIAL_URL)
     assert main(["run", "iiwa_task1", "--robot-model", OFFICIAL_URL, "--quiet"]) == 2
     assert "--robot-package drake_models=DIR" in capsys.readouterr().err
+
+
+def test_a_model_file_finds_its_mesh_package_beside_it_or_names_the_flag(capsys, tmp_path):
+    """--robot-model FILE alone: the package its meshes use is found in the nearest package.xml
+    folder above the file (Drake's official SDF in its checkout), and a copy of the file away
+    from its package is refused in one line naming --robot-package, before any download."""
+    official = official_models_dir()
+    if official is None:
+        pytest.skip(SHARED_MODELS_HINT)
+    official = Path(official)
+    sdf = official / "iiwa_description" / "sdf" / "iiwa14_no_collision.sdf"
+    plant, handles = make_arm_plant(model_url=str(sdf))
+    assert plant.num_positions() == 7
+    lone = tmp_path / "lone" / sdf.name
+    lone.parent.mkdir()
+    lone.write_text(sdf.read_text())
+    with pytest.raises(RobotModelError, match=r"--robot-package drake_models=DIR") as err:
+        make_arm_plant(model_url=str(lone))
+    assert "\n" not in str(err.value) and "nothing is downloaded" in str(err.value)
+    assert main(["run", "iiwa_task1", "--robot-model", str(lone), "--quiet", "--out", str(tmp_path / "o")]) == 2
+    assert "--robot-package drake_models=DIR" in capsys.readouterr().err and not (tmp_path / "o").exists()
+    # the same copy with the package given explicitly loads
+    make_arm_plant(model_url=str(lone), extra_packages={"drake_models": str(official)})
+
+
+def test_package_lookup_reads_the_nearest_manifest(tmp_path):
+    from nfvs_drake.robot.model_packages import package_folder_beside, packages_for_model, referenced_packages
+
+    (tmp_path / "outer").mkdir()
+    (tmp_path / "outer" / "package.xml").write_text("<package><name>meshes_pkg</name></package>")
+    inner = tmp_path / "outer" / "robot" / "urdf"
+    inner.mkdir(parents=True)
+    (tmp_path / "outer" / "robot" / "package.xml").write_text("<package>\n <name> other </name></package>")
+    model = inner / "arm.urdf"
+    model.write_text('<mesh filename="package://meshes_pkg/a.obj"/><mesh filename="package://other/b.obj"/>'
+                     '<mesh filename="package://meshes_pkg/c.obj"/>')
+    assert referenced_packages(model) == ["meshes_pkg", "other"]
+    assert package_folder_beside(model, "other") == (tmp_path / "outer" / "robot").resolve()
+    assert package_folder_beside(model, "meshes_pkg") == (tmp_path / "outer").resolve()
+    assert packages_for_model(model, {"other": "/given"}, set()) == {"other": "/given",
+                                                                    "meshes_pkg": str((tmp_path / "outer").resolve())}
+    model.write_text('<mesh filename="package://nowhere/a.obj"/>')
+    with pytest.raises(LookupError, match="--robot-package nowhere=DIR"):
+        packages_for_model(model, {}, set())

@@ -143,3 +143,18 @@ def _modified(**changes):
 def test_invalid_scenarios_are_rejected_with_a_reason(changes, match):
     with pytest.raises(ScenarioError, match=match):
         validate(_modified(**changes))
+
+
+def test_a_section_given_by_its_kind_alone_is_shorthand(tmp_path):
+    """``robot: iiwa`` (the iiwa page's first line) means ``robot: {kind: iiwa}``, in a file,
+    an overlay and a --set; an unknown kind is still refused by name."""
+    from nfvs_drake.scenarios import ScenarioError, apply_overlay, get_scenario, load_scenario
+
+    on_arm = apply_overlay(get_scenario("task1"), "robot: iiwa")
+    assert str(on_arm.robot.kind) == "iiwa" and on_arm.gains == get_scenario("task1").gains
+    assert on_arm.robot.model_url == get_scenario("iiwa_task1").robot.model_url
+    path = tmp_path / "arm.yaml"
+    path.write_text(dump_scenario(get_scenario("task1")).replace("name: task1", "name: arm") + "robot: iiwa\n")
+    assert str(load_scenario(path).robot.kind) == "iiwa" and load_scenario(path).name == "arm"
+    with pytest.raises(ScenarioError, match="robot.kind must be one of free_flying, iiwa; got 'ufo'"):
+        apply_overlay(get_scenario("task1"), "robot: ufo")

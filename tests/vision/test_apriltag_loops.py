@@ -72,3 +72,28 @@ def test_board_points_are_derived_and_a_contradicting_file_is_refused():
     with pytest.raises(ScenarioError, match="remove target.points"):
         load_scenario("target: {kind: apriltag_board, points: [[0, 0, 0], [0.1, 0, 0], [0.1, 0.1, 0], [0, 0.1, 0]]}\n"
                       "goal_camera_pose: {translation: [0, 0, 0.4], rotation: !Rpy {deg: [180, 0, 0]}}\n")
+
+
+def test_points_beside_a_board_are_refused_on_every_path(capsys, tmp_path):
+    """A board overlay that also sets target.points (in one file, in a --set, or points kept
+    from before the kind became a board) is refused as the same file alone is; an overlay that
+    only changes the board keeps its derived points."""
+    from nfvs_drake.scenarios import ScenarioError, apply_overlay, apply_overlay_file
+
+    points = "[[0.06, 0.05, 0], [-0.05, 0.05, 0], [-0.05, -0.05, 0], [0.05, -0.05, 0]]"
+    overlay = tmp_path / "board.yaml"
+    overlay.write_text(f"target:\n  kind: apriltag_board\n  points: {points}\n")
+    with pytest.raises(ScenarioError, match="remove target.points"):
+        apply_overlay_file(get_scenario("task1"), overlay)
+    with pytest.raises(ScenarioError, match="remove target.points"):
+        apply_overlay(get_scenario("apriltag_free"), f"target: {{points: {points}}}")
+    custom = apply_overlay(get_scenario("task1"), f"target: {{points: {points}}}")
+    with pytest.raises(ScenarioError, match="remove target.points"):
+        apply_overlay(custom, "target: {kind: apriltag_board}")
+    smaller = apply_overlay(get_scenario("apriltag_free"), "target: {board: {tag_size_m: 0.03}}")
+    np.testing.assert_allclose(np.abs(smaller.target.points)[:, :2], 0.0348)
+    for args in (["--set-file", str(overlay)], ["--set", f"target.points: {points}", "--set",
+                                                 "target.kind: apriltag_board"]):
+        assert main(["run", "task1", *args, "--dry-run"]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and "remove target.points" in err
