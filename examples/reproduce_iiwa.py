@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from nfvs_drake.report.figures import save_figures
+from nfvs_drake.report.result_tables import iiwa_table, rendered_table
 from nfvs_drake.runs import run
-from nfvs_drake.runs.metrics import image_path_deviation_px, same_time_deviation_px
 from nfvs_drake.scenarios import get_scenario
 
 
@@ -34,44 +34,23 @@ def main():
     parser.add_argument("--no-rendered", action="store_true")
     args = parser.parse_args()
     out = Path(args.out)
-    ideal_rows, rendered_rows = [], []
+    ideal_metrics, rendered_pairs = {}, {}
     for name in args.tasks:
         ideal = run(get_scenario(name))
         _save(ideal, out / name)
-        m = ideal.metrics
-        ideal_rows.append(
-            f"| {name} | {m['status']} | {m['time_to_converge_s']:.2f} | {m['final_feature_error_px']:.3g} | "
-            f"{m['final_translation_error_m']:.1e} | {m['final_rotation_error_rad']:.1e} | "
-            f"{m['peak_joint_speed_fraction']:.2f} | {m['peak_requested_joint_speed_fraction']:.2f} | "
-            f"{m['min_joint_limit_margin_rad']:.3f} | {m['max_joint_torque_fraction']:.2f} | "
-            f"{m['twist_tracking_error_rms_mps']:.4f} / {m['twist_tracking_error_rms_radps']:.4f} | "
-            f"{m['realtime_factor']:.2f} |")
+        ideal_metrics[name] = ideal.metrics
         if args.no_rendered:
             continue
         s = get_scenario(name)
         s.camera.kind = "rendered"
         rendered = run(s)
         _save(rendered, out / f"{name}_rendered")
-        r = rendered.metrics
-        timing = rendered.detector_log
-        rendered_rows.append(
-            f"| {name} | {r['status']} | {r['all_markers_valid_every_sample']} | {r['time_to_converge_s']:.2f} | "
-            f"{r['final_feature_error_px']:.3g} | {r['max_measured_vs_analytic_px']:.2f} | "
-            f"{image_path_deviation_px(rendered.logs, ideal.logs):.2f} | "
-            f"{same_time_deviation_px(rendered.logs, ideal.logs):.2f} | "
-            f"{timing.frames_timed} | {1e3 * timing.render_s / max(timing.frames_timed, 1):.1f} | "
-            f"{1e3 * timing.detect_s / max(timing.frames_timed, 1):.2f} | {r['realtime_factor']:.2f} |")
-    text = "\n".join([
-        "Ideal camera:", "",
-        "| task | status | t_conv [s] | final err [px] | trans err [m] | rot err [rad] | peak joint speed | "
-        "requested (unlimited) | min joint-limit margin [rad] | peak torque | twist tracking RMS [m/s / rad/s] | RTF |",
-        "|---|---|---|---|---|---|---|---|---|---|---|---|", *ideal_rows])
-    if rendered_rows:
-        text += "\n\n" + "\n".join([
-            "Rendered camera (RgbdSensor 512×512 at 30 Hz, MarkerFeatureDetector):", "",
-            "| task | status | all markers every frame | t_conv [s] | final err [px] | max measured − analytic [px] | "
-            "path dev. vs ideal [px] | same-time dev. [px] | frames | render [ms/frame] | detect [ms/frame] | RTF |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|", *rendered_rows])
+        rendered_pairs[name] = (rendered, ideal)
+    # the iiwa and rendered pages' tables (report/result_tables.py); timings: examples/benchmark_rendered.py
+    text = "Ideal camera:\n\n" + iiwa_table(ideal_metrics)
+    if rendered_pairs:
+        text += "\nRendered camera (RgbdSensor 512×512 at 30 Hz, MarkerFeatureDetector):\n\n" + rendered_table(rendered_pairs)
+    text = text.rstrip("\n")
     out.mkdir(parents=True, exist_ok=True)
     (out / "summary.md").write_text(text + "\n")
     print(text)

@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from nfvs_drake.report.figures import save_figures
+from nfvs_drake.report.result_tables import method_table
 from nfvs_drake.runs import run
 from nfvs_drake.scenarios import builtin_scenarios
 
@@ -26,7 +27,7 @@ def main():
     parser.add_argument("--tasks", nargs="*", default=["task1", "task2", "task3", "task4"])
     args = parser.parse_args()
     out = Path(args.out)
-    rows = []
+    metrics = {}
     for name in args.tasks:
         scenario = builtin_scenarios()[name]
         result = run(scenario)
@@ -35,15 +36,8 @@ def main():
         save_figures(scenario, result.logs, task_dir)
         (task_dir / "metrics.json").write_text(json.dumps(result.metrics, indent=2) + "\n")
         np.savez_compressed(task_dir / "log.npz", **result.logs)
-        m = result.metrics
-        rows.append(f"| {name} | {m['status']} | {m['time_to_converge_s']:.2f} | {m['final_feature_error_px']:.1e} | "
-                    f"{m['final_rotation_error_rad']:.1e} | {m['final_translation_error_m']:.1e} | "
-                    f"{m['min_border_margin_px']:.0f} | {m['peak_camera_linear_speed_mps']:.2f} | "
-                    f"{m['peak_camera_angular_speed_radps']:.2f} | {m['z1_hat_final_m']:.3f} |")
-    table = "\n".join([
-        "| task | status | t_conv [s] | final err [px] | rot err [rad] | trans err [m] | min margin [px] | "
-        "peak v [m/s] | peak ω [rad/s] | ẑ1* final [m] |",
-        "|---|---|---|---|---|---|---|---|---|---|", *rows])
+        metrics[name] = result.metrics
+    table = method_table(metrics).rstrip("\n")  # the method page's table (report/result_tables.py)
     (out / "summary.md").write_text(table + "\n")
     print(table)
 

@@ -47,12 +47,14 @@ def controller_summary(rows: list[dict], controller: str, variant: str | None = 
     lo, hi = wilson_interval(k, n)
     t_conv = _floats([r for r in mine if r["success"] in ("1", True)], "t_conv_s")
     margins = _floats(mine, "min_margin_px")
+    errors = _floats(mine, "final_error_px")  # every run's true final error, converged or not
     out = {"variant": variant or "", "pixel_noise_px": noise_px, "controller": controller, "runs": n,
            "successes": k, "success_rate": k / n if n else None,
            "wilson_low": lo, "wilson_high": hi,
            "t_conv_median_s": _quantile(t_conv, 0.5), "t_conv_p95_s": _quantile(t_conv, 0.95),
            "min_margin_median_px": _quantile(margins, 0.5), "min_margin_p05_px": _quantile(margins, 0.05),
-           "min_margin_p95_px": _quantile(margins, 0.95)}
+           "min_margin_p95_px": _quantile(margins, 0.95),
+           "final_error_median_px": _quantile(errors, 0.5), "final_error_p95_px": _quantile(errors, 0.95)}
     for key in ("replans", "replans_after_t_conv"):  # per cell: median and maximum over its runs
         values = _floats(mine, key)
         out[f"{key}_median"] = _quantile(values, 0.5)
@@ -80,7 +82,8 @@ def group_label(summary: dict) -> str:
 
 SUMMARY_COLUMNS = (["variant", "pixel_noise_px", "controller", "runs", "successes", "success_rate", "wilson_low",
                     "wilson_high", "t_conv_median_s",
-                    "t_conv_p95_s", "min_margin_median_px", "min_margin_p05_px", "min_margin_p95_px", "replans_median",
+                    "t_conv_p95_s", "min_margin_median_px", "min_margin_p05_px", "min_margin_p95_px",
+                    "final_error_median_px", "final_error_p95_px", "replans_median",
                     "replans_max", "replans_after_t_conv_median", "replans_after_t_conv_max"]
                    + [f"status_{s.value}" for s in RunStatus])
 

@@ -68,9 +68,9 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
                    help="rehearse a camera fault: publish no image from simulated time S on")
     p.add_argument("--camera", dest="sim_camera", choices=SIM_CAMERAS, default=SIM_CAMERAS[0],
                    help="how the camera makes its frames: 'synthetic' draws the target from the true pose with OpenCV "
-                        "(about 1 ms a frame: the robot, its camera and the controller fit a 2-core laptop at full "
-                        "rate); 'rendered' renders the scene with Drake's RgbdSensor (20-30 ms of a core a frame: "
-                        "the arm may occlude, textures are filtered; needs 3+ free cores at 30 frames/s)")
+                        "(cheap: the robot, its camera and the controller fit a 2-core laptop at full rate); "
+                        "'rendered' renders the scene with Drake's RgbdSensor (most of a core at 30 frames/s: the arm "
+                        "may occlude, textures are filtered; needs 3+ free cores; figures on the benchmarks page)")
     p.add_argument("--camera-info", metavar="FILE.yaml", help="camera calibration file (overlay camera.calibration_file)")
     p.add_argument("--set-file", metavar="FILE.yaml", action="append", help="YAML overlay (repeatable)")
     p.add_argument("--set", metavar="'FIELD: VALUE'", action="append", help="one field as YAML (repeatable)")

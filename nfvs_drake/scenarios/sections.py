@@ -103,8 +103,8 @@ class AprilTagBoardConfig:
     # White margin of the printed board beyond the outer tags' black squares, m (at least one tag cell).
     margin_m: float = 0.012
     # The detector's quad decimation: tag outlines are searched on an image this many times
-    # smaller, corners then refined on the full frame. 3 keeps 0.07 px RMS corners on 512² frames
-    # (1.8 ms a frame); 2 finds tags a third smaller in the image, at 1.5× the library's time.
+    # smaller, corners then refined on the full frame. 3 keeps 0.07 px RMS corners on 512² frames;
+    # 2 finds tags a third smaller in the image, and takes longer (the benchmarks page has both).
     quad_decimate: float = 3.0
 
     def layout(self) -> TagBoardLayout:
