@@ -8,8 +8,8 @@ from real runs, and the tool that rewrites them. A generated table sits between 
 Deterministic runs (the free-flying, iiwa, rendered and comparison tables) are re-run by
 the suite, which fails when a page differs from what the code computes now. Campaign
 tables are made from the campaign's ``summary.csv`` stored in
-``examples/campaigns/results/NAME/`` beside the rows of its first sample
-(``first_sample.csv``), which the suite re-runs::
+``examples/campaigns/results/NAME/`` beside the rows of its first samples, one
+per cell (``first_samples.csv``), which the suite re-runs::
 
     python -m nfvs_drake.cli.manual_tables                 # rewrite every deterministic table
     python -m nfvs_drake.cli.manual_tables --check         # exit 1 and name each stale table
@@ -129,7 +129,7 @@ def regenerate(names, write: bool, log=print) -> list[str]:
 
 
 def run_campaigns(names, workers: int) -> None:
-    """Run each campaign in full and store its summary.csv and its first sample's rows."""
+    """Run each campaign in full and store its summary.csv and its first samples' rows."""
     for name in names:
         with tempfile.TemporaryDirectory() as folder:
             out = Path(folder) / name
@@ -140,16 +140,31 @@ def run_campaigns(names, workers: int) -> None:
             store_campaign(name, out)
 
 
+def first_samples(rows: list[dict]) -> int:
+    """How many leading samples cover every cell (variant, noise level) of a campaign's rows:
+    a campaign deals its samples out to its variants in turn."""
+    cells = {(r["variant"], r["pixel_noise_px"]) for r in rows}
+    seen = set()
+    for n, sample in enumerate(sorted({int(r["sample"]) for r in rows}), start=1):
+        seen |= {(r["variant"], r["pixel_noise_px"]) for r in rows if int(r["sample"]) == sample}
+        if seen == cells:
+            return n
+    return 0
+
+
 def store_campaign(name: str, out: Path) -> None:
-    """Copy a finished campaign folder's summary.csv and the rows of its sample 0."""
+    """Copy a finished campaign folder's summary.csv and the rows of its first samples, as many
+    as cover every cell (:func:`first_samples`)."""
     target = CAMPAIGN_RESULTS / name
     target.mkdir(parents=True, exist_ok=True)
     shutil.copy(out / "summary.csv", target / "summary.csv")
     with open(out / "results.csv", newline="") as fh:
         reader = csv.DictReader(fh)
-        rows = [r for r in reader if r["sample"] == "0"]
+        rows = list(reader)
         fields = reader.fieldnames
-    with open(target / "first_sample.csv", "w", newline="") as fh:
+    n = first_samples(rows)
+    rows = [r for r in rows if int(r["sample"]) < n]
+    with open(target / "first_samples.csv", "w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=fields, lineterminator="\n")
         w.writeheader()
         w.writerows(rows)
