@@ -2,13 +2,14 @@
 planner and NF controller in one LeafSystem) and :class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`
 (camera and a baseline law: IBVS, PBVS, 2.5D), with the ports and loggers of ``build_loop``.
 
-    FreeFlying*Loop ─► camera.*, planner.*, controller.*, servo.camera_twist
-    constant 1 ─► camera.features_valid            log_record ─► one VectorLogSink
+    FreeFlying*Loop ─► camera.* (features_valid included), planner.*, controller.*, servo.camera_twist
+                       log_record ─► one VectorLogSink
 
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: a fused loop
 for a scenario one stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
-continuous, or sampled at its frame rate with pixel noise or a lens — on the 4 points, a
-controller that needs no ground truth; NF without a measurement filter), ``build_loop``
+continuous, or sampled at its frame rate with pixel noise, a lens, a tag board's fit and tag
+dropout —, a controller that needs no ground truth; NF without a measurement filter, a
+baseline's filter only on the 4 points), ``build_loop``
 otherwise. Both give the same trajectories and logs (``tests/systems/test_fused_loop.py``
 compares them sample for sample); the fused one costs one Python call per derivative
 evaluation (NF: one compiled call inside it), the modular one about ten. Use ``run(scenario,
@@ -20,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput
 
 from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind, TargetKind
 from ..scenarios import Scenario, validate
@@ -88,21 +89,22 @@ class FusedServoLoop:
 
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether a fused loop stands for the scenario's loop: a free-flying ideal camera
-    (continuous, or sampled: noise, a lens) on the 4-point target — whose frames are always
-    valid (a board's may not be) —, and the NF controller without a measurement filter
-    (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline — IBVS, PBVS, 2.5D —
-    whose law needs no ground truth (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not
-    IBVS with the true depths), which also runs the Kalman feature filter."""
+    (continuous, or sampled: noise, a lens, a tag board's corners with tag dropout — an invalid
+    frame held and the camera stopped, as the modular hold does), and the NF controller without
+    a measurement filter (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline —
+    IBVS, PBVS, 2.5D — whose law needs no ground truth
+    (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not IBVS with the true depths), which
+    also runs the Kalman feature filter on the 4-point target."""
     s = scenario
-    # A board's frame can be invalid even without dropped tags (a noisy fit fails its residual
-    # or spread test): the modular hold then keeps the last valid frame and the TwistHold
-    # commands zero, which the fused loops do not model — a board is modular.
-    camera = (s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
-              and s.target.kind == TargetKind.POINTS)
+    camera = s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
+    filtered = s.measurement_filter.kind != FilterKind.NONE
     if s.controller == ControllerKind.NF:
-        return camera and s.measurement_filter.kind == FilterKind.NONE
+        return camera and not filtered
+    # A board's frame can be invalid (dropped tags, a noisy fit refused): both fused loops hold
+    # the last valid frame and stop the camera, as the modular hold and TwistHold do; the
+    # filter's own validity is not modelled, so a board with the filter is modular.
     ground_truth = s.controller == ControllerKind.IBVS and s.baseline.ibvs_depth == IbvsDepth.TRUE
-    return camera and not ground_truth
+    return camera and not ground_truth and not (filtered and s.target.kind != TargetKind.POINTS)
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -110,9 +112,9 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     ``scenario.log_period_s`` is 0). Raises ValueError for a scenario it does not stand for."""
     s = validate(scenario)
     if not fused_loop_applies(s):
-        raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera on the "
-                         "4-point target and a controller that needs no ground truth (NF: without a measurement "
-                         "filter); build it with build_loop")
+        raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera and a "
+                         "controller that needs no ground truth (NF: without a measurement filter; a baseline's filter "
+                         "only on the 4-point target); build it with build_loop")
     return _fused_loop(s, log)
 
 
@@ -129,9 +131,6 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
         system = builder.AddSystem(FreeFlyingBaselineLoop(camera, make_planner(s), make_controller(s), rate, measurement,
                                                           feature_filter))
     system.set_name("free_flying_servo_loop" if s.controller == ControllerKind.NF else "free_flying_baseline_loop")
-    valid = builder.AddSystem(ConstantVectorSource([1.0]))
-    valid.set_name("features_valid")
-    builder.ExportOutput(valid.get_output_port(), ports.FEATURES_VALID)
     for i in range(system.num_output_ports()):
         port = system.get_output_port(i)
         builder.ExportOutput(port, FusedServoLoop.record_port_name if port.get_name() == "log_record"

@@ -15,12 +15,13 @@ from .frame_sample_hold import frame_value
 from .goal_reference import GoalReference
 from .log_record import record_slices
 
-# Rows of the discrete state of a sampled camera: the held frame (8, px) and frames taken —
-# the modular loop's FrameSampleHold —, then with a feature filter its estimate (8, px),
-# variance (px²), the twist of its last update (6) and updates (1). A continuous camera has
-# no discrete state.
-FEATURES_HELD, FRAMES = slice(0, 8), 8
-ESTIMATE, VARIANCE, LAST_TWIST, UPDATES = slice(9, 17), 17, slice(18, 24), 24
+# Rows of the discrete state of a sampled camera: the held frame (8, px), frames taken and
+# whether the latest frame was valid — the modular loop's FrameSampleHold —, then with a
+# feature filter its estimate (8, px), variance (px²), the twist of its last update (6) and
+# updates (1). A continuous camera has no discrete state.
+FEATURES_HELD, FRAMES, VALID = slice(0, 8), 8, 9
+ESTIMATE, VARIANCE, LAST_TWIST, UPDATES = slice(10, 18), 18, slice(19, 25), 25
+_STOP = np.zeros(6)  # the TwistHold's command while the frame is invalid
 
 
 class FreeFlyingBaselineLoop(LeafSystem):
@@ -36,14 +37,16 @@ class FreeFlyingBaselineLoop(LeafSystem):
     the systems are gone. The modular loop's Υ_d hold feeds an input the law ignores and is
     not repeated.
 
-    The camera is the ideal one (always valid), measuring continuously or — with
-    ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k)`` (frames
-    always valid: the 4-point target with noise or a lens; a board's may not be, and boards are
-    modular).
+    The camera is the ideal one, measuring continuously (always valid) or — with
+    ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k) → (value,
+    valid)`` (noise, a lens, a board's N-point fit, tag dropout). An invalid frame keeps the last
+    valid one and commands zero twist until the next valid frame, as the modular hold and
+    TwistHold do. With the feature filter the frames must always be valid (the 4-point target):
+    the filter's own validity is not modelled here, so a board with the filter is modular.
 
     State: continuous, the camera pose (7: quaternion w, x, y, z of R_WC; p_WC m); with a
-    sampled camera, discrete: the held frame (8) and frames taken (1), updated at the frame
-    times. Output ports carry the names the modular loop exports (see FreeFlyingServoLoop),
+    sampled camera, discrete: the held frame (8), frames taken (1) and the latest frame's
+    validity (1), updated at the frame times. Output ports carry the names the modular loop exports (see FreeFlyingServoLoop),
     the reference's and the baseline's records as ``planner.log_record`` and
     ``controller.log_record``, and ``log_record``: every logged signal in one vector
     (:attr:`log_layout`).
@@ -62,7 +65,9 @@ class FreeFlyingBaselineLoop(LeafSystem):
         self.frame_rate_hz, self._measurement, self.feature_filter = frame_rate_hz, measurement, feature_filter
         self.DeclareContinuousState(BasicVector(pose_to_vector(camera.X_WC_initial)))
         if frame_rate_hz:
-            self.DeclareDiscreteState(BasicVector(np.zeros(25 if feature_filter is not None else 9)))
+            d0 = np.zeros(26 if feature_filter is not None else 10)
+            d0[VALID] = 1.0
+            self.DeclareDiscreteState(BasicVector(d0))
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
         if feature_filter is not None:  # FeatureKalmanFilter's update, its delay after each frame time
             self.DeclarePeriodicDiscreteUpdateEvent(feature_filter.period, float(filter_delay_s), self._filter_frame)
@@ -88,7 +93,8 @@ class FreeFlyingBaselineLoop(LeafSystem):
         port("camera.true_features", 8, lambda e: e.features)
         port("camera.pose", 7, lambda e: e.pose())
         port("camera.point_depths", 4, lambda e: e.points_C[:, 2])
-        port("servo.camera_twist", 6, lambda e: e.law["camera_twist"])
+        port("camera.features_valid", 1, lambda e: [1.0 if e.valid else 0.0])
+        port("servo.camera_twist", 6, lambda e: e.applied)
         for name, field in (("planner.upsilon_d", "upsilon_d"), ("planner.gamma_d", "gamma_d"),
                             ("planner.navigation_function", "navigation_function"),
                             ("planner.stall_measure", "stall_measure")):
@@ -102,7 +108,7 @@ class FreeFlyingBaselineLoop(LeafSystem):
                   ([("point_depths", 4)], lambda e: e.points_C[:, 2]),
                   ([(f"planner.{n}", k) for n, k in planner.log_record_layout], lambda e: self._reference),
                   ([(f"controller.{n}", k) for n, k in controller.log_record_layout], self._controller_record),
-                  ([("applied_camera_twist", 6)], lambda e: e.law["camera_twist"])]
+                  ([("applied_camera_twist", 6)], lambda e: e.applied)]
         if frame_rate_hz:
             blocks.append(([("measured_features", 8)], lambda e: e.measured))
         self.log_layout = [field for fields_, _ in blocks for field in fields_]
@@ -129,7 +135,8 @@ class FreeFlyingBaselineLoop(LeafSystem):
         if self.feature_filter is not None and d[UPDATES] > 0:
             filtered = d[ESTIMATE].copy()
         law = self.controller.law_memoised(filtered, self.n_star)
-        self._memo = (key, BaselineLoopEvaluation(x, points_C, features, law, measured, filtered))
+        valid = not self.frame_rate_hz or d[VALID] > 0.5
+        self._memo = (key, BaselineLoopEvaluation(x, points_C, features, law, measured, filtered, valid))
         return self._memo[1]
 
     def _filter_frame(self, context, discrete_state):
@@ -138,7 +145,7 @@ class FreeFlyingBaselineLoop(LeafSystem):
         e = self.evaluate(context)
         f = self.feature_filter
         d = context.get_discrete_state(0).value().copy()
-        twist = e.law["camera_twist"]
+        twist = e.applied  # what the TwistHold commands now (the law's: the frames are valid)
         if d[UPDATES] == 0:
             estimate, variance = e.measured.copy(), f.r2
         else:
@@ -147,16 +154,20 @@ class FreeFlyingBaselineLoop(LeafSystem):
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def _take_frame(self, context, discrete_state):
-        """The hold's periodic update at t_k = k/f_c: frame k."""
+        """The hold's periodic update at t_k = k/f_c: frame k, kept only when valid."""
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
-        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x)[1], k, self._measurement), k + 1
+        u = self.camera.view_of_state(x)[1]
+        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        if valid:
+            d[FEATURES_HELD] = value
+        d[VALID], d[FRAMES] = 1.0 if valid else 0.0, k + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         e = self.evaluate(context)
-        derivatives.get_mutable_vector().SetFromVector(self.camera.state_derivative(e.x, e.law["camera_twist"]))
+        derivatives.get_mutable_vector().SetFromVector(self.camera.state_derivative(e.x, e.applied))
 
     def _controller_record(self, e) -> np.ndarray:
         return self.controller.log_record.fill([e.law], None)
@@ -168,13 +179,15 @@ _NO_STATE = np.zeros(0)  # the discrete state of a continuous camera
 class BaselineLoopEvaluation:
     """One evaluation of :class:`FreeFlyingBaselineLoop`: the camera state ``x``, its m̄_i
     (``points_C``, m) and p̄ (``features``, px, true), the baseline law's outputs (a dict by port
-    name) and what the camera measures (``measured``: the held frame when sampled)."""
+    name), what the camera measures (``measured``: the held frame when sampled), whether that
+    frame is valid, and the twist applied (``applied``: the law's, or zero while invalid)."""
 
-    __slots__ = ("x", "points_C", "features", "law", "measured", "filtered")
+    __slots__ = ("x", "points_C", "features", "law", "measured", "filtered", "valid", "applied")
 
-    def __init__(self, x, points_C, features, law, measured, filtered):
+    def __init__(self, x, points_C, features, law, measured, filtered, valid=True):
         self.x, self.points_C, self.features, self.law, self.measured = x, points_C, features, law, measured
         self.filtered = filtered  # what the law reads: the feature filter's output (``measured`` without one)
+        self.valid, self.applied = valid, law["camera_twist"] if valid else _STOP
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

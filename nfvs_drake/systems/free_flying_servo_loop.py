@@ -25,9 +25,12 @@ N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slic
 # Then the controller's n* estimator state (core/normal_estimation).
 NSTATE = slice(11, 11 + STATE_SIZE)
 # With a sampled camera, then: the held frame (8, px) and frames taken, the held Υ_d (6) and
-# samples taken — the two FrameSampleHolds of the modular loop.
+# samples taken — the two FrameSampleHolds of the modular loop —, and whether the latest frame
+# was valid (the features hold's ``valid``: 1, or 0 when a board's frame failed its fit).
 _H = NSTATE.stop
 FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(_H, _H + 8), _H + 8, slice(_H + 9, _H + 15), _H + 15
+VALID = _H + 16
+_STOP = np.zeros(6)  # the TwistHold's command while the frame is invalid
 
 
 class FreeFlyingServoLoop(LeafSystem):
@@ -39,18 +42,21 @@ class FreeFlyingServoLoop(LeafSystem):
     sample. One Python call per derivative evaluation instead of about ten across five
     systems (the modular loop's evaluation is mostly the framework's calls between them).
 
-    The camera is the ideal one (always valid: the TwistHold passes the twist through),
-    measuring continuously or — with ``frame_rate_hz`` — sampled at the frame times k/f_c
-    through ``measurement(p̄, k)`` (a FrameMeasurement of the 4-point target, whose frames are
-    always valid: noise, lens; a board's may not be, and boards are modular), Υ_d then sampled at the same instants for the
-    controller (the modular loop's two FrameSampleHolds, whose periodic update this system
-    repeats; before the first frame, frame 0's value).
+    The camera is the ideal one, measuring continuously (always valid) or — with
+    ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k) → (value,
+    valid)`` (a FrameMeasurement: noise, a lens, a board's N-point fit, tag dropout), Υ_d then
+    sampled at the same instants for the controller (the modular loop's two FrameSampleHolds,
+    whose periodic update this system repeats; before the first frame, frame 0's value). An
+    invalid frame (a board's fit refused) keeps the last valid frame and commands zero twist
+    until the next valid one, as the modular hold and TwistHold do: the camera stops, while
+    the planner and the law go on (ẑ1* adapts on the held frame).
 
     State: continuous [camera pose (7: quaternion w, x, y, z of R_WC; p_WC m), Υ_d (6),
     ẑ1* (1, m)]; discrete, one vector (11): the planner's n* (3) and switches seen (1), the
     controller's branch normal (3), switch count (1) and the planner's n* at its last
     decision (3) — the modular systems' discrete groups, in their order; with a sampled
-    camera then the held frame (8), frames taken (1), the held Υ_d (6), samples taken (1).
+    camera then the held frame (8), frames taken (1), the held Υ_d (6), samples taken (1) and
+    the latest frame's validity (1).
     Events: at initialisation the planner's Υ_d(0) and n* from the first image; at every step
     start one unrestricted update doing what the modular systems' two do, in Drake's order —
     the planner's re-plan (its unrestricted update), then, on the state that leaves, the
@@ -78,7 +84,7 @@ class FreeFlyingServoLoop(LeafSystem):
         self.DeclareDiscreteState(BasicVector(np.concatenate([
             planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
             np.full(3, np.nan), controller.normals.initial_state()]
-            + ([np.zeros(8), [0.0], np.zeros(6), [0.0]] if frame_rate_hz else []))))
+            + ([np.zeros(8), [0.0], np.zeros(6), [0.0], [1.0]] if frame_rate_hz else []))))
         if frame_rate_hz:
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
@@ -107,7 +113,8 @@ class FreeFlyingServoLoop(LeafSystem):
         port("camera.true_features", 8, lambda e: e.features)
         port("camera.pose", 7, lambda e: e.pose())
         port("camera.point_depths", 4, lambda e: e.points_C[:, 2])
-        port("servo.camera_twist", 6, lambda e: e.law.twist)
+        port("camera.features_valid", 1, lambda e: [1.0 if e.valid else 0.0])
+        port("servo.camera_twist", 6, lambda e: e.applied)
         port("planner.upsilon_d", 6, lambda e: e.x[UPSILON_D])
         port("planner.gamma_d", 1, lambda e: [e.plan.gamma_d])
         port("planner.navigation_function", 1, lambda e: [e.plan.phi])
@@ -120,7 +127,7 @@ class FreeFlyingServoLoop(LeafSystem):
                   ([("point_depths", 4)], lambda e: e.points_C[:, 2]),
                   ([(f"planner.{n}", k) for n, k in planner.log_record_layout], self._planner_record),
                   ([(f"controller.{n}", k) for n, k in controller.log_record_layout], self._controller_record),
-                  ([("applied_camera_twist", 6)], lambda e: e.law.twist)]
+                  ([("applied_camera_twist", 6)], lambda e: e.applied)]
         if frame_rate_hz:
             blocks.append(([("measured_features", 8)], lambda e: e.measured))
         self.log_layout = [field for fields, _ in blocks for field in fields]
@@ -151,15 +158,20 @@ class FreeFlyingServoLoop(LeafSystem):
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         n_ref = _reference_normal(branch, n_star)
         law = self.controller.law(measured, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
-        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy()))
+        valid = not self.frame_rate_hz or d[VALID] > 0.5
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy(), valid))
         return self._memo[1]
 
     def _take_frame(self, context, discrete_state):
-        """The holds' periodic update at t_k = k/f_c: frame k, and Υ_d at t_k."""
+        """The holds' periodic update at t_k = k/f_c: frame k (kept only when valid), and Υ_d at t_k."""
         x = context.get_continuous_state_vector().CopyToVector()
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
-        d[FEATURES_HELD], d[FRAMES] = frame_value(self.camera.view_of_state(x[CAMERA])[1], k, self._measurement), k + 1
+        u = self.camera.view_of_state(x[CAMERA])[1]
+        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        if valid:
+            d[FEATURES_HELD] = value
+        d[VALID], d[FRAMES] = 1.0 if valid else 0.0, k + 1
         d[UPSILON_D_HELD], d[UPSILON_D_SAMPLES] = x[UPSILON_D], d[UPSILON_D_SAMPLES] + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
@@ -174,7 +186,7 @@ class FreeFlyingServoLoop(LeafSystem):
                     return
         e = self.evaluate(context)
         x_dot = np.empty(14)
-        x_dot[CAMERA] = self.camera.state_derivative(e.x[CAMERA], e.law.twist)
+        x_dot[CAMERA] = self.camera.state_derivative(e.x[CAMERA], e.applied)
         x_dot[UPSILON_D] = e.plan.upsilon_d_dot
         x_dot[Z1_HAT] = e.law.z1_hat_dot
         derivatives.get_mutable_vector().SetFromVector(x_dot)
@@ -187,6 +199,8 @@ class FreeFlyingServoLoop(LeafSystem):
         held = bool(self.frame_rate_hz)
         if held and not (d[FRAMES] > 0 and d[UPSILON_D_SAMPLES] > 0):
             return None  # before the first frame, frame 0 is measured now (evaluate does it)
+        if held and d[VALID] < 0.5:
+            return None  # an invalid frame: the camera holds (the Python path stops its twist)
         camera, estimator, law = self._kernel_constants
         n_ref = _reference_normal(branch, n_star)
         features = d[FEATURES_HELD].copy() if held else _NO_HOLD[0]
@@ -266,14 +280,17 @@ def _reference_normal(branch, n_star):
 class LoopEvaluation:
     """One evaluation of :class:`FreeFlyingServoLoop`: state ``x``, the camera's m̄_i
     (``points_C``, m) and p̄ (``features``, px, true), the PlannerEvaluation, the LawOutputs,
-    the planner's n* and what the camera measures (``measured``: the held frame when sampled)."""
+    the planner's n* and what the camera measures (``measured``: the held frame when sampled),
+    whether that frame is valid, and the twist applied to the camera (``applied``: the law's,
+    or zero while the frame is invalid — the TwistHold's output)."""
 
-    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured", "nstate")
+    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured", "nstate", "valid", "applied")
 
-    def __init__(self, x, points_C, features, plan, law, n_star, measured, nstate):
+    def __init__(self, x, points_C, features, plan, law, n_star, measured, nstate, valid=True):
         self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
         self.n_star, self.measured = n_star, measured  # the planner's plane normal (goal frame)
         self.nstate = nstate  # the n* estimator's state
+        self.valid, self.applied = valid, law.twist if valid else _STOP
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

@@ -59,6 +59,16 @@ CASES = {
         apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
         "{controller: ibvs, duration_s: 4.0, measurement_filter: {kind: kalman},"
         " camera: {pixel_noise_px: 0.5, noise_seed: 2, frame_rate_hz: 30.0}}"),
+    # Tag boards: the N-point fit, frames refused (dropped tags, a noisy fit) held with the camera
+    # stopped — the modular FrameSampleHold and TwistHold.
+    "nf, noisy board with tag dropout": lambda: apply_overlay(
+        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
+        "{duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true, pixel_noise_px: 0.5,"
+        " noise_seed: 4, tag_dropout: 0.3}}"),
+    "ibvs, noisy board with tag dropout": lambda: apply_overlay(
+        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
+        "{controller: ibvs, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
+        " pixel_noise_px: 1.0, noise_seed: 6, tag_dropout: 0.3}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
                                 " ibvs_depth: goal}}"),
@@ -114,6 +124,9 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
         assert checked > 20
         if camera.pixel_noise_px > 0 and fused.scenario.controller == "nf":
             assert len(fused.metrics["branch_switches"]) > 1
+    if camera.tag_dropout > 0:  # frames were refused: the camera stood still on them
+        stopped = np.all(fused.logs["applied_camera_twist"] == 0.0, axis=1)
+        assert 3 <= stopped.sum() < len(stopped) // 2, stopped.sum()
     if name == "rot180":
         assert fused.status == "self_occlusion"
     if fused.scenario.workspace_max_distance_m > 0:
@@ -149,9 +162,9 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
 @pytest.mark.parametrize("overlay, reason", [
     ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs, baseline: {ibvs_depth: 'true'}}", "ground truth"),
     ("{measurement_filter: {kind: kalman}, camera: {sampled: true}}", "filter"),
-    ("{camera: {tag_dropout: 0.1, sampled: true}, target: {kind: apriltag_board}}", "dropout"),
-    ("{camera: {pixel_noise_px: 1.0, sampled: true}, target: {kind: apriltag_board}}", "a board's frames can be invalid"),
-    ("{controller: ibvs, camera: {sampled: true}, target: {kind: apriltag_board}}", "a board's frames can be invalid"),
+    ("{controller: ibvs, measurement_filter: {kind: kalman}, camera: {sampled: true}, target: {kind: apriltag_board}}",
+     "a board with the filter"),
+    ("{camera: {kind: rendered}}", "rendered camera"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
     s = apply_overlay(get_scenario("task4"), overlay)
@@ -199,12 +212,12 @@ def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan(sa
         fused, modular = (_state(sim.get_context()) for sim in sims)
         k = 11 + STATE_SIZE  # planner (n*, seen) and controller (branch, count, plan seen, n* estimator)
         if sampled:  # the modular groups: the station's frame hold, planner, controller, the Υ_d hold
-            fused = np.concatenate([fused[:14], fused[14 + k:14 + k + 9], fused[14:14 + k], fused[14 + k + 9:]])
-            # the holds' ``valid`` groups (a frame of this camera is always valid; the fused loop has none)
-            valid_rows = [14 + 9, 14 + 10 + k + 7]
-            assert np.all(modular[valid_rows] == 1.0), t
-            modular = np.delete(modular, valid_rows)
-        assert fused.shape == modular.shape == (14 + k + (16 if sampled else 0),)
+            # (the fused loop keeps the frame hold's ``valid`` last; the Υ_d hold's is always 1)
+            fused = np.concatenate([fused[:14], fused[14 + k:14 + k + 9], fused[14 + k + 16:], fused[14:14 + k],
+                                    fused[14 + k + 9:14 + k + 16]])
+            assert modular[14 + 10 + k + 7] == 1.0, t
+            modular = np.delete(modular, 14 + 10 + k + 7)
+        assert fused.shape == modular.shape == (14 + k + (17 if sampled else 0),)
         assert np.array_equal(fused, modular, equal_nan=True), t
         # and the witness that ends a step when the branch in use becomes invalid
         witness = [loops[0].system._branch_margin(loops[0].system.GetMyContextFromRoot(sims[0].get_context())),
