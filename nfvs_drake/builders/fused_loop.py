@@ -8,8 +8,8 @@ planner and NF controller in one LeafSystem) and :class:`~nfvs_drake.systems.Fre
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: a fused loop
 for a scenario one stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
 continuous, or sampled at its frame rate with pixel noise, a lens, a tag board's fit and tag
-dropout —, a controller that needs no ground truth; NF without a measurement filter, a
-baseline's filter only on the 4 points), ``build_loop``
+dropout —, a controller that needs no ground truth; NF without a measurement filter),
+``build_loop``
 otherwise. Both give the same trajectories and logs (``tests/systems/test_fused_loop.py``
 compares them sample for sample); the fused one costs one Python call per derivative
 evaluation (NF: one compiled call inside it), the modular one about ten. Use ``run(scenario,
@@ -23,7 +23,7 @@ import dataclasses
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind, TargetKind
+from ..kinds import CameraKind, ControllerKind, FilterKind, IbvsDepth, RobotKind
 from ..scenarios import Scenario, validate
 from ..systems import CameraKinematics, FreeFlyingBaselineLoop, FreeFlyingServoLoop
 from ..systems.log_record import record_slices
@@ -94,17 +94,17 @@ def fused_loop_applies(scenario: Scenario) -> bool:
     a measurement filter (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline —
     IBVS, PBVS, 2.5D — whose law needs no ground truth
     (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not IBVS with the true depths), which
-    also runs the Kalman feature filter on the 4-point target."""
+    also runs the Kalman feature filter."""
     s = scenario
     camera = s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
     filtered = s.measurement_filter.kind != FilterKind.NONE
     if s.controller == ControllerKind.NF:
         return camera and not filtered
     # A board's frame can be invalid (dropped tags, a noisy fit refused): both fused loops hold
-    # the last valid frame and stop the camera, as the modular hold and TwistHold do; the
-    # filter's own validity is not modelled, so a board with the filter is modular.
+    # the last valid frame and stop the camera, as the modular hold and TwistHold do (the
+    # baselines' filter then predicts only).
     ground_truth = s.controller == ControllerKind.IBVS and s.baseline.ibvs_depth == IbvsDepth.TRUE
-    return camera and not ground_truth and not (filtered and s.target.kind != TargetKind.POINTS)
+    return camera and not ground_truth
 
 
 def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
@@ -113,8 +113,8 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     s = validate(scenario)
     if not fused_loop_applies(s):
         raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera and a "
-                         "controller that needs no ground truth (NF: without a measurement filter; a baseline's filter "
-                         "only on the 4-point target); build it with build_loop")
+                         "controller that needs no ground truth (NF: without a measurement filter); build it with "
+                         "build_loop")
     return _fused_loop(s, log)
 
 

@@ -41,8 +41,8 @@ class FreeFlyingBaselineLoop(LeafSystem):
     ``frame_rate_hz`` — sampled at the frame times k/f_c through ``measurement(p̄, k) → (value,
     valid)`` (noise, a lens, a board's N-point fit, tag dropout). An invalid frame keeps the last
     valid one and commands zero twist until the next valid frame, as the modular hold and
-    TwistHold do. With the feature filter the frames must always be valid (the 4-point target):
-    the filter's own validity is not modelled here, so a board with the filter is modular.
+    TwistHold do; the feature filter then predicts without correcting (its ``valid`` is the
+    frame's, which the modular TwistHold reads through it).
 
     State: continuous, the camera pose (7: quaternion w, x, y, z of R_WC; p_WC m); with a
     sampled camera, discrete: the held frame (8), frames taken (1) and the latest frame's
@@ -140,16 +140,17 @@ class FreeFlyingBaselineLoop(LeafSystem):
         return self._memo[1]
 
     def _filter_frame(self, context, discrete_state):
-        """FeatureKalmanFilter's periodic update: the held frame (always valid) and the twist
-        commanded now."""
+        """FeatureKalmanFilter's periodic update: the held frame (a refused one only predicts)
+        and the twist commanded now."""
         e = self.evaluate(context)
         f = self.feature_filter
         d = context.get_discrete_state(0).value().copy()
-        twist = e.applied  # what the TwistHold commands now (the law's: the frames are valid)
+        twist = e.applied  # what the TwistHold commands now (zero while the frame is refused)
         if d[UPDATES] == 0:
             estimate, variance = e.measured.copy(), f.r2
         else:
-            estimate, variance = f.step(d[ESTIMATE].copy(), d[VARIANCE], d[LAST_TWIST].copy(), twist, e.measured, True)
+            estimate, variance = f.step(d[ESTIMATE].copy(), d[VARIANCE], d[LAST_TWIST].copy(), twist, e.measured,
+                                        e.valid)
         d[ESTIMATE], d[VARIANCE], d[LAST_TWIST], d[UPDATES] = estimate, variance, twist, d[UPDATES] + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 

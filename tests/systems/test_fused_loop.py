@@ -69,6 +69,10 @@ CASES = {
         apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
         "{controller: ibvs, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
         " pixel_noise_px: 1.0, noise_seed: 6, tag_dropout: 0.3}}"),
+    "pbvs, noisy board with tag dropout and the Kalman filter": lambda: apply_overlay(
+        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
+        "{controller: pbvs, duration_s: 3.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
+        " camera: {sampled: true, pixel_noise_px: 0.5, noise_seed: 8, tag_dropout: 0.3}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
                                 " ibvs_depth: goal}}"),
@@ -162,8 +166,6 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
 @pytest.mark.parametrize("overlay, reason", [
     ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs, baseline: {ibvs_depth: 'true'}}", "ground truth"),
     ("{measurement_filter: {kind: kalman}, camera: {sampled: true}}", "filter"),
-    ("{controller: ibvs, measurement_filter: {kind: kalman}, camera: {sampled: true}, target: {kind: apriltag_board}}",
-     "a board with the filter"),
     ("{camera: {kind: rendered}}", "rendered camera"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
