@@ -42,7 +42,7 @@ def ideal_measured_features(builder: DiagramBuilder, s: Scenario, true_features)
     or — when the scenario samples the camera (``camera.sampled``, pixel noise, a lens, an
     AprilTag board) — a FrameSampleHold's frames at ``camera.frame_rate_hz`` through the
     scenario's :func:`ideal_camera_measurement`; ``valid`` is the hold's when a frame can be
-    invalid (dropped tags), else a constant 1."""
+    invalid (a board: dropped tags, or a fit refused under noise), else a constant 1."""
     valid = None
     if s.measures_at_frame_rate():
         measurement = ideal_camera_measurement(s)

@@ -63,8 +63,10 @@ class FrameMeasurement:
         return self.board is None and not self.lens
 
     def can_fail(self) -> bool:
-        """Whether a frame can be invalid (only with dropped tags)."""
-        return self.board is not None and self.dropout > 0
+        """Whether a frame can be invalid: any board's, whose N-point fit refuses a frame with
+        too few tags, too small a spread or too large a residual — with dropped tags, and also
+        under pixel noise alone."""
+        return self.board is not None
 
     def corner_pixels(self, features) -> np.ndarray:
         """The true (pinhole) pixels of every corner (N, 2, px) given the outer ones (8, px)."""

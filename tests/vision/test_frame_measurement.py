@@ -74,3 +74,25 @@ def test_the_board_s_corners_come_from_the_plain_dlt_bit_for_bit():
         f = np.array([130.0, 380.0, 390.0, 367.0, 400.0, 127.0, 143.0, 114.0]) + rng.normal(0, 20, 8)
         whole = apply_homography(weighted_dlt(fm.outer_xy, f.reshape(4, 2), np.ones(4)), fm.corners_xy)
         np.testing.assert_array_equal(fm.corner_pixels(f), whole)
+
+
+def test_any_board_frame_can_be_refused_and_the_station_holds_it():
+    """A board's frame can be invalid without dropped tags: under heavy noise the N-point fit
+    refuses it (residual, spread). So every board measurement says it can fail, and the
+    free-flying station's ``camera.features_valid`` is the hold's (the servo's TwistHold then
+    stops the camera on a refused frame, as the fused loops do), not a constant."""
+    from pydrake.systems.primitives import ConstantVectorSource
+
+    from nfvs_drake.builders import build_free_flying_station, ports
+    from nfvs_drake.scenarios import apply_overlay
+
+    assert FrameMeasurement(A, A, NO_LENS, board=BOARD).can_fail()
+    assert not FrameMeasurement(A, A, NO_LENS, sigma_px=1.0, seed=1).can_fail()  # 4 points: always valid
+    noisy = FrameMeasurement(A, A, NO_LENS, sigma_px=25.0, seed=3, board=BOARD)
+    assert not all(noisy(_board_features(), k)[1] for k in range(40))  # refused without any dropout
+    s = apply_overlay(get_scenario("task4"), "{target: {kind: apriltag_board}, camera: {sampled: true,"
+                                             " pixel_noise_px: 1.0}}")
+    station = build_free_flying_station(s)
+    valid_source = station.diagram.GetOutputPort(ports.FEATURES_VALID)
+    feeding = [sys for sys in station.diagram.GetSystems() if isinstance(sys, ConstantVectorSource)]
+    assert not any(sys.get_name() == "features_valid" for sys in feeding) and valid_source.size() == 1
