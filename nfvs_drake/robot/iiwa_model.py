@@ -23,7 +23,7 @@ from pydrake.multibody.parsing import PackageMap, Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import FixedOffsetFrame, Frame, ModelInstanceIndex
 
-from nfvs_drake.robot.model_packages import forbid_downloads, packages_for_model
+from .model_packages import forbid_downloads, packages_for_model
 
 MODELS_DIR = Path(__file__).resolve().parent / "models"
 PACKAGE_NAME = "nfvs_drake_models"

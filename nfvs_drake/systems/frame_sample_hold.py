@@ -13,7 +13,13 @@ def frame_value(u, k: int, measurement=None) -> np.ndarray:
     """Sample k of the input ``u``: ``measurement(u, k)``'s value when there is a measurement
     (what a FrameSampleHold holds from t_k on when the frame is valid, and outputs for
     k = 0 before its first sample)."""
-    return u if measurement is None else measurement(u, k)[0]
+    return frame_sample(u, k, measurement)[0]
+
+
+def frame_sample(u, k: int, measurement=None) -> tuple[np.ndarray, bool]:
+    """Frame k of the input ``u`` and whether it is valid: ``measurement(u, k)``, or ``u``
+    itself (always valid) without a measurement — what a hold's periodic update takes."""
+    return (u, True) if measurement is None else measurement(u, k)
 
 
 class FrameSampleHold(LeafSystem):
@@ -63,11 +69,11 @@ class FrameSampleHold(LeafSystem):
     def _update(self, context, discrete_state):
         k = int(context.get_discrete_state(self._samples).value()[0])
         u = self._u.Eval(context)
-        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        value, valid = frame_sample(u, k, self._measurement)
         if valid:
             discrete_state.get_mutable_vector(self._held).SetFromVector(value)
         discrete_state.get_mutable_vector(self._valid).SetFromVector([1.0 if valid else 0.0])
         discrete_state.get_mutable_vector(self._samples).SetFromVector([k + 1])
 
 
-__all__ = ["FrameSampleHold", "frame_noise", "frame_value"]
+__all__ = ["FrameSampleHold", "frame_noise", "frame_sample", "frame_value"]

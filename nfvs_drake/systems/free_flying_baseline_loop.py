@@ -11,9 +11,10 @@ from ..core.camera_pose import pose_to_vector, unit_pose
 from .baseline_controller import BaselineController
 from .camera_kinematics import CameraKinematics
 from .feature_filter import FeatureKalmanFilter
-from .frame_sample_hold import frame_value
+from .frame_sample_hold import frame_sample, frame_value
 from .goal_reference import GoalReference
 from .log_record import record_slices
+from .twist_hold import held_twist
 
 # Rows of the discrete state of a sampled camera: the held frame (8, px), frames taken and
 # whether the latest frame was valid — the modular loop's FrameSampleHold —, then with a
@@ -21,7 +22,6 @@ from .log_record import record_slices
 # updates (1). A continuous camera has no discrete state.
 FEATURES_HELD, FRAMES, VALID = slice(0, 8), 8, 9
 ESTIMATE, VARIANCE, LAST_TWIST, UPDATES = slice(10, 18), 18, slice(19, 25), 25
-_STOP = np.zeros(6)  # the TwistHold's command while the frame is invalid
 
 
 class FreeFlyingBaselineLoop(LeafSystem):
@@ -160,7 +160,7 @@ class FreeFlyingBaselineLoop(LeafSystem):
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
         u = self.camera.view_of_state(x)[1]
-        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        value, valid = frame_sample(u, k, self._measurement)
         if valid:
             d[FEATURES_HELD] = value
         d[VALID], d[FRAMES] = 1.0 if valid else 0.0, k + 1
@@ -188,7 +188,7 @@ class BaselineLoopEvaluation:
     def __init__(self, x, points_C, features, law, measured, filtered, valid=True):
         self.x, self.points_C, self.features, self.law, self.measured = x, points_C, features, law, measured
         self.filtered = filtered  # what the law reads: the feature filter's output (``measured`` without one)
-        self.valid, self.applied = valid, law["camera_twist"] if valid else _STOP
+        self.valid, self.applied = valid, held_twist(law["camera_twist"], valid)
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

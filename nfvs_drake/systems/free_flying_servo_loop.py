@@ -15,8 +15,9 @@ from .branch_records import BranchLog
 from .camera_kinematics import CameraKinematics
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
-from .frame_sample_hold import frame_value
+from .frame_sample_hold import frame_sample, frame_value
 from .planner import NavigationFunctionPlanner
+from .twist_hold import held_twist
 
 CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
 # Rows of the one discrete state vector: the planner's n* and switches seen, the controller's
@@ -30,7 +31,6 @@ NSTATE = slice(11, 11 + STATE_SIZE)
 _H = NSTATE.stop
 FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(_H, _H + 8), _H + 8, slice(_H + 9, _H + 15), _H + 15
 VALID = _H + 16
-_STOP = np.zeros(6)  # the TwistHold's command while the frame is invalid
 
 
 class FreeFlyingServoLoop(LeafSystem):
@@ -168,7 +168,7 @@ class FreeFlyingServoLoop(LeafSystem):
         d = context.get_discrete_state(0).value().copy()
         k = int(d[FRAMES])
         u = self.camera.view_of_state(x[CAMERA])[1]
-        value, valid = (u, True) if self._measurement is None else self._measurement(u, k)
+        value, valid = frame_sample(u, k, self._measurement)
         if valid:
             d[FEATURES_HELD] = value
         d[VALID], d[FRAMES] = 1.0 if valid else 0.0, k + 1
@@ -290,7 +290,7 @@ class LoopEvaluation:
         self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
         self.n_star, self.measured = n_star, measured  # the planner's plane normal (goal frame)
         self.nstate = nstate  # the n* estimator's state
-        self.valid, self.applied = valid, law.twist if valid else _STOP
+        self.valid, self.applied = valid, held_twist(law.twist, valid)
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

@@ -5,6 +5,14 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import LeafSystem
 
+_STOP = np.zeros(6)
+
+
+def held_twist(twist, valid: bool) -> np.ndarray:
+    """What TwistHold commands: ``twist`` while the features are valid, else zero (6: v_c m/s,
+    ω_c rad/s)."""
+    return twist if valid else _STOP
+
 
 class TwistHold(LeafSystem):
     """Passes the commanded camera twist through while the features are valid and commands
@@ -21,8 +29,7 @@ class TwistHold(LeafSystem):
         self.DeclareVectorOutputPort("camera_twist", 6, self._calc)
 
     def _calc(self, context, output):
-        ok = self._valid.Eval(context)[0] > 0.5
-        output.SetFromVector(self._twist.Eval(context) if ok else np.zeros(6))
+        output.SetFromVector(held_twist(self._twist.Eval(context), self._valid.Eval(context)[0] > 0.5))
 
 
-__all__ = ["TwistHold"]
+__all__ = ["TwistHold", "held_twist"]

@@ -72,26 +72,17 @@ def _bash_lines(text: str):
 
 
 def _strip_comment(line: str) -> str:
-    """The command without its trailing ``# comment`` (a ``#`` outside quotes)."""
-    lexer = shlex.shlex(line, posix=True, punctuation_chars=False)
-    lexer.whitespace_split, lexer.commenters = True, "#"
-    try:
-        kept = list(lexer)
-    except ValueError:
-        return line.strip()
-    if not kept:
-        return ""
-    # cut the original text at the comment so the quoting is kept as written
-    depth_quote, out = None, []
+    """The command without its trailing ``# comment`` (a ``#`` outside quotes), quoting kept."""
+    quote, kept = None, []
     for ch in line:
-        if depth_quote:
-            depth_quote = None if ch == depth_quote else depth_quote
+        if quote:
+            quote = None if ch == quote else quote
         elif ch in "'\"":
-            depth_quote = ch
+            quote = ch
         elif ch == "#":
             break
-        out.append(ch)
-    return "".join(out).strip()
+        kept.append(ch)
+    return "".join(kept).strip()
 
 
 def _inline_spans(text: str):

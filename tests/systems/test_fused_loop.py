@@ -28,6 +28,11 @@ ROBOT_LIMITS = """{gains: {k2: 4.0e-05}, speed_limits: {planner_v_max_mps: 0.15,
   z1_star_max_m: 0.6, twist_v_max_mps: 0.3, twist_omega_max_radps: 0.8}}"""
 
 
+def _limited(name, overlay):
+    """Built-in ``name`` with the campaigns' robot-like limits (ROBOT_LIMITS), then ``overlay``."""
+    return apply_overlay(apply_overlay(get_scenario(name), ROBOT_LIMITS), overlay)
+
+
 def _noisy_tilted():
     s = apply_overlay(apply_overlay(get_scenario("task4"), TILTED_WRONG_FIRST), ROBOT_LIMITS)
     return apply_overlay(s, "{duration_s: 1.5, camera: {pixel_noise_px: 0.2, noise_seed: 3}}")
@@ -42,37 +47,30 @@ CASES = {
     "sampled noisy camera, branch switches": _noisy_tilted,
     "workspace bound ending, periodic log": lambda: apply_overlay(
         get_scenario("rot160"), "{workspace_max_distance_m: 0.45, log_period_s: 0.02}"),
-    "sampled camera, no noise": lambda: apply_overlay(apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
-                                                      "{duration_s: 3.0, camera: {sampled: true}}"),
+    "sampled camera, no noise": lambda: _limited("task1", "{duration_s: 3.0, camera: {sampled: true}}"),
     # The baselines (FreeFlyingBaselineLoop): the noise sweep's cells, a continuous camera with
     # saturation, and a sampled board with a lens.
-    "ibvs, sampled noisy camera": lambda: apply_overlay(apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-                                                        "{controller: ibvs, camera: {pixel_noise_px: 0.5, noise_seed: 5,"
-                                                        " frame_rate_hz: 30.0}}"),
+    "ibvs, sampled noisy camera": lambda: _limited(
+        "task4", "{controller: ibvs, camera: {pixel_noise_px: 0.5, noise_seed: 5, frame_rate_hz: 30.0}}"),
     "pbvs, continuous, saturated": lambda: apply_overlay(get_scenario("task2"), "{controller: pbvs, duration_s: 4.0,"
                                                          " speed_limits: {twist_v_max_mps: 0.05}}"),
-    "2.5d, sampled noisy camera with a lens": lambda: apply_overlay(
-        apply_overlay(get_scenario("task1"), ROBOT_LIMITS),
-        "{controller: 2.5d, duration_s: 3.0, camera: {sampled: true,"
-        " pixel_noise_px: 0.3, distortion_model: plumb_bob, distortion_coefficients: [-0.2, 0.05, 0.0, 0.0, 0.0]}}"),
-    "ibvs, noisy camera with the Kalman filter": lambda: apply_overlay(
-        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-        "{controller: ibvs, duration_s: 4.0, measurement_filter: {kind: kalman},"
-        " camera: {pixel_noise_px: 0.5, noise_seed: 2, frame_rate_hz: 30.0}}"),
+    "2.5d, sampled noisy camera with a lens": lambda: _limited(
+        "task1", "{controller: 2.5d, duration_s: 3.0, camera: {sampled: true, pixel_noise_px: 0.3,"
+                 " distortion_model: plumb_bob, distortion_coefficients: [-0.2, 0.05, 0.0, 0.0, 0.0]}}"),
+    "ibvs, noisy camera with the Kalman filter": lambda: _limited(
+        "task4", "{controller: ibvs, duration_s: 4.0, measurement_filter: {kind: kalman},"
+                 " camera: {pixel_noise_px: 0.5, noise_seed: 2, frame_rate_hz: 30.0}}"),
     # Tag boards: the N-point fit, frames refused (dropped tags, a noisy fit) held with the camera
     # stopped — the modular FrameSampleHold and TwistHold.
-    "nf, noisy board with tag dropout": lambda: apply_overlay(
-        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-        "{duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true, pixel_noise_px: 0.5,"
-        " noise_seed: 4, tag_dropout: 0.3}}"),
-    "ibvs, noisy board with tag dropout": lambda: apply_overlay(
-        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-        "{controller: ibvs, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
-        " pixel_noise_px: 1.0, noise_seed: 6, tag_dropout: 0.3}}"),
-    "pbvs, noisy board with tag dropout and the Kalman filter": lambda: apply_overlay(
-        apply_overlay(get_scenario("task4"), ROBOT_LIMITS),
-        "{controller: pbvs, duration_s: 3.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
-        " camera: {sampled: true, pixel_noise_px: 0.5, noise_seed: 8, tag_dropout: 0.3}}"),
+    "nf, noisy board with tag dropout": lambda: _limited(
+        "task4", "{duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true, pixel_noise_px: 0.5,"
+                 " noise_seed: 4, tag_dropout: 0.3}}"),
+    "ibvs, noisy board with tag dropout": lambda: _limited(
+        "task4", "{controller: ibvs, duration_s: 3.0, target: {kind: apriltag_board}, camera: {sampled: true,"
+                 " pixel_noise_px: 1.0, noise_seed: 6, tag_dropout: 0.3}}"),
+    "pbvs, noisy board with tag dropout and the Kalman filter": lambda: _limited(
+        "task4", "{controller: pbvs, duration_s: 3.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
+                 " camera: {sampled: true, pixel_noise_px: 0.5, noise_seed: 8, tag_dropout: 0.3}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
                                 " ibvs_depth: goal}}"),
