@@ -3,7 +3,7 @@ inbox, the commander and the publisher; the frame detector excluded), in memq lo
 the simulated robot so that only the controller's own work is timed. Prints p50 / p99 / mean
 per tick (ms of process CPU time) and the detector's share apart. A figure, never a test.
 
-    python examples/benchmark_controller_tick.py [--scenario iiwa_task4] [--duration 6]
+    python examples/benchmark_controller_tick.py [--scenario iiwa_task4] [--duration 6] [--modular]
 """
 
 from __future__ import annotations
@@ -37,6 +37,8 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--scenario", default="iiwa_task4")
     p.add_argument("--duration", type=float, default=6.0)
+    p.add_argument("--modular", action="store_true", help="the modular servo diagram (four systems) instead of the "
+                   "fused one (FusedServoController)")
     args = p.parse_args()
     for cls in (MarkerDetector, TagBoardDetector):
         cls.detect = _timed(cls.detect)
@@ -56,7 +58,8 @@ def main() -> int:
     s = get_scenario(args.scenario)
     lcm = DrakeLcm("memq://")
     result = hardware_run.run_hardware(s, lcm=lcm, lcm_url="memq://", peer=LockstepRobot(s, lcm),
-                                       duration=args.duration, progress=False)
+                                       duration=args.duration, progress=False,
+                                       fused_servo=not args.modular)
     a = np.asarray(ticks) * 1e3
     own = a[:, 0] - a[:, 1]
     frames = a[:, 1] > 0

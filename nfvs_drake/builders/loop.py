@@ -71,7 +71,7 @@ class ServoLoop:
     def branch_log(self, context):
         """The NF controller's branch switches (BranchLog) in the root ``context``; None for a
         baseline controller."""
-        return self.controller.FindLog(context) if hasattr(self.controller, "FindLog") else None
+        return self.servo.branch_log(context)
 
     def monitored_signals(self) -> MonitoredSignals:
         """What the run monitor reads, from the exported ports: the planner's and controller's
@@ -148,17 +148,19 @@ def insert_measurement_filter(builder: DiagramBuilder, s: Scenario, features, va
 
 
 def build_loop(scenario: Scenario, *, hardware: HardwareInterface | None = None, log: bool = True, meshcat=None,
-               record_every: int = 0) -> ServoLoop:
+               record_every: int = 0, fused_servo: bool = True) -> ServoLoop:
     """The closed loop of the module docstring. ``hardware``: on the hardware-interface
     station (:func:`build_station`; the servo then compares each frame with Υ_d at its capture
     time, ``camera.image_stamp`` and ``camera.capture_age``, and logs every control period);
     ``log``: add the loggers (every integrator step when ``scenario.log_period_s`` is 0);
-    ``meshcat`` / ``record_every``: see :func:`build_station`."""
+    ``meshcat`` / ``record_every``: see :func:`build_station`; ``fused_servo``: on hardware,
+    the NF servo as one system (``build_servo_controller``'s ``fused``: the same commands) —
+    False for the modular servo diagram."""
     s = validate(scenario)
     builder = DiagramBuilder()
     station = build_station(s, hardware=hardware, meshcat=meshcat, record_every=record_every)
     if hardware is not None:
-        servo = build_servo_controller(s, capture_period_s=s.hardware.command_period_s)
+        servo = build_servo_controller(s, capture_period_s=s.hardware.command_period_s, fused=fused_servo)
     else:
         servo = build_servo_controller(s, frame_rate_hz=frame_rate_of(s))
     station_sys = builder.AddSystem(station.diagram)

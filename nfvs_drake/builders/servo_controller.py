@@ -36,6 +36,7 @@ from ..systems import (
     AdaptiveHomographyController,
     BaselineController,
     FrameSampleHold,
+    FusedServoController,
     GoalReference,
     NavigationFunctionPlanner,
     TwistHold,
@@ -51,10 +52,19 @@ class ServoController:
     diagram: Diagram
     planner: LeafSystem  # NavigationFunctionPlanner, or GoalReference for a baseline
     controller: LeafSystem  # AdaptiveHomographyController or BaselineController
-    twist_hold: TwistHold
+    twist_hold: TwistHold | None  # None in a fused servo (FusedServoController holds the twist)
     # Υ_d sampled at the camera's frame times (frame-based cameras only; at the capture times
     # for a camera driver's frames), else None.
     upsilon_d_hold: FrameSampleHold | ReferenceAtCapture | None = None
+    # The one system of a fused servo (build_servo_controller's ``fused``), whose methods the
+    # planner, controller and upsilon_d_hold above are (libraries, not in the Diagram); else None.
+    fused: FusedServoController | None = None
+
+    def branch_log(self, context):
+        """The NF controller's branch switches (BranchLog) in the root ``context``; None for a
+        baseline controller."""
+        owner = self.fused if self.fused is not None else self.controller
+        return owner.FindLog(context) if hasattr(owner, "FindLog") else None
 
 
 def make_planner(s: Scenario, speed_limits: SpeedLimits | None = None) -> LeafSystem:
@@ -146,16 +156,21 @@ def frame_rate_of(s: Scenario) -> float | None:
 
 
 def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = None,
-                           capture_period_s: float | None = None) -> ServoController:
+                           capture_period_s: float | None = None, fused: bool = False) -> ServoController:
     """The servo controller of the module docstring for ``scenario``. ``frame_rate_hz``:
     the camera's frame rate when features arrive frame by frame (Υ_d is then sampled at
     the same instants, so each frame is compared with the desired pose of its own time).
     ``capture_period_s``: frames from a camera driver instead, with their latency — Υ_d is
     recorded every ``capture_period_s`` and taken at each frame's capture time
     (:class:`~nfvs_drake.systems.reference_at_capture.ReferenceAtCapture`; extra inputs
-    ``frame_stamp`` and ``capture_age``, 1 each, s)."""
+    ``frame_stamp`` and ``capture_age``, 1 each, s). ``fused``: with ``capture_period_s`` and
+    the NF controller, the same servo as one system
+    (:class:`~nfvs_drake.systems.fused_servo_controller.FusedServoController`, the same ports
+    and commands, fewer Python calls per control period); ignored otherwise."""
     s = validate(scenario)
     builder = DiagramBuilder()
+    if fused and capture_period_s is not None and s.controller == ControllerKind.NF:
+        return _fused_servo_controller(s, builder, capture_period_s)
     planner = builder.AddSystem(make_planner(s))
     controller = builder.AddSystem(make_controller(s))
     hold = builder.AddSystem(TwistHold())
@@ -196,6 +211,21 @@ def build_servo_controller(scenario: Scenario, *, frame_rate_hz: float | None = 
     diagram.set_name("servo_controller")
     return ServoController(diagram=diagram, planner=planner, controller=controller, twist_hold=hold,
                            upsilon_d_hold=upsilon_d_hold)
+
+
+def _fused_servo_controller(s: Scenario, builder: DiagramBuilder, capture_period_s: float) -> ServoController:
+    planner, controller = make_planner(s), make_controller(s)
+    capture = ReferenceAtCapture(6, capture_period_s)
+    servo = builder.AddSystem(FusedServoController(planner, controller, capture))
+    servo.set_name("fused_servo_controller")
+    for i in range(servo.num_input_ports()):
+        builder.ExportInput(servo.get_input_port(i), servo.get_input_port(i).get_name())
+    for i in range(servo.num_output_ports()):
+        builder.ExportOutput(servo.get_output_port(i), servo.get_output_port(i).get_name())
+    diagram = builder.Build()
+    diagram.set_name("servo_controller")
+    return ServoController(diagram=diagram, planner=planner, controller=controller, twist_hold=None,
+                           upsilon_d_hold=capture, fused=servo)
 
 
 __all__ = ["ServoController", "build_servo_controller", "frame_rate_bound_of", "frame_rate_of", "frame_speed_limits_of",

@@ -118,14 +118,15 @@ def _resync(loop, bus) -> None:
 
 def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, armed: bool = False, peer=None,
                  duration: float | None = None, progress: bool = True, catch_signals: bool = True,
-                 truth=None, record: str | None = None, bus=None) -> RunResult:
+                 truth=None, record: str | None = None, bus=None, fused_servo: bool = True) -> RunResult:
     """The run of the module docstring. ``lcm``: a DrakeLcm (else one on ``lcm_url``,
     default ``hardware.lcm_url``); ``peer``: a lockstep robot simulator (``time()``,
     ``advance_to(t)``, ``truth()``), sharing ``lcm``; ``truth``: a callable giving the
     simulator's ground truth (dict of arrays) at the end, for a hardware-sim in another
     process; ``record``: write every message received and sent, with its times, to this LCM
     log file; ``bus``: a ready bus instead of ``lcm`` (a replay's,
-    ``runs/hardware_replay.py``). Never raises for a failing run: the status says how it ended."""
+    ``runs/hardware_replay.py``); ``fused_servo``: False for the modular servo diagram
+    (``build_loop``'s; the same commands). Never raises for a failing run: the status says how it ended."""
     s = validate(scenario)
     url = lcm_url or s.hardware.lcm_url
     sends = publishes(url, armed)
@@ -139,7 +140,7 @@ def run_hardware(scenario: Scenario, *, lcm=None, lcm_url: str | None = None, ar
     warm_up()
     real_time = bus.kind == "real_time"  # a replay follows the recorded run's path, unpaced
     follows_real_time = bus.follows == "real_time"
-    loop = build_loop(s, hardware=HardwareInterface(bus=bus, armed=sends))
+    loop = build_loop(s, hardware=HardwareInterface(bus=bus, armed=sends), fused_servo=fused_servo)
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(s.simulator, simulator)
     if real_time:
@@ -274,6 +275,8 @@ def _result(s, loop, simulator, events, bus, url, sends, wall, duration, truth) 
         control_period_s=s.hardware.command_period_s, clock=CLOCK_NAMES[bus.kind])
     metrics = hardware_metrics(s, logs, record)
     metrics["events"] = event_dicts(events)
+    branch_log = loop.branch_log(context)  # the re-plans, as a simulated run's metrics give them
+    metrics["branch_switches"] = [dataclasses.asdict(e) for e in branch_log.switches] if branch_log else []
     status, message = classify_run(events, ConvergenceCheck(
         final_error_px=metrics["final_feature_error_px"], time_to_converge_s=metrics["time_to_converge_s"],
         threshold_px=s.convergence_threshold_px, min_border_margin_px=1.0), duration)

@@ -15,6 +15,7 @@ from .feature_filter import FeatureKalmanFilter
 from .frame_sample_hold import FrameSampleHold, frame_noise
 from .free_flying_baseline_loop import FreeFlyingBaselineLoop
 from .free_flying_servo_loop import FreeFlyingServoLoop
+from .fused_servo_controller import FusedServoController
 from .goal_reference import GoalReference
 from .iiwa_position_commander import IiwaPositionCommander
 from .lcm_inbox import LcmInbox
@@ -27,6 +28,7 @@ from .twist_to_joint_velocity import CameraTwistToJointVelocity
 
 __all__ = ["AdaptiveHomographyController", "ArmCamera", "BaselineController", "CameraFramePose", "CameraKinematics",
            "CameraTwistToJointVelocity", "CommandPublisher", "DetectorLog", "FeatureKalmanFilter", "FrameSampleHold",
-           "FreeFlyingBaselineLoop", "FreeFlyingServoLoop", "GoalReference", "IiwaPositionCommander", "LcmInbox", "LensWarp",
+           "FreeFlyingBaselineLoop", "FreeFlyingServoLoop", "FusedServoController", "GoalReference", "IiwaPositionCommander",
+           "LcmInbox", "LensWarp",
            "MarkerFeatureDetector", "MarkerLossEvent", "NavigationFunctionPlanner", "PlannerEvaluation",
            "ReferenceAtCapture", "TwistHold", "frame_noise"]

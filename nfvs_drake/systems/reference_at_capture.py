@@ -32,9 +32,10 @@ class ReferenceAtCapture(LeafSystem):
         self._u = self.DeclareVectorInputPort("u", self.n)
         self._stamp = self.DeclareVectorInputPort("frame_stamp", 1)
         self._age = self.DeclareVectorInputPort("capture_age", 1)
-        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float))) for name, v in [
-            ("times", np.full(self.m, -np.inf)), ("values", np.zeros(self.m * self.n)), ("next", [0.0]),
-            ("held", np.zeros(self.n)), ("stamp", [-1.0]), ("samples", [0.0])]}
+        self._initial = {"times": np.full(self.m, -np.inf), "values": np.zeros(self.m * self.n), "next": [0.0],
+                         "held": np.zeros(self.n), "stamp": [-1.0], "samples": [0.0]}
+        self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(v, dtype=float)))
+                        for name, v in self._initial.items()}
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update)
         self.DeclareVectorOutputPort("y", self.n, self._calc, prerequisites_of_calc={self.xd_ticket(), self._u.ticket()})
 
@@ -58,19 +59,29 @@ class ReferenceAtCapture(LeafSystem):
         return np.array([np.interp(t, ts, vs[:, k]) for k in range(self.n)])
 
     def _update(self, context, discrete_state):
-        t = context.get_time()
-        u = self._u.Eval(context)
-        times, values = self._value(context, "times").copy(), self._value(context, "values").copy()
-        i = int(self._value(context, "next")[0])
-        times[i], values[i * self.n:(i + 1) * self.n] = t, u
-        out = {"times": times, "values": values, "next": [(i + 1) % self.m]}
-        stamp = self._stamp.Eval(context)[0]
-        if stamp >= 0 and stamp != self._value(context, "stamp")[0]:
-            age = float(np.clip(self._age.Eval(context)[0], 0.0, (self.m - 1) * self.period))
-            out["held"] = self.value_at(times, values, t - age)
-            out["stamp"], out["samples"] = [stamp], self._value(context, "samples") + 1
+        groups = {name: self._value(context, name) for name in self._groups}
+        out = self.updated(groups, context.get_time(), self._u.Eval(context), self._stamp.Eval(context)[0],
+                           lambda: self._age.Eval(context)[0])
         for name, value in out.items():
             discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
 
+    def updated(self, groups: dict, t: float, u, stamp: float, age) -> dict:
+        """The periodic update at ``t`` as a function of values: ``groups`` (the state by group
+        name), the input ``u``, the ``frame_stamp`` and ``age()`` (the ``capture_age``, s, asked
+        only for a new frame) — the new values of the groups it changes (the hardware servo,
+        :class:`~nfvs_drake.systems.fused_servo_controller.FusedServoController`, calls it too)."""
+        times, values = groups["times"].copy(), groups["values"].copy()
+        i = int(groups["next"][0])
+        times[i], values[i * self.n:(i + 1) * self.n] = t, u
+        out = {"times": times, "values": values, "next": [(i + 1) % self.m]}
+        if stamp >= 0 and stamp != groups["stamp"][0]:
+            age = float(np.clip(age(), 0.0, (self.m - 1) * self.period))
+            out["held"] = self.value_at(times, values, t - age)
+            out["stamp"], out["samples"] = [stamp], groups["samples"] + 1
+        return out
+
+    def initial_state(self) -> dict:
+        """The state by group name before the first update (copies)."""
+        return {name: np.array(value, dtype=float) for name, value in self._initial.items()}
 
 __all__ = ["ReferenceAtCapture"]

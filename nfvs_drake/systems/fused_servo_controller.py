@@ -1,0 +1,227 @@
+"""FusedServoController: the NF servo controller of a hardware loop — planner (eq. 28), Υ_d at
+each frame's capture time, adaptive controller (eqs. 36–42) and TwistHold — as one LeafSystem."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
+
+from ..core.normal_estimator_model import STATE_SIZE
+from ..core.rotations import finite_vector
+from .branch_records import BranchLog
+from .context_log import context_log, declare_context_log
+from .controller import AdaptiveHomographyController
+from .planner import NavigationFunctionPlanner
+from .reference_at_capture import ReferenceAtCapture
+from .twist_hold import held_twist
+
+UPSILON_D, Z1_HAT = slice(0, 6), 6  # rows of the continuous state
+# Rows of the servo's discrete state vector (the first group): the planner's n* and switches
+# seen, the controller's branch normal, switch count, the planner's n* at its last decision and
+# the n* estimator's state — the modular systems' groups, in their order.
+N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
+NSTATE = slice(11, 11 + STATE_SIZE)
+CAPTURE_GROUPS = ("times", "values", "next", "held", "stamp", "samples")  # ReferenceAtCapture's, groups 1–6
+
+
+class FusedServoController(LeafSystem):
+    """The servo controller ``build_servo_controller`` makes for a camera driver's frames
+    (``capture_period_s``: NavigationFunctionPlanner → ReferenceAtCapture → AdaptiveHomographyController
+    → TwistHold) in one system: the same equations, computed by the same methods of those systems
+    (given here, used as libraries, never simulated), with the same events in the same phases —
+    so a hardware run sends the same commands, sample for sample. One Python call per
+    derivative evaluation instead of two, and one evaluation per control period behind every
+    output instead of the calls between four systems.
+
+    Ports (the modular servo diagram's names): inputs ``features`` (8, px), ``features_valid``
+    (1), ``frame_stamp`` (1, s), ``capture_age`` (1, s); outputs ``camera_twist`` (6: v_c m/s,
+    ω_c rad/s; zero while the features are not valid), ``planner.<field>`` and
+    ``controller.<field>`` for every field of the planner's and the controller's log records
+    (same layouts), and ``planner.log_record`` / ``controller.log_record``.
+
+    State: continuous [Υ_d (6), ẑ1* (1, m)]; discrete group 0 (11 + the n* estimator's): the
+    planner's n* (3) and switches seen (1), the controller's branch normal (3), switch count
+    (1), the planner's n* at its last decision (3) and the n* estimator's state; groups 1–6 the
+    ReferenceAtCapture's (``times``, ``values``, ``next``, ``held``, ``stamp``, ``samples``).
+    Events, in the modular phases: at initialisation the planner's Υ_d(0) and n* from the first
+    image (unrestricted), then the controller's plan_seen (discrete); at every step start the
+    planner's re-plan (unrestricted), then the controller's branch decision (discrete, on the
+    state the re-plan leaves, beside the station's updates, which read this system's outputs
+    before it); every ``capture_period_s`` the record of Υ_d and, on a new frame, Υ_d at its
+    capture time (discrete); the witness of the branch in use.
+    """
+
+    def __init__(self, planner: NavigationFunctionPlanner, controller: AdaptiveHomographyController,
+                 capture: ReferenceAtCapture):
+        super().__init__()
+        self.planner, self.controller, self.capture = planner, controller, capture
+        for system in (planner, controller):
+            if len(system.log_record.sources) != 1:
+                raise ValueError("FusedServoController fills the planner's and the controller's log records from one "
+                                 "evaluation each (PlannerEvaluation, LawOutputs); a record with more sources needs "
+                                 "them here")
+        upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
+        self.DeclareContinuousState(BasicVector(np.concatenate([upsilon_d0, [controller.z1_hat_initial_m]])))
+        self.DeclareDiscreteState(BasicVector(np.concatenate([
+            planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
+            np.full(3, np.nan), controller.normals.initial_state()])))
+        initial = capture.initial_state()
+        self._capture_groups = {name: self.DeclareDiscreteState(BasicVector(initial[name])) for name in CAPTURE_GROUPS}
+        self._features = self.DeclareVectorInputPort("features", 8)
+        self._valid = self.DeclareVectorInputPort("features_valid", 1)
+        self._stamp = self.DeclareVectorInputPort("frame_stamp", 1)
+        self._age = self.DeclareVectorInputPort("capture_age", 1)
+        self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize_plan)
+        self.DeclareInitializationDiscreteUpdateEvent(self._initialize_plan_seen)
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
+        self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
+        self.DeclarePeriodicDiscreteUpdateEvent(capture.period, 0.0, self._record_reference)
+        self._witness = self.MakeWitnessFunction(
+            "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
+            self._branch_margin)
+        self._log = declare_context_log(self, "branch log", BranchLog)
+        self._memo: tuple | None = None  # (state and inputs, evaluation) of the last evaluate()
+        deps = {self.all_state_ticket(), self._features.ticket(), self._valid.ticket()}
+        self.DeclareVectorOutputPort("camera_twist", 6, lambda c, o: o.SetFromVector(self.evaluate(c).applied),
+                                     prerequisites_of_calc=deps)
+        for prefix, record in (("planner", self._planner_record), ("controller", self._controller_record)):
+            layout = getattr(self, f"{prefix}_layout")
+            self.DeclareVectorOutputPort(f"{prefix}.log_record", sum(size for _, size in layout),
+                                         lambda c, o, record=record: o.SetFromVector(record(self.evaluate(c))),
+                                         prerequisites_of_calc=deps)
+            at = 0
+            for name, size in layout:
+                self.DeclareVectorOutputPort(
+                    f"{prefix}.{name}", size,
+                    lambda c, o, record=record, rows=slice(at, at + size): o.SetFromVector(record(self.evaluate(c))[rows]),
+                    prerequisites_of_calc=deps)
+                at += size
+
+    @property
+    def planner_layout(self) -> list[tuple[str, int]]:
+        return self.planner.log_record_layout
+
+    @property
+    def controller_layout(self) -> list[tuple[str, int]]:
+        return self.controller.log_record_layout
+
+    def FindLog(self, context) -> BranchLog:
+        """The branch switches recorded in ``context`` (this system's or the root Context)."""
+        return context_log(self._log, self.GetMyContextFromRoot(context))
+
+    # --- one evaluation: the planner, Υ_d at capture, the law, the hold -----------------------
+    def evaluate(self, context) -> ServoEvaluation:
+        """Eq. (28) at Υ_d, the law (eqs. 36–42) on the frame and Υ_d at its capture (Υ_d itself
+        before the first frame), and the TwistHold's twist; answered from the last call for the
+        same state and inputs."""
+        x = context.get_continuous_state_vector().CopyToVector()
+        d = context.get_discrete_state(0).value()
+        held, samples = self._capture(context, "held"), self._capture(context, "samples")
+        p, valid = self._features.Eval(context), self._valid.Eval(context)
+        key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), p.tobytes(), valid.tobytes())
+        if self._memo is not None and self._memo[0] == key:
+            return self._memo[1]
+        n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
+        plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
+        y_d = held if samples[0] != 0 else x[UPSILON_D]
+        law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), branch if finite_vector(branch) else n_star)
+        e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
+        self._memo = (key, e)
+        return e
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        e = self.evaluate(context)
+        derivatives.get_mutable_vector().SetFromVector(np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
+
+    def _planner_record(self, e) -> np.ndarray:
+        states = {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star}
+        return self.planner.log_record.fill([e.plan], lambda name, fn: states[name])
+
+    def _controller_record(self, e) -> np.ndarray:
+        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1], "n_star_estimator": e.nstate}
+        return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
+
+    def _capture(self, context, name) -> np.ndarray:
+        return context.get_discrete_state(self._capture_groups[name]).value()
+
+    # --- events ------------------------------------------------------------------------------
+    def _decision(self, context):
+        """The controller's step-start BranchDecision at ``context`` (memoised by the tracker)."""
+        d = context.get_discrete_state(0).value()
+        return self.controller.branches.decide(self._features.Eval(context).copy(), d[N_STAR].copy(), d[BRANCH].copy(),
+                                               d[PLAN_SEEN].copy(), d[NSTATE].copy(), context.get_time())
+
+    def _initialize_plan(self, context, state):
+        upsilon_d, n_star = self.planner.initial_plan(self._features.Eval(context))
+        x = context.get_continuous_state_vector().CopyToVector()
+        d = context.get_discrete_state(0).value().copy()
+        x[UPSILON_D], d[N_STAR] = upsilon_d, n_star
+        state.get_mutable_continuous_state().SetFromVector(x)
+        state.get_mutable_discrete_state(0).SetFromVector(d)
+
+    def _initialize_plan_seen(self, context, discrete_state):
+        d = context.get_discrete_state(0).value().copy()
+        d[PLAN_SEEN] = d[N_STAR]
+        discrete_state.get_mutable_vector(0).SetFromVector(d)
+
+    def _follow_branch(self, context, state):
+        """The planner's re-plan (NavigationFunctionPlanner._follow_branch): when the
+        controller's switch count, a switch seen now included, exceeds the switches seen."""
+        d = context.get_discrete_state(0).value().copy()
+        dec = self._decision(context)
+        count = d[SWITCHES] + dec.switch
+        if count <= d[SEEN]:
+            return EventStatus.DidNothing()
+        n_branch = dec.estimate if dec.replan_normal is None else dec.replan_normal
+        x = context.get_continuous_state_vector().CopyToVector()
+        x[UPSILON_D] = self.planner.replanned_pose(self._features.Eval(context), n_branch)
+        d[N_STAR], d[SEEN] = n_branch, count
+        state.get_mutable_continuous_state().SetFromVector(x)
+        state.get_mutable_discrete_state(0).SetFromVector(d)
+        return EventStatus.Succeeded()
+
+    def _track_branch(self, context, discrete_state):
+        """The controller's decision (AdaptiveHomographyController._track_branch), on the state
+        the re-plan left."""
+        dec = self._decision(context)
+        d = context.get_discrete_state(0).value().copy()
+        n_old, plan_seen, count, nstate = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES], d[NSTATE].copy()
+        n_new, new_count = self.controller.branches.update(dec, n_old, plan_seen, count, context.get_time(),
+                                                           lambda: context_log(self._log, context))
+        if (new_count == count and n_new is n_old and np.array_equal(d[N_STAR], plan_seen)
+                and np.array_equal(dec.nstate, nstate)):
+            return EventStatus.DidNothing()
+        d[SWITCHES], d[BRANCH], d[PLAN_SEEN], d[NSTATE] = new_count, n_new, d[N_STAR], dec.nstate
+        discrete_state.get_mutable_vector(0).SetFromVector(d)
+        return EventStatus.Succeeded()
+
+    def _record_reference(self, context, discrete_state):
+        """ReferenceAtCapture's periodic update, on Υ_d after the re-plan."""
+        groups = {name: self._capture(context, name) for name in CAPTURE_GROUPS}
+        x = context.get_continuous_state_vector().CopyToVector()
+        out = self.capture.updated(groups, context.get_time(), x[UPSILON_D], self._stamp.Eval(context)[0],
+                                   lambda: self._age.Eval(context)[0])
+        for name, value in out.items():
+            discrete_state.get_mutable_vector(self._capture_groups[name]).SetFromVector(value)
+
+    def DoGetWitnessFunctions(self, context):
+        return [self._witness]
+
+    def _branch_margin(self, context) -> float:
+        """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
+        n_s = context.get_discrete_state(0).value()[BRANCH]
+        return self.controller.branches.witness_value(self._features.Eval(context), n_s) if finite_vector(n_s) else 1.0
+
+
+class ServoEvaluation:
+    """One evaluation of :class:`FusedServoController`: the continuous state ``x``, the
+    planner's n*, the n* estimator's state, the PlannerEvaluation, the LawOutputs and the
+    twist the TwistHold passes (``applied``: the law's, zero while the frame is not valid)."""
+
+    __slots__ = ("x", "n_star", "nstate", "plan", "law", "applied")
+
+    def __init__(self, x, n_star, nstate, plan, law, applied):
+        self.x, self.n_star, self.nstate, self.plan, self.law, self.applied = x, n_star, nstate, plan, law, applied
+
+
+__all__ = ["FusedServoController", "ServoEvaluation"]

@@ -1,0 +1,77 @@
+"""The hardware loop's fused NF servo (FusedServoController) against the modular servo diagram
+(planner, ReferenceAtCapture, controller, TwistHold) in memq:// lockstep: the same commands
+and every logged signal, sample for sample, on a converging run, a run that re-plans twice
+(a tilted board the prior n* does not fit) and a run whose camera loses the target."""
+
+import copy
+
+import numpy as np
+import pytest
+from pydrake.common.schema import Transform
+from pydrake.lcm import DrakeLcm
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from nfvs_drake.builders import ports
+from nfvs_drake.builders.servo_controller import build_servo_controller
+from nfvs_drake.runs.hardware_run import run_hardware
+from nfvs_drake.runs.hardware_sim_run import LockstepRobot
+from nfvs_drake.scenarios import get_scenario, validate
+
+
+def tilted_board() -> object:
+    """iiwa_task4 with the target tilted by 30° about an in-plane axis (1 rad from x): the
+    prior n* is wrong, and the loop re-plans at t ≈ 2.1 s (twice)."""
+    s = copy.deepcopy(get_scenario("iiwa_task4"))
+    X = s.target.pose.GetDeterministicValue()
+    tilt = RollPitchYaw(np.radians(30) * np.cos(1.0), np.radians(30) * np.sin(1.0), 0.0).ToRotationMatrix()
+    s.target.pose = Transform(RigidTransform(X.rotation().multiply(tilt), X.translation()))
+    s.name = "iiwa_task4_tilted"
+    return validate(s)
+
+
+def lockstep(s, duration: float, fused: bool):
+    lcm = DrakeLcm("memq://")
+    return run_hardware(s, lcm=lcm, lcm_url="memq://", peer=LockstepRobot(s, lcm), duration=duration,
+                        progress=False, fused_servo=fused)
+
+
+CASES = {"converges": (lambda: get_scenario("iiwa_task4"), 3.0),
+         "replans": (tilted_board, 2.6),
+         "features_lost": (lambda: get_scenario("iiwa_task3"), 4.0)}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_fused_servo_sends_the_modular_commands_sample_for_sample(case):
+    make, duration = CASES[case]
+    s = make()
+    fused, modular = lockstep(s, duration, True), lockstep(s, duration, False)
+    assert fused.loop.servo.fused is not None and modular.loop.servo.fused is None
+    assert fused.status == modular.status and fused.message == modular.message
+    assert sorted(fused.logs) == sorted(modular.logs)
+    for key, value in modular.logs.items():
+        np.testing.assert_array_equal(fused.logs[key], value, err_msg=key)
+    switches = fused.metrics["branch_switches"]
+    assert switches == modular.metrics["branch_switches"]
+    if case == "replans":  # the re-plan path was taken (Υ_d reset, n* changed)
+        n_star = fused.logs["n_star"]
+        assert len(switches) >= 1 and np.any(np.abs(np.diff(n_star, axis=0)) > 1e-6)
+    if case == "features_lost":
+        assert fused.status.value == "features_lost" and fused.logs["features_valid"].min() == 0.0
+
+
+def test_fused_servo_has_the_ports_the_loop_uses():
+    s = get_scenario("iiwa_task4")
+    fused = build_servo_controller(s, capture_period_s=s.hardware.command_period_s, fused=True).diagram
+    modular = build_servo_controller(s, capture_period_s=s.hardware.command_period_s).diagram
+
+    def names(d, kind):
+        n = d.num_input_ports() if kind == "in" else d.num_output_ports()
+        port = d.get_input_port if kind == "in" else d.get_output_port
+        return {port(i).get_name(): port(i).size() for i in range(n)}
+
+    assert names(fused, "in") == names(modular, "in")
+    used = ({ports.SERVO_CAMERA_TWIST, *ports.MONITORED_SERVO_OUTPUTS}
+            | {port for _, owner, port in ports.LOGGED_SIGNALS if owner == "servo"})
+    out_fused, out_modular = names(fused, "out"), names(modular, "out")
+    for name in used:
+        assert out_fused[name] == out_modular[name], name
