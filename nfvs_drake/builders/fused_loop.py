@@ -8,7 +8,7 @@ planner and NF controller in one LeafSystem) and :class:`~nfvs_drake.systems.Fre
 :func:`build_run_loop` is what :func:`~nfvs_drake.runs.run` builds by default: a fused loop
 for a scenario one stands for (:func:`fused_loop_applies`: free-flying, ideal camera —
 continuous, or sampled at its frame rate with pixel noise, a lens, a tag board's fit and tag
-dropout —, a controller that needs no ground truth; NF without a measurement filter),
+dropout —, a controller that needs no ground truth; the Kalman feature filter too),
 ``build_loop``
 otherwise. Both give the same trajectories and logs (``tests/systems/test_fused_loop.py``
 compares them sample for sample); the fused one costs one Python call per derivative
@@ -90,16 +90,16 @@ class FusedServoLoop:
 def fused_loop_applies(scenario: Scenario) -> bool:
     """Whether a fused loop stands for the scenario's loop: a free-flying ideal camera
     (continuous, or sampled: noise, a lens, a tag board's corners with tag dropout — an invalid
-    frame held and the camera stopped, as the modular hold does), and the NF controller without
-    a measurement filter (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline —
+    frame held and the camera stopped, as the modular hold does), and the NF controller
+    (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) or a baseline —
     IBVS, PBVS, 2.5D — whose law needs no ground truth
     (:class:`~nfvs_drake.systems.FreeFlyingBaselineLoop`; not IBVS with the true depths), which
-    also runs the Kalman feature filter."""
+    both with or without the Kalman feature filter."""
     s = scenario
     camera = s.robot.kind == RobotKind.FREE_FLYING and s.camera.kind == CameraKind.IDEAL
     filtered = s.measurement_filter.kind != FilterKind.NONE
-    if s.controller == ControllerKind.NF:
-        return camera and not filtered
+    if s.controller == ControllerKind.NF:  # the Kalman filter needs a sampled camera's frames
+        return camera and (not filtered or frame_rate_of(s) is not None)
     # A board's frame can be invalid (dropped tags, a noisy fit refused): both fused loops hold
     # the last valid frame and stop the camera, as the modular hold and TwistHold do (the
     # baselines' filter then predicts only).
@@ -113,7 +113,7 @@ def build_fused_loop(scenario: Scenario, *, log: bool = True) -> FusedServoLoop:
     s = validate(scenario)
     if not fused_loop_applies(s):
         raise ValueError(f"scenario '{s.name}': a fused loop stands only for a free-flying ideal camera and a "
-                         "controller that needs no ground truth (NF: without a measurement filter); build it with "
+                         "controller that needs no ground truth; build it with "
                          "build_loop")
     return _fused_loop(s, log)
 
@@ -124,10 +124,11 @@ def _fused_loop(s: Scenario, log: bool) -> FusedServoLoop:
     builder = DiagramBuilder()
     rate = frame_rate_of(s)  # a sampled camera (frames, noise), else None
     measurement = ideal_camera_measurement(s) if rate else None
+    feature_filter = make_feature_filter(s) if s.measurement_filter.kind == FilterKind.KALMAN else None
     if s.controller == ControllerKind.NF:
-        system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate, measurement))
+        system = builder.AddSystem(FreeFlyingServoLoop(camera, make_planner(s), make_controller(s), rate, measurement,
+                                                       feature_filter))
     else:
-        feature_filter = make_feature_filter(s) if s.measurement_filter.kind == FilterKind.KALMAN else None
         system = builder.AddSystem(FreeFlyingBaselineLoop(camera, make_planner(s), make_controller(s), rate, measurement,
                                                           feature_filter))
     system.set_name("free_flying_servo_loop" if s.controller == ControllerKind.NF else "free_flying_baseline_loop")

@@ -4,36 +4,38 @@
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
+from pydrake.systems.framework import BasicVector, LeafSystem, WitnessFunctionDirection
 
-from ..core.camera_pose import pose_to_vector, unit_pose
+from ..core.camera_pose import pose_to_vector
 from ..core.kernels import loop_kernel
 from ..core.kernels.status_codes import OK
-from ..core.normal_estimator_model import STATE_SIZE
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .camera_kinematics import CameraKinematics
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
-from .frame_sample_hold import frame_sample, frame_value
+from .feature_filter import FeatureKalmanFilter
+from .frame_sample_hold import frame_value
+from .nf_step_events import BRANCH, N_STAR, NSTATE, initial_nf_state, reference_normal
 from .planner import NavigationFunctionPlanner
-from .twist_hold import held_twist
+from .servo_loop_events import ServoLoopEvents
+from .servo_loop_state import (
+    CAMERA,
+    ESTIMATE,
+    FEATURES_HELD,
+    FRAMES,
+    NO_HOLD,
+    UPDATES,
+    UPSILON_D,
+    UPSILON_D_HELD,
+    UPSILON_D_SAMPLES,
+    VALID,
+    Z1_HAT,
+    LoopEvaluation,
+)
 
-CAMERA, UPSILON_D, Z1_HAT = slice(0, 7), slice(7, 13), 13  # rows of the continuous state
-# Rows of the one discrete state vector: the planner's n* and switches seen, the controller's
-# branch normal, switch count and the planner's n* at its last decision.
-N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
-# Then the controller's n* estimator state (core/normal_estimation).
-NSTATE = slice(11, 11 + STATE_SIZE)
-# With a sampled camera, then: the held frame (8, px) and frames taken, the held Υ_d (6) and
-# samples taken — the two FrameSampleHolds of the modular loop —, and whether the latest frame
-# was valid (the features hold's ``valid``: 1, or 0 when a board's frame failed its fit).
-_H = NSTATE.stop
-FEATURES_HELD, FRAMES, UPSILON_D_HELD, UPSILON_D_SAMPLES = slice(_H, _H + 8), _H + 8, slice(_H + 9, _H + 15), _H + 15
-VALID = _H + 16
 
-
-class FreeFlyingServoLoop(LeafSystem):
+class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
     """The closed loop ``build_loop`` makes of a free-flying station and the NF servo
     controller (CameraKinematics → NavigationFunctionPlanner → AdaptiveHomographyController
     → TwistHold → CameraKinematics), in one system: the same equations, computed by the
@@ -49,46 +51,58 @@ class FreeFlyingServoLoop(LeafSystem):
     whose periodic update this system repeats; before the first frame, frame 0's value). An
     invalid frame (a board's fit refused) keeps the last valid frame and commands zero twist
     until the next valid one, as the modular hold and TwistHold do: the camera stops, while
-    the planner and the law go on (ẑ1* adapts on the held frame).
+    the planner and the law go on (ẑ1* adapts on the held frame). With ``feature_filter`` (a
+    FeatureKalmanFilter, used as a library) the servo reads the filter's estimate, updated
+    ``filter_delay_s`` after each frame time with the twist commanded then, as the modular
+    filter between the camera and the servo is.
 
     State: continuous [camera pose (7: quaternion w, x, y, z of R_WC; p_WC m), Υ_d (6),
-    ẑ1* (1, m)]; discrete, one vector (11): the planner's n* (3) and switches seen (1), the
-    controller's branch normal (3), switch count (1) and the planner's n* at its last
-    decision (3) — the modular systems' discrete groups, in their order; with a sampled
-    camera then the held frame (8), frames taken (1), the held Υ_d (6), samples taken (1) and
-    the latest frame's validity (1).
-    Events: at initialisation the planner's Υ_d(0) and n* from the first image; at every step
-    start one unrestricted update doing what the modular systems' two do, in Drake's order —
-    the planner's re-plan (its unrestricted update), then, on the state that leaves, the
-    controller's branch decision (its discrete update); the witness of the branch in use.
+    ẑ1* (1, m)]; discrete, one vector (``servo_loop_state``): the planner's n* (3) and switches
+    seen (1), the controller's branch normal (3), switch count (1), the planner's n* at its last
+    decision (3) and the n* estimator's state — the modular systems' discrete groups, in their
+    order; with a sampled camera then the held frame (8), frames taken (1), the held Υ_d (6),
+    samples taken (1) and the latest frame's validity (1); with the filter then its estimate
+    (8), variance (1), last twist (6) and updates (1).
+    Events (``servo_loop_events``), in the modular phases: at initialisation the planner's Υ_d(0)
+    and n* from the first image; at every step start the planner's re-plan (unrestricted), then,
+    on the state that leaves, the controller's branch decision (discrete), beside the holds'
+    frame update at the frame times and the filter's update after them; the witness of the
+    branch in use.
 
     Output ports carry the names the modular loop exports: ``camera.features`` and
     ``camera.true_features`` (8, px; ``camera.features`` is the measured frame when sampled),
     ``camera.pose`` (7), ``camera.point_depths`` (4, m),
     ``servo.camera_twist`` (6: v_c m/s, ω_c rad/s), ``planner.upsilon_d`` (6),
     ``planner.gamma_d``, ``planner.navigation_function``, ``planner.stall_measure``,
-    ``controller.gamma`` (1 each), ``planner.log_record`` and ``controller.log_record``
+    ``controller.gamma`` (1 each), ``filter.features`` (8, px, with the filter),
+    ``planner.log_record`` and ``controller.log_record``
     (the planner's and controller's records, same layouts), and ``log_record``: every
     logged signal of the loop in one vector (:attr:`log_layout`), for one sink per step.
     """
 
     def __init__(self, camera: CameraKinematics, planner: NavigationFunctionPlanner,
-                 controller: AdaptiveHomographyController, frame_rate_hz: float | None = None, measurement=None):
+                 controller: AdaptiveHomographyController, frame_rate_hz: float | None = None, measurement=None,
+                 feature_filter: FeatureKalmanFilter | None = None, filter_delay_s: float = 1e-4):
         super().__init__()
+        if feature_filter is not None and not frame_rate_hz:
+            raise ValueError("FreeFlyingServoLoop: the feature filter runs on a sampled camera's frames")
         self.camera, self.planner, self.controller = camera, planner, controller
-        self.frame_rate_hz, self._measurement = frame_rate_hz, measurement
+        self.frame_rate_hz, self._measurement, self.feature_filter = frame_rate_hz, measurement, feature_filter
         upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
         x0 = np.concatenate([pose_to_vector(camera.X_WC_initial), upsilon_d0,
                              [controller.z1_hat_initial_m]])
         self.DeclareContinuousState(BasicVector(x0))
-        self.DeclareDiscreteState(BasicVector(np.concatenate([
-            planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
-            np.full(3, np.nan), controller.normals.initial_state()]
-            + ([np.zeros(8), [0.0], np.zeros(6), [0.0], [1.0]] if frame_rate_hz else []))))
+        self.DeclareDiscreteState(BasicVector(np.concatenate(
+            [initial_nf_state(planner, controller)]
+            + ([np.zeros(8), [0.0], np.zeros(6), [0.0], [1.0]] if frame_rate_hz else [])
+            + ([np.zeros(8), [0.0], np.zeros(6), [0.0]] if feature_filter is not None else []))))
         if frame_rate_hz:
             self.DeclarePeriodicDiscreteUpdateEvent(1.0 / float(frame_rate_hz), 0.0, self._take_frame)
+        if feature_filter is not None:  # FeatureKalmanFilter's update, its delay after each frame time
+            self.DeclarePeriodicDiscreteUpdateEvent(feature_filter.period, float(filter_delay_s), self._filter_frame)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
-        self.DeclarePerStepUnrestrictedUpdateEvent(self._step_start)
+        self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
+        self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
         self._witness = self.MakeWitnessFunction(
             "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._branch_margin)
@@ -120,6 +134,8 @@ class FreeFlyingServoLoop(LeafSystem):
         port("planner.navigation_function", 1, lambda e: [e.plan.phi])
         port("planner.stall_measure", 1, lambda e: [e.plan.stall])
         port("controller.gamma", 1, lambda e: [e.law.gamma])
+        if feature_filter is not None:
+            port("filter.features", 8, lambda e: e.filtered)
         port("planner.log_record", planner.log_record.size, self._planner_record)
         port("controller.log_record", controller.log_record.size, self._controller_record)
         # Everything the loop logs, in one record: (fields, value) blocks; log_layout names the fields.
@@ -150,30 +166,27 @@ class FreeFlyingServoLoop(LeafSystem):
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
-        points_C, features = self.camera.view_of_state(x[CAMERA])
-        measured, y_d = features, x[UPSILON_D]
-        if self.frame_rate_hz:  # what the holds give: the last frame and Υ_d then (frame 0 before it)
-            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
-            y_d = d[UPSILON_D_HELD].copy() if d[UPSILON_D_SAMPLES] > 0 else y_d
+        points_C, features, measured, filtered = self._seen(x, d)
+        y_d = x[UPSILON_D]
+        if self.frame_rate_hz and d[UPSILON_D_SAMPLES] > 0:  # the Υ_d hold: Υ_d at the last frame
+            y_d = d[UPSILON_D_HELD].copy()
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        n_ref = _reference_normal(branch, n_star)
-        law = self.controller.law(measured, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), n_ref)
+        law = self.controller.law(filtered, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
         valid = not self.frame_rate_hz or d[VALID] > 0.5
-        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy(), valid))
+        self._memo = (key, LoopEvaluation(x, points_C, features, plan, law, n_star, measured, d[NSTATE].copy(), valid,
+                                          filtered))
         return self._memo[1]
 
-    def _take_frame(self, context, discrete_state):
-        """The holds' periodic update at t_k = k/f_c: frame k (kept only when valid), and Υ_d at t_k."""
-        x = context.get_continuous_state_vector().CopyToVector()
-        d = context.get_discrete_state(0).value().copy()
-        k = int(d[FRAMES])
-        u = self.camera.view_of_state(x[CAMERA])[1]
-        value, valid = frame_sample(u, k, self._measurement)
-        if valid:
-            d[FEATURES_HELD] = value
-        d[VALID], d[FRAMES] = 1.0 if valid else 0.0, k + 1
-        d[UPSILON_D_HELD], d[UPSILON_D_SAMPLES] = x[UPSILON_D], d[UPSILON_D_SAMPLES] + 1
-        discrete_state.get_mutable_vector(0).SetFromVector(d)
+    def _seen(self, x, d):
+        """(m̄_i (4, 3, m), p̄ (8, px, true), what the camera measures, what the servo reads) at
+        the state (``x``, ``d``): the holds' last frame (frame 0 before it) when sampled, and the
+        feature filter's estimate (its input before its first update)."""
+        points_C, features = self.camera.view_of_state(x[CAMERA])
+        measured = features
+        if self.frame_rate_hz:
+            measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
+        filtered = d[ESTIMATE].copy() if self.feature_filter is not None and d[UPDATES] > 0 else measured
+        return points_C, features, measured, filtered
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         if self._kernel_constants is not None:
@@ -202,9 +215,11 @@ class FreeFlyingServoLoop(LeafSystem):
         if held and d[VALID] < 0.5:
             return None  # an invalid frame: the camera holds (the Python path stops its twist)
         camera, estimator, law = self._kernel_constants
-        n_ref = _reference_normal(branch, n_star)
-        features = d[FEATURES_HELD].copy() if held else _NO_HOLD[0]
-        upsilon_d = d[UPSILON_D_HELD].copy() if held else _NO_HOLD[1]
+        n_ref = reference_normal(branch, n_star)
+        features = d[FEATURES_HELD].copy() if held else NO_HOLD[0]
+        if self.feature_filter is not None and d[UPDATES] > 0:
+            features = d[ESTIMATE].copy()  # the law reads the filter's estimate (evaluate's ``filtered``)
+        upsilon_d = d[UPSILON_D_HELD].copy() if held else NO_HOLD[1]
         status, x_dot = loop_kernel.nf_derivative(x, *camera, *self.planner.kernel_arguments(n_star), *estimator, *law,
                                                   n_ref, *self.controller.law_kernel_gains(), features, upsilon_d, held)
         return x_dot if status == OK else None
@@ -217,47 +232,6 @@ class FreeFlyingServoLoop(LeafSystem):
         states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1], "n_star_estimator": e.nstate}
         return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
 
-    # --- events: the planner's re-plan, then the controller's decision, as in the modular loop
-    def _initialize(self, context, state):
-        x = context.get_continuous_state_vector().CopyToVector()
-        d = context.get_discrete_state(0).value().copy()
-        features = self.camera.view_of_state(x[CAMERA])[1]
-        x[UPSILON_D], d[N_STAR] = self.planner.initial_plan(frame_value(features, 0, self._measurement))  # what it measures
-        d[PLAN_SEEN] = d[N_STAR]  # the controller's initialisation event
-        state.get_mutable_continuous_state().SetFromVector(x)
-        state.get_mutable_discrete_state(0).SetFromVector(d)
-
-    def _step_start(self, context, state):
-        """The modular loop's two step-start events in their order: the planner's re-plan
-        (an unrestricted update: when the controller's switch count, including a switch seen
-        now, grew) and then, on the state it leaves, the controller's branch decision."""
-        p = self.evaluate(context).measured  # the step-end evaluation, from the memo
-        d = context.get_discrete_state(0).value().copy()
-        before = d.copy()
-        n_old, plan_seen, count, nstate = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES], d[NSTATE].copy()
-        t = context.get_time()
-        dec = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen, nstate, t)
-        replanned = False
-        if count + dec.switch > d[SEEN]:  # the planner re-plans from this image with the estimate of n*
-            x = context.get_continuous_state_vector().CopyToVector()
-            x[UPSILON_D] = self.planner.replanned_pose(p, dec.replan_normal)
-            state.get_mutable_continuous_state().SetFromVector(x)
-            d[N_STAR], d[SEEN] = dec.replan_normal, count + dec.switch
-            # what the controller sees then
-            dec = self.controller.branches.decide(p, d[N_STAR].copy(), n_old, plan_seen, nstate, t)
-            replanned = True
-        n_new, new_count = self.controller.branches.update(dec, n_old, plan_seen, count, t,
-                                                           lambda: context_log(self._log, context))
-        d[SWITCHES] = new_count
-        if n_new is not n_old:
-            d[BRANCH] = n_new
-        d[PLAN_SEEN] = d[N_STAR]
-        d[NSTATE] = dec.nstate
-        if not replanned and np.array_equal(d, before, equal_nan=True):
-            return EventStatus.DidNothing()
-        state.get_mutable_discrete_state(0).SetFromVector(d)
-        return EventStatus.Succeeded()
-
     def DoGetWitnessFunctions(self, context):
         return [self._witness]
 
@@ -265,36 +239,7 @@ class FreeFlyingServoLoop(LeafSystem):
         """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
         n_s = context.get_discrete_state(0).value()[BRANCH]
         # The evaluation at the step's end is the one the loggers and the next step's first stage use.
-        return self.controller.branches.witness_value(self.evaluate(context).measured, n_s) if finite_vector(n_s) else 1.0
+        return self.controller.branches.witness_value(self.evaluate(context).filtered, n_s) if finite_vector(n_s) else 1.0
 
 
-_NO_HOLD = (np.zeros(8), np.zeros(6))  # the kernel's held-frame arguments of a continuous camera (unused)
-
-
-def _reference_normal(branch, n_star):
-    """The normal the law chooses its branch by: the branch decided at the step's start, else
-    (NaN before the first decision) the planner's n* — the controller's reference_normal."""
-    return branch if finite_vector(branch) else n_star
-
-
-class LoopEvaluation:
-    """One evaluation of :class:`FreeFlyingServoLoop`: state ``x``, the camera's m̄_i
-    (``points_C``, m) and p̄ (``features``, px, true), the PlannerEvaluation, the LawOutputs,
-    the planner's n* and what the camera measures (``measured``: the held frame when sampled),
-    whether that frame is valid, and the twist applied to the camera (``applied``: the law's,
-    or zero while the frame is invalid — the TwistHold's output)."""
-
-    __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured", "nstate", "valid", "applied")
-
-    def __init__(self, x, points_C, features, plan, law, n_star, measured, nstate, valid=True):
-        self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
-        self.n_star, self.measured = n_star, measured  # the planner's plane normal (goal frame)
-        self.nstate = nstate  # the n* estimator's state
-        self.valid, self.applied = valid, held_twist(law.twist, valid)
-
-    def pose(self) -> np.ndarray:
-        """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""
-        return unit_pose(self.x[CAMERA])
-
-
-__all__ = ["FreeFlyingServoLoop", "LoopEvaluation"]
+__all__ = ["FreeFlyingServoLoop"]

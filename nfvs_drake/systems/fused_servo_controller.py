@@ -6,21 +6,17 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
-from ..core.normal_estimator_model import STATE_SIZE
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
+from .nf_step_events import BRANCH, N_STAR, NSTATE, PLAN_SEEN, SEEN, initial_nf_state, reference_normal, replan, track_branch
 from .planner import NavigationFunctionPlanner
 from .reference_at_capture import ReferenceAtCapture
 from .twist_hold import held_twist
 
 UPSILON_D, Z1_HAT = slice(0, 6), 6  # rows of the continuous state
-# Rows of the servo's discrete state vector (the first group): the planner's n* and switches
-# seen, the controller's branch normal, switch count, the planner's n* at its last decision and
-# the n* estimator's state — the modular systems' groups, in their order.
-N_STAR, SEEN, BRANCH, SWITCHES, PLAN_SEEN = slice(0, 3), 3, slice(4, 7), 7, slice(8, 11)
-NSTATE = slice(11, 11 + STATE_SIZE)
+# The servo's discrete group 0 is nf_step_events' rows (the planner's and the controller's groups).
 CAPTURE_GROUPS = ("times", "values", "next", "held", "stamp", "samples")  # ReferenceAtCapture's, groups 1–6
 
 
@@ -62,9 +58,7 @@ class FusedServoController(LeafSystem):
                                  "them here")
         upsilon_d0 = planner.CreateDefaultContext().get_continuous_state_vector().CopyToVector()
         self.DeclareContinuousState(BasicVector(np.concatenate([upsilon_d0, [controller.z1_hat_initial_m]])))
-        self.DeclareDiscreteState(BasicVector(np.concatenate([
-            planner.n_star_prior / np.linalg.norm(planner.n_star_prior), [0.0], np.full(3, np.nan), [0.0],
-            np.full(3, np.nan), controller.normals.initial_state()])))
+        self.DeclareDiscreteState(BasicVector(initial_nf_state(planner, controller)))
         initial = capture.initial_state()
         self._capture_groups = {name: self.DeclareDiscreteState(BasicVector(initial[name])) for name in CAPTURE_GROUPS}
         self._features = self.DeclareVectorInputPort("features", 8)
@@ -124,7 +118,7 @@ class FusedServoController(LeafSystem):
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
         y_d = held if samples[0] != 0 else x[UPSILON_D]
-        law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), branch if finite_vector(branch) else n_star)
+        law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
         e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
         self._memo = (key, e)
         return e
@@ -145,12 +139,6 @@ class FusedServoController(LeafSystem):
         return context.get_discrete_state(self._capture_groups[name]).value()
 
     # --- events ------------------------------------------------------------------------------
-    def _decision(self, context):
-        """The controller's step-start BranchDecision at ``context`` (memoised by the tracker)."""
-        d = context.get_discrete_state(0).value()
-        return self.controller.branches.decide(self._features.Eval(context).copy(), d[N_STAR].copy(), d[BRANCH].copy(),
-                                               d[PLAN_SEEN].copy(), d[NSTATE].copy(), context.get_time())
-
     def _initialize_plan(self, context, state):
         upsilon_d, n_star = self.planner.initial_plan(self._features.Eval(context))
         x = context.get_continuous_state_vector().CopyToVector()
@@ -165,34 +153,25 @@ class FusedServoController(LeafSystem):
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 
     def _follow_branch(self, context, state):
-        """The planner's re-plan (NavigationFunctionPlanner._follow_branch): when the
-        controller's switch count, a switch seen now included, exceeds the switches seen."""
-        d = context.get_discrete_state(0).value().copy()
-        dec = self._decision(context)
-        count = d[SWITCHES] + dec.switch
-        if count <= d[SEEN]:
+        """The planner's re-plan (nf_step_events.replan)."""
+        d = context.get_discrete_state(0).value()
+        plan = replan(self.planner, self.controller, self._features.Eval(context), d, context.get_time())
+        if plan is None:
             return EventStatus.DidNothing()
-        n_branch = dec.estimate if dec.replan_normal is None else dec.replan_normal
         x = context.get_continuous_state_vector().CopyToVector()
-        x[UPSILON_D] = self.planner.replanned_pose(self._features.Eval(context), n_branch)
-        d[N_STAR], d[SEEN] = n_branch, count
+        d = d.copy()
+        x[UPSILON_D], d[N_STAR], d[SEEN] = plan
         state.get_mutable_continuous_state().SetFromVector(x)
         state.get_mutable_discrete_state(0).SetFromVector(d)
         return EventStatus.Succeeded()
 
     def _track_branch(self, context, discrete_state):
-        """The controller's decision (AdaptiveHomographyController._track_branch), on the state
-        the re-plan left."""
-        dec = self._decision(context)
-        d = context.get_discrete_state(0).value().copy()
-        n_old, plan_seen, count, nstate = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES], d[NSTATE].copy()
-        n_new, new_count = self.controller.branches.update(dec, n_old, plan_seen, count, context.get_time(),
-                                                           lambda: context_log(self._log, context))
-        if (new_count == count and n_new is n_old and np.array_equal(d[N_STAR], plan_seen)
-                and np.array_equal(dec.nstate, nstate)):
+        """The controller's decision (nf_step_events.track_branch), on the state the re-plan left."""
+        rows = track_branch(self.controller, self._features.Eval(context), context.get_discrete_state(0).value(),
+                            context.get_time(), lambda: context_log(self._log, context))
+        if rows is None:
             return EventStatus.DidNothing()
-        d[SWITCHES], d[BRANCH], d[PLAN_SEEN], d[NSTATE] = new_count, n_new, d[N_STAR], dec.nstate
-        discrete_state.get_mutable_vector(0).SetFromVector(d)
+        discrete_state.get_mutable_vector(0).SetFromVector(rows)
         return EventStatus.Succeeded()
 
     def _record_reference(self, context, discrete_state):

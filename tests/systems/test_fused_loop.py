@@ -71,6 +71,13 @@ CASES = {
     "pbvs, noisy board with tag dropout and the Kalman filter": lambda: _limited(
         "task4", "{controller: pbvs, duration_s: 3.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
                  " camera: {sampled: true, pixel_noise_px: 0.5, noise_seed: 8, tag_dropout: 0.3}}"),
+    # NF with the Kalman filter: the filter's update reads the twist after a re-plan and before the
+    # branch decision of its step start (the modular phases).
+    "nf, noisy camera with the Kalman filter, branch switches": lambda: apply_overlay(
+        _noisy_tilted(), "{duration_s: 2.5, measurement_filter: {kind: kalman}}"),
+    "nf, noisy board with tag dropout and the Kalman filter": lambda: _limited(
+        "task4", "{duration_s: 3.0, target: {kind: apriltag_board}, measurement_filter: {kind: kalman},"
+                 " camera: {sampled: true, pixel_noise_px: 0.5, noise_seed: 9, tag_dropout: 0.3}}"),
     "ibvs desired interaction, goal depths": lambda: apply_overlay(
         get_scenario("rot160"), "{controller: ibvs, duration_s: 3.0, baseline: {ibvs_interaction: desired,"
                                 " ibvs_depth: goal}}"),
@@ -124,8 +131,9 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
             assert np.array_equal(measured[i], expected), (i, t[i], k)
             checked += 1
         assert checked > 20
-        if camera.pixel_noise_px > 0 and fused.scenario.controller == "nf":
-            assert len(fused.metrics["branch_switches"]) > 1
+        if camera.pixel_noise_px > 0 and fused.scenario.controller == "nf":  # the filter smooths one away
+            filtered = fused.scenario.measurement_filter.kind != "none"
+            assert len(fused.metrics["branch_switches"]) > (0 if filtered else 1)
     if camera.tag_dropout > 0:  # frames were refused: the camera stood still on them
         stopped = np.all(fused.logs["applied_camera_twist"] == 0.0, axis=1)
         assert 3 <= stopped.sum() < len(stopped) // 2, stopped.sum()
@@ -141,7 +149,8 @@ def test_the_cases_cover_a_switch_saturation_and_a_failure(both):
 
 
 @pytest.mark.parametrize("overlay", ["{}", "{controller: ibvs}", "{controller: 2.5d}",
-                                     "{controller: pbvs, measurement_filter: {kind: kalman}, camera: {sampled: true}}"])
+                                     "{controller: pbvs, measurement_filter: {kind: kalman}, camera: {sampled: true}}",
+                                     "{measurement_filter: {kind: kalman}, camera: {sampled: true}}"])
 def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
     s = apply_overlay(get_scenario("task4"), overlay)
     fused, modular = build_fused_loop(s, log=False), build_loop(s, log=False)
@@ -163,7 +172,6 @@ def test_the_fused_loop_exports_the_modular_loop_s_port_names(overlay):
 
 @pytest.mark.parametrize("overlay, reason", [
     ("{robot: {kind: iiwa}}", "iiwa"), ("{controller: ibvs, baseline: {ibvs_depth: 'true'}}", "ground truth"),
-    ("{measurement_filter: {kind: kalman}, camera: {sampled: true}}", "filter"),
     ("{camera: {kind: rendered}}", "rendered camera"),
 ])
 def test_other_loops_are_modular_and_the_fused_builder_says_so(overlay, reason):
