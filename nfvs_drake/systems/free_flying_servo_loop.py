@@ -65,9 +65,10 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
     (8), variance (1), last twist (6) and updates (1).
     Events (``servo_loop_events``), in the modular phases: at initialisation the planner's Υ_d(0)
     and n* from the first image; at every step start the planner's re-plan (unrestricted), then,
-    on the state that leaves, the controller's branch decision (discrete), beside the holds'
-    frame update at the frame times and the filter's update after them; the witness of the
-    branch in use.
+    on the state that leaves, the controller's branch decision (with the filter a discrete
+    update beside the holds' frame update at the frame times and the filter's update after
+    them, which reads the twist before the decision; without it in the re-plan's update); the
+    witness of the branch in use.
 
     Output ports carry the names the modular loop exports: ``camera.features`` and
     ``camera.true_features`` (8, px; ``camera.features`` is the measured frame when sampled),
@@ -102,7 +103,8 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
             self.DeclarePeriodicDiscreteUpdateEvent(feature_filter.period, float(filter_delay_s), self._filter_frame)
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
-        self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
+        if feature_filter is not None:  # the filter's update reads the twist before the decision
+            self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
         self._witness = self.MakeWitnessFunction(
             "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
             self._branch_margin)

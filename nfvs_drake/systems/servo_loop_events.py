@@ -2,7 +2,9 @@
 modular loop's phases: at initialisation the planner's plan of the first image; at every step
 start the planner's re-plan (unrestricted), then — discrete, on the state it leaves — the
 controller's branch decision, the holds' frame (at the frame times) and the feature filter's
-update (its delay after them), each writing only its own rows of the one discrete vector."""
+update (its delay after them), each writing only its own rows of the one discrete vector.
+Without the filter nothing reads the twist between the re-plan and the decision, and the
+decision is taken in the re-plan's update (the same values, one Python call a step)."""
 
 from __future__ import annotations
 
@@ -43,21 +45,35 @@ class ServoLoopEvents:
 
     def _follow_branch(self, context, state):
         """The planner's re-plan at a step start (its unrestricted update, nf_step_events.replan)
-        from what the servo reads (the step-end evaluation, from the memo)."""
+        from what the servo reads (the step-end evaluation, from the memo). Without the feature
+        filter no update of this step start reads the twist between the re-plan and the branch
+        decision, so the decision is taken here too, on the state the re-plan leaves (one Python
+        call a step); the filter's update needs the twist in between: then :meth:`_track_branch`."""
         d = context.get_discrete_state(0).value()
-        plan = replan(self.planner, self.controller, self.evaluate(context).filtered, d, context.get_time())
-        if plan is None:
+        p, t = self.evaluate(context).filtered, context.get_time()
+        plan = replan(self.planner, self.controller, p, d, t)
+        x = None
+        if plan is not None:
+            x = context.get_continuous_state_vector().CopyToVector()
+            d = d.copy()
+            x[UPSILON_D], d[N_STAR], d[SEEN] = plan
+        rows = None
+        if self.feature_filter is None:
+            rows = track_branch(self.controller, p, d, t, lambda: context_log(self._log, context))
+        if plan is None and rows is None:
             return EventStatus.DidNothing()
-        x = context.get_continuous_state_vector().CopyToVector()
-        d = d.copy()
-        x[UPSILON_D], d[N_STAR], d[SEEN] = plan
-        state.get_mutable_continuous_state().SetFromVector(x)
+        if x is not None:
+            state.get_mutable_continuous_state().SetFromVector(x)
+        if rows is not None:
+            d = np.array(d)
+            d[NF_ROWS] = rows
         state.get_mutable_discrete_state(0).SetFromVector(d)
         return EventStatus.Succeeded()
 
     def _track_branch(self, context, discrete_state):
-        """The controller's branch decision (its discrete update, nf_step_events.track_branch), on
-        the state the re-plan left, beside the holds' and the filter's updates (its rows only)."""
+        """With the feature filter: the controller's branch decision (its discrete update,
+        nf_step_events.track_branch), on the state the re-plan left, beside the holds' and the
+        filter's updates (its rows only)."""
         rows = track_branch(self.controller, self._servo_features(context), context.get_discrete_state(0).value(),
                             context.get_time(), lambda: context_log(self._log, context))
         if rows is None:
