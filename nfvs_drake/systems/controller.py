@@ -145,6 +145,12 @@ class AdaptiveHomographyController(LeafSystem):
         """The branch switches recorded in ``context`` (the controller's or the root Context)."""
         return context_log(self._log, self.GetMyContextFromRoot(context))
 
+    def record_of(self, law: LawOutputs, z1_hat, nstate) -> np.ndarray:
+        """``log_record`` for the law's outputs ``law`` with ẑ1* (1, m) and the n* estimator's
+        state ``nstate``, without a Context (the fused systems, which hold this system's state)."""
+        states = {"z1_hat": z1_hat, "n_star_estimator": nstate}
+        return self.log_record.fill([law], lambda name, fn: states[name])
+
     def planned_normal(self, context) -> np.ndarray:
         """The planner's n* (input ``n_star``), else the prior."""
         return self._n_star.Eval(context) if self._n_star.HasValue(context) else self.n_star_prior

@@ -96,17 +96,23 @@ class FeatureKalmanFilter(LeafSystem):
         gain = p_minus / (p_minus + self.r2)
         return predicted + gain * (z - predicted), (1.0 - gain) * p_minus
 
+    def updated(self, updates: float, estimate, variance: float, last_twist, twist, z, valid: bool):
+        """(estimate, variance) after the update of frame ``z`` (8, px) with the filter's state
+        (``updates`` so far, its estimate, variance and last twist) and the twist commanded now:
+        the first update takes the frame itself with variance r², the next ones :meth:`step`
+        (the fused loops call this too)."""
+        if updates == 0:
+            return np.array(z, dtype=float), self.r2
+        return self.step(estimate, variance, last_twist, twist, z, valid)
+
     def _update(self, context, discrete_state):
         n = context.get_discrete_state(self._updates).value()[0]
         z = self._z.Eval(context)
         valid = self._valid.Eval(context)[0] > 0.5
         twist = self._twist.Eval(context)
-        if n == 0:
-            estimate, variance = z.copy(), self.r2
-        else:
-            estimate, variance = self.step(context.get_discrete_state(self._estimate).value(),
-                                           context.get_discrete_state(self._variance).value()[0],
-                                           context.get_discrete_state(self._last_twist).value(), twist, z, valid)
+        estimate, variance = self.updated(n, context.get_discrete_state(self._estimate).value(),
+                                          context.get_discrete_state(self._variance).value()[0],
+                                          context.get_discrete_state(self._last_twist).value(), twist, z, valid)
         discrete_state.get_mutable_vector(self._estimate).SetFromVector(estimate)
         discrete_state.get_mutable_vector(self._variance).SetFromVector([variance])
         discrete_state.get_mutable_vector(self._last_twist).SetFromVector(twist)

@@ -143,14 +143,10 @@ class FreeFlyingBaselineLoop(LeafSystem):
         """FeatureKalmanFilter's periodic update: the held frame (a refused one only predicts)
         and the twist commanded now."""
         e = self.evaluate(context)
-        f = self.feature_filter
         d = context.get_discrete_state(0).value().copy()
         twist = e.applied  # what the TwistHold commands now (zero while the frame is refused)
-        if d[UPDATES] == 0:
-            estimate, variance = e.measured.copy(), f.r2
-        else:
-            estimate, variance = f.step(d[ESTIMATE].copy(), d[VARIANCE], d[LAST_TWIST].copy(), twist, e.measured,
-                                        e.valid)
+        estimate, variance = self.feature_filter.updated(d[UPDATES], d[ESTIMATE].copy(), d[VARIANCE],
+                                                         d[LAST_TWIST].copy(), twist, e.measured, e.valid)
         d[ESTIMATE], d[VARIANCE], d[LAST_TWIST], d[UPDATES] = estimate, variance, twist, d[UPDATES] + 1
         discrete_state.get_mutable_vector(0).SetFromVector(d)
 

@@ -227,12 +227,10 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
         return x_dot if status == OK else None
 
     def _planner_record(self, e) -> np.ndarray:
-        states = {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star}
-        return self.planner.log_record.fill([e.plan], lambda name, fn: states[name])
+        return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)
 
     def _controller_record(self, e) -> np.ndarray:
-        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1], "n_star_estimator": e.nstate}
-        return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
+        return self.controller.record_of(e.law, e.x[Z1_HAT:Z1_HAT + 1], e.nstate)
 
     def DoGetWitnessFunctions(self, context):
         return [self._witness]

@@ -128,12 +128,10 @@ class FusedServoController(LeafSystem):
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
 
     def _planner_record(self, e) -> np.ndarray:
-        states = {"upsilon_d": e.x[UPSILON_D], "n_star": e.n_star}
-        return self.planner.log_record.fill([e.plan], lambda name, fn: states[name])
+        return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)
 
     def _controller_record(self, e) -> np.ndarray:
-        states = {"z1_hat": e.x[Z1_HAT:Z1_HAT + 1], "n_star_estimator": e.nstate}
-        return self.controller.log_record.fill([e.law], lambda name, fn: states[name])
+        return self.controller.record_of(e.law, e.x[Z1_HAT:Z1_HAT + 1], e.nstate)
 
     def _capture(self, context, name) -> np.ndarray:
         return context.get_discrete_state(self._capture_groups[name]).value()

@@ -112,6 +112,12 @@ class NavigationFunctionPlanner(LeafSystem):
         record.state_output("n_star", 3, self._n_index)
         record.declare(state)
 
+    def record_of(self, plan: PlannerEvaluation, upsilon_d, n_star) -> np.ndarray:
+        """``log_record`` for the evaluation ``plan`` at Υ_d ``upsilon_d`` with the plane normal
+        ``n_star``, without a Context (the fused systems, which hold this system's state)."""
+        states = {"upsilon_d": upsilon_d, "n_star": n_star}
+        return self.log_record.fill([plan], lambda name, fn: states[name])
+
     def pose_image_map(self, n_star) -> PoseImageMap:
         n = np.asarray(n_star, dtype=float)
         exact = n.tobytes()

@@ -108,14 +108,10 @@ class ServoLoopEvents:
         """FeatureKalmanFilter's periodic update: the held frame (a refused one only predicts) and
         the twist commanded now (after a re-plan at this step start, before its branch decision)."""
         e = self.evaluate(context)
-        f = self.feature_filter
         d = context.get_discrete_state(0).value()
         twist = e.applied  # what the TwistHold commands now (zero while the frame is refused)
-        if d[UPDATES] == 0:
-            estimate, variance = e.measured.copy(), f.r2
-        else:
-            estimate, variance = f.step(d[ESTIMATE].copy(), d[VARIANCE], d[LAST_TWIST].copy(), twist, e.measured,
-                                        e.valid)
+        estimate, variance = self.feature_filter.updated(d[UPDATES], d[ESTIMATE].copy(), d[VARIANCE],
+                                                         d[LAST_TWIST].copy(), twist, e.measured, e.valid)
         out = discrete_state.get_mutable_vector(0).get_mutable_value()
         out[ESTIMATE], out[VARIANCE], out[LAST_TWIST], out[UPDATES] = estimate, variance, twist, d[UPDATES] + 1
 
