@@ -12,6 +12,9 @@ import numpy as np
 
 from .homography import visibility_margin
 from .homography_estimator import HomographyEstimator
+from .kernels import candidates_kernel
+from .kernels.blas_products import products_match_numpy
+from .kernels.status_codes import OK
 from .normal_estimator_model import CHI2_2_P95, Candidate, NormalEstimatorSettings, gnomonic_basis
 
 
@@ -26,6 +29,16 @@ class FrameCandidates:
         self.n_prior = n / np.linalg.norm(n)
         self.basis = gnomonic_basis(self.n_prior)
         self._calibrated = self._calibration_estimators()
+        # The compiled candidates (core/kernels/candidates_kernel) for the kernel's 4 points.
+        estimators = [estimator] + [est for est, _, _ in self._calibrated]
+        self._kernel_arguments = None
+        if all(est.compiled for est in estimators):
+            columns = list(zip(*(est.kernel_arguments() + est.plausibility_bound() for est in estimators)))
+            self._kernel_arguments = tuple(np.ascontiguousarray(np.stack(c)) for c in columns[:6]) + (
+                np.array(columns[6], dtype=float), self.n_prior, np.ascontiguousarray(self.basis),
+                float(settings.min_translation), float(settings.fd_step_px),
+                np.array([sigma / step for _, step, sigma in self._calibrated], dtype=float))
+        self._candidates_memo: tuple | None = None  # (frame, candidates) of the last candidates()
         # Exact features (a noise-free ideal camera, pixel_noise_px = 0): the decomposition is the
         # truth frame by frame, nothing is fused and every turn of the decided branch is real.
         self.exact = settings.pixel_noise_px == 0
@@ -54,8 +67,36 @@ class FrameCandidates:
     # --- one frame ---------------------------------------------------------------------------
     def candidates(self, p) -> list[Candidate]:
         """The frame's valid decompositions with their covariances (finite differences of y
-        and of t/d* through the decomposition, σ = ``pixel_noise_px`` per coordinate)."""
-        p = np.asarray(p, dtype=float).reshape(-1)
+        and of t/d* through the decomposition, σ = ``pixel_noise_px`` per coordinate). Treat
+        the result as read-only: it is answered again for the same frame (the step's fusion
+        and the branch test ask for the same), and by one compiled call
+        (core/kernels/candidates_kernel) where the kernels serve the estimators and reproduce
+        numpy's products on this machine (:func:`~.kernels.blas_products.products_match_numpy`)."""
+        p = np.array(p, dtype=float).reshape(-1)
+        key = p.tobytes()
+        if self._candidates_memo is None or self._candidates_memo[0] != key:
+            out = None
+            if self._kernel_arguments is not None and p.size == 8 and products_match_numpy():
+                out = self._compiled_candidates(p)
+            self._candidates_memo = (key, self._reference_candidates(p) if out is None else out)
+        return self._candidates_memo[1]
+
+    def _compiled_candidates(self, p) -> list[Candidate] | None:
+        """:meth:`_reference_candidates` of the 4-point frame ``p`` from the candidates kernel
+        (None where it leaves the frame to the reference): the same y, differences and then the
+        same numpy covariances, bit for bit."""
+        status, count, ns, ys, margins, ts, grads, t_grads, cal = candidates_kernel.frame_candidates(
+            *self._kernel_arguments, p)
+        if status == candidates_kernel.EMPTY:
+            return []
+        if status != OK:
+            return None
+        return self._with_covariances([(ns[i].copy(), float(margins[i]), ts[i].copy()) for i in range(count)],
+                                      [ys[i].copy() for i in range(count)], [grads[i].copy() for i in range(count)],
+                                      [t_grads[i].copy() for i in range(count)], [cal[i].copy() for i in range(count)])
+
+    def _reference_candidates(self, p) -> list[Candidate]:
+        """:meth:`candidates` in numpy (every case: the kernel's and the others)."""
         batched = p.size == 8  # the kernel's 4 points: the decompositions as arrays, in one call each
         base = self._normals(p, branches=self.estimator.plausible_branches([p])[0] if batched else None)
         if not base:
@@ -88,6 +129,11 @@ class FrameCandidates:
             for i, (n, _, _) in enumerate(base):
                 nearest = max(moved, key=lambda c: float(c[0] @ n))[0]
                 cal[i][:, j] = (self.to_y(nearest) - ys[i]) * (sigma / step)
+        return self._with_covariances(base, ys, grads, t_grads, cal)
+
+    def _with_covariances(self, base, ys, grads, t_grads, cal) -> list[Candidate]:
+        """The candidates of the normals ``base`` ((n, margin, t/d*) each) from their y, ∂y/∂p̄,
+        ∂(t/d*)/∂p̄ and calibration columns: C = σ² J Jᵀ, C_cal = K Kᵀ, and tᵀC_t⁻¹t."""
         s2 = self.settings.pixel_noise_px ** 2
         out = []
         for (n, m, t), y, g, gt, k in zip(base, ys, grads, t_grads, cal):

@@ -213,8 +213,8 @@ def _kernel_signatures() -> dict:
     from numba.core.registry import CPUDispatcher
 
     from nfvs_drake.core import kernels
-    modules = [getattr(kernels, n) for n in ("board_fit_kernel", "camera_kernel", "homography_kernel", "loop_kernel",
-                                             "marker_kernel", "planner_kernel",
+    modules = [getattr(kernels, n) for n in ("blas_products", "board_fit_kernel", "camera_kernel", "candidates_kernel",
+                                             "homography_kernel", "loop_kernel", "marker_kernel", "planner_kernel",
                                              "rotation_kernels", "small_linalg", "tracking_kernel")]
     return {f"{m.__name__}.{n}": set(map(str, getattr(m, n).signatures)) for m in modules for n in dir(m)
             if isinstance(getattr(m, n), CPUDispatcher)}

@@ -1,7 +1,9 @@
 
 from . import (
+           blas_products,
            board_fit_kernel,
            camera_kernel,
+           candidates_kernel,
            homography_kernel,
            loop_kernel,
            marker_kernel,
@@ -12,5 +14,6 @@ from . import (
 from .jit import kernels_enabled
 from .warm import ensure_compiled, warm_up
 
-__all__ = ["board_fit_kernel", "camera_kernel", "homography_kernel", "loop_kernel", "marker_kernel", "kernels_enabled",
-           "planner_kernel", "rotation_kernels", "tracking_kernel", "ensure_compiled", "warm_up"]
+__all__ = ["blas_products", "board_fit_kernel", "camera_kernel", "candidates_kernel", "homography_kernel", "loop_kernel",
+           "marker_kernel", "kernels_enabled", "planner_kernel", "rotation_kernels", "tracking_kernel", "ensure_compiled",
+           "warm_up"]

@@ -24,8 +24,10 @@ import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
 from . import (
+    blas_products,
     board_fit_kernel,
     camera_kernel,
+    candidates_kernel,
     homography_kernel,
     loop_kernel,
     marker_kernel,
@@ -44,7 +46,8 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
-            camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative)
+            camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative,
+            candidates_kernel.frame_candidates, blas_products.blas_matvec3)
 
 
 def _cached_on_disk() -> bool:
@@ -149,10 +152,12 @@ def _call_every_kernel(group: int | None = None) -> None:
         homography_kernel.decompose(T, x, m, A, np.linalg.inv(A), goal + 3.0)
         homography_kernel.decompose_batch(T, x, m, A, np.linalg.inv(A), np.stack([goal + 3.0, goal + 4.0]))
         loop_kernel.warm(A, goal, m, T, x)
+        candidates_kernel.warm(A, T, x, m, goal)
     if group == 0:
         return
     rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
     rotation_kernels.is_rotation(np.eye(3))
+    blas_products.products_match_numpy()
     small_linalg.det3(np.eye(3))
     x = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.4])
     camera_kernel.view(x, np.zeros((4, 3)), A)
