@@ -64,6 +64,31 @@ class FrameCandidates:
         lam = float(np.max(np.linalg.eigvalsh(self.angular_covariance(y, P))))
         return math.degrees(math.sqrt(max(lam, 0.0) * level))
 
+    def cone_above(self, y, P, bound_deg: float) -> bool:
+        """``cone_deg(y, P) > bound_deg``, the same answer in fewer steps: the largest
+        eigenvalue of J P Jᵀ is that of P JᵀJ, and JᵀJ = (I − u uᵀ)/r² with u = B₂ n (B₂ the
+        basis' first two rows, orthonormal), a closed form for the 2 × 2; within 1e-6 of the
+        bound (where the two roundings could differ) :meth:`cone_deg` decides."""
+        P = np.asarray(P, dtype=float)
+        v = self.basis @ self.to_n(y)
+        r2 = 1.0 + float(y @ y)
+        g00, g01, g11 = (1.0 - v[0] * v[0]) / r2, -v[0] * v[1] / r2, (1.0 - v[1] * v[1]) / r2
+        tr = P[0, 0] * g00 + P[0, 1] * g01 + P[1, 0] * g01 + P[1, 1] * g11
+        det = (P[0, 0] * P[1, 1] - P[0, 1] * P[1, 0]) * (g00 * g11 - g01 * g01)
+        lam = 0.5 * tr + math.sqrt(max(0.25 * tr * tr - det, 0.0))
+        cone = math.degrees(math.sqrt(max(lam, 0.0) * CHI2_2_P95))
+        if not math.isfinite(cone) or abs(cone - bound_deg) <= 1e-6 * max(abs(bound_deg), 1e-300):
+            return self.cone_deg(y, P) > bound_deg
+        return cone > bound_deg
+
+    def too_wide(self, cands) -> bool:
+        """``min(cone_deg(c.y, c.C) for c in cands) > max_frame_cone_deg``: every candidate's cone
+        wider than the bound (:meth:`cone_above`), the min itself where a covariance is not finite."""
+        bound = self.settings.max_frame_cone_deg
+        if not all(np.all(np.isfinite(c.C)) for c in cands):
+            return min(self.cone_deg(c.y, c.C) for c in cands) > bound
+        return all(self.cone_above(c.y, c.C, bound) for c in cands)
+
     # --- one frame ---------------------------------------------------------------------------
     def candidates(self, p) -> list[Candidate]:
         """The frame's valid decompositions with their covariances (finite differences of y

@@ -107,13 +107,23 @@ class NormalEstimator(FrameCandidates):
         """(unit normal, covariance of y (2 × 2), 95 % cone in deg) of a track (default: in use).
         Read-only; answered from the last call for the same state and track (every integrator
         step's decision asks, and the state changes only with a fused frame)."""
+        memo = self._mean_memo(state, track)
+        memo[3] = self.cone_deg(memo[2], memo[1]) if memo[3] is None else memo[3]
+        return memo[0], memo[1], memo[3]
+
+    def mean(self, state, track: int | None = None):
+        """:meth:`estimate` without the cone (a decision needs it only for a re-plan's record)."""
+        return tuple(self._mean_memo(state, track)[:2])
+
+    def _mean_memo(self, state, track) -> list:
+        """[n, P, y, cone (None until asked)] of the track (the last call's for the same ones)."""
         k = int(state[USE]) if track is None else track
         key = (np.asarray(state, dtype=float).tobytes(), k)
         if self._estimate_memo is None or self._estimate_memo[0] != key:
             L, eta = track_info(state, k)
             P = inverse2(L)
             y = P @ eta
-            self._estimate_memo = (key, (self.to_n(y), P, self.cone_deg(y, P)))
+            self._estimate_memo = (key, [self.to_n(y), P, y, None])
         return self._estimate_memo[1]
 
     def step(self, state, p, t: float) -> NormalStep:
@@ -139,7 +149,7 @@ class NormalEstimator(FrameCandidates):
         cands = self.candidates(p)
         # The frame is fused when its best-determined candidate is (both candidates come from one
         # homography: the other one, less determined, is fused with its own, smaller weight).
-        if not cands or min(self.cone_deg(c.y, c.C) for c in cands) > self.settings.max_frame_cone_deg:
+        if not cands or self.too_wide(cands):
             return NormalStep(x, None, math.nan)
         if max(c.translation_chi2 for c in cands) <= CHI2_3_P999:
             return NormalStep(x, None, math.nan)  # no translation beyond the noise: a rotation, n* undetermined

@@ -39,7 +39,7 @@ class BranchDecision(NamedTuple):
     estimate: np.ndarray  # n̂ after this step's frame (goal frame, unit)
     nstate: np.ndarray  # the n* estimator's state after this step's frame
     reason: str | None  # when ``switch``: "drift", "invalid", "evidence" (see _decide) or "estimate"
-    cone_deg: float  # the estimate's 95 % cone, deg
+    cone_deg: float  # the estimate's 95 % cone at a re-plan, deg (NaN without one: it is logged with the re-plan only)
     evidence: float  # the evidence against the branch in use (CUSUM E; 0 after a swap)
 
 
@@ -77,12 +77,12 @@ class BranchTracker:
         geometric = self.is_switch(est, n_old, plan_seen, planned_n)  # the decided branch turned (> 5°)
         plan_before = plan_seen if finite_vector(plan_seen) else planned_n  # the plan the last decision saw
         if self.normals.exact:  # exact features (a noise-free ideal camera): every turn is real
-            n_hat, _, cone = self.normals.estimate(nstate)
+            n_hat, _ = self.normals.mean(nstate)
             reason = ("drift" if len(est.solutions) > 1 else "invalid") if geometric else None
-            return self._decision(est, reason, est.n_star, plan_before, planned_n, n_hat, nstate, cone)
+            return self._decision(est, reason, est.n_star, plan_before, planned_n, n_hat, nstate, self._cone(nstate, reason))
         step = self.normals.step(nstate, p, time_s)
         state = step.state
-        n_hat, _, cone = self.normals.estimate(state)
+        n_hat, _ = self.normals.mean(state)
         reason, target = None, None
         if geometric and (step.event is not None or self._beyond_noise(est, p, nstate)):
             # The turn is real: beyond this frame's noise, or the frames' evidence agrees. Either the
@@ -97,7 +97,13 @@ class BranchTracker:
                 reason = step.event or "estimate"
         if reason in ("invalid", "drift"):
             state = self.normals.adopt(state, target)  # the estimator's track in use follows the branch
-        return self._decision(est, reason, target, plan_before, planned_n, n_hat, state, cone)
+        # The cone of the estimate the decision saw (before adopt() moved the track in use).
+        return self._decision(est, reason, target, plan_before, planned_n, n_hat, state, self._cone(step.state, reason))
+
+    def _cone(self, state, reason) -> float:
+        """The in-use estimate's 95 % cone (deg) at ``state`` when the decision re-plans
+        (``reason``), else NaN (only a re-plan's record shows it)."""
+        return self.normals.estimate(state)[2] if reason is not None else math.nan
 
     @staticmethod
     def _decision(est, reason, target, plan_before, planned_n, n_hat, state, cone) -> BranchDecision:

@@ -126,3 +126,21 @@ def test_a_bad_estimator_setting_is_refused_naming_the_field(field, value):
     setattr(s.normal_estimator, field, value)
     with pytest.raises(ScenarioError, match=f"normal_estimator.{field}"):
         validate(s)
+
+
+def test_cone_above_answers_as_the_cone_does():
+    """The closed-form cone test (FrameCandidates.cone_above) against cone_deg's eigenvalues
+    of the 3 × 3 covariance: the same answer for bounds at, just above and just below the
+    cone, and for far ones, over covariances from 1e-8 to 10 and priors off the axis."""
+    s = get_scenario("task4")
+    est = HomographyEstimator(s.goal_features().reshape(4, 2), s.A(), s.n_star_prior)
+    rng = np.random.default_rng(8)
+    for prior in ([0.0, 0.0, 1.0], [0.3, -0.4, 0.8]):
+        ne = NormalEstimator(est, np.array(prior), NormalEstimatorSettings())
+        for _ in range(3000):
+            y = rng.normal(size=2) * rng.choice([0.01, 0.3, 2.0])
+            g = rng.normal(size=(2, 8)) * 10.0 ** rng.uniform(-4, 0.5)
+            P = g @ g.T
+            cone = ne.cone_deg(y, P)
+            for bound in (cone, cone * (1 + 1e-9), cone * (1 - 1e-9), cone * 1.01, cone * 0.99, 45.0):
+                assert ne.cone_above(y, P, bound) == (cone > bound)
