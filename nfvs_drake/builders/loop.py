@@ -7,7 +7,7 @@ the hardware-interface station (``hardware_station.py``: the same ports served b
 robot and camera over LCM, without ground truth), as the manipulation course's
 ``MakeHardwareStation(hardware=True)`` does — and the servo controller
 for ``scenario.controller``; it connects them only through the names of ``ports.py``, adds
-a ``VectorLogSink`` per logged signal, and re-exports the station's outputs and the
+one ``VectorLogSink`` for every logged signal, and re-exports the station's outputs and the
 commanded twist (so monitors read ``loop.diagram.GetOutputPort("camera.true_features")``,
 users ``loop.diagram.GetOutputPort("iiwa.state")`` and ``"servo.camera_twist"``).
 """
@@ -18,7 +18,7 @@ import dataclasses
 
 import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import LogVectorOutput, VectorLogSink
+from pydrake.systems.primitives import LogVectorOutput, Multiplexer, VectorLogSink
 
 from ..kinds import CameraKind, FilterKind, RobotKind
 from ..scenarios import Scenario, validate
@@ -224,26 +224,44 @@ class RecordFieldLogger:
 
 
 def add_loggers(builder, signals, owners, servo: ServoController, period: float) -> dict:
-    """A sink per logged signal, except the servo signals its planner and controller hold in
-    their ``log_record`` ports: one sink per record, split into the signals' names."""
-    loggers, records = {}, {}
+    """Every logged signal in one sink: the signals' ports (a servo signal its planner or
+    controller holds in its ``log_record`` through that record) joined by one Multiplexer (C++),
+    logged by one VectorLogSink — one publish per log time, not one per signal — and split
+    into the signals' names (RecordFieldLogger: the same samples as a sink per signal)."""
+    records = {}
     for prefix, system in (("planner", servo.planner), ("controller", servo.controller)):
         for field, rows in record_slices(getattr(system, "log_record_layout", [])).items():
             records[f"{prefix}.{field}"] = (prefix, rows)
-    sinks = {}
+    inputs, offsets, rows_of = [], {}, {}  # the Multiplexer's input ports; offset of each in its output
+    offset = 0
+
+    def joined(port) -> int:
+        nonlocal offset
+        key = (port.get_system().get_name(), port.get_name())
+        if key not in offsets:
+            inputs.append(port)
+            offsets[key] = offset
+            offset += port.size()
+        return offsets[key]
+
     for name, owner, port in signals:
         if owner == "servo" and port in records:
             prefix, rows = records[port]
-            if prefix not in sinks:
-                sinks[prefix] = LogVectorOutput(owners["servo"].GetOutputPort(f"{prefix}.{LOG_RECORD_PORT}"),
-                                                builder, period)
-                sinks[prefix].set_name(f"log_{prefix}_record")
-            loggers[name] = RecordFieldLogger(sinks[prefix], rows)
-            continue
-        sink = LogVectorOutput(owners[owner].GetOutputPort(port), builder, period)
-        sink.set_name(f"log_{name}")
-        loggers[name] = sink
-    return loggers
+            start = joined(owners["servo"].GetOutputPort(f"{prefix}.{LOG_RECORD_PORT}"))
+            rows_of[name] = slice(start + rows.start, start + rows.stop)
+        else:
+            out = owners[owner].GetOutputPort(port)
+            start = joined(out)
+            rows_of[name] = slice(start, start + out.size())
+    if not inputs:
+        return {}
+    mux = builder.AddSystem(Multiplexer([port.size() for port in inputs]))
+    mux.set_name("logged_signals")
+    for k, port in enumerate(inputs):
+        builder.Connect(port, mux.get_input_port(k))
+    sink = LogVectorOutput(mux.get_output_port(0), builder, period)
+    sink.set_name("log_signals")
+    return {name: RecordFieldLogger(sink, rows) for name, rows in rows_of.items()}
 
 
 __all__ = ["RecordFieldLogger", "ServoLoop", "add_loggers", "build_loop", "build_station", "insert_measurement_filter",

@@ -1,6 +1,6 @@
 """The plane normal n* as the constant of the scene it is: a sequential estimator that fuses
-the decompositions of successive frames (numpy reference; the decompositions themselves
-run in the compiled homography kernel).
+the decompositions of successive frames (numpy; a frame's candidates, its decompositions and
+their finite differences, in one compiled call: core/kernels/candidates_kernel).
 
 The paper assumes n* — the target plane's normal in the goal frame F* — known (footnote 2
 picks the decomposition branch whose n* is nearest to it). A homography has two physically

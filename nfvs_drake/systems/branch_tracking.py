@@ -13,7 +13,7 @@ import numpy as np
 from ..core.homography import visibility_margin
 from ..core.homography_estimator import HomographyEstimator
 from ..core.normal_estimation import NormalEstimator
-from ..core.normal_estimator_model import CHI2_3_P999, EVIDENCE, VALIDITY_MARGIN
+from ..core.normal_estimator_model import CHI2_3_P999, EVIDENCE, LAST, SEEN, VALIDITY_MARGIN
 from ..core.rotations import angle_deg, finite_vector, vector_norm
 from .branch_records import BranchSwitchEvent
 
@@ -66,8 +66,13 @@ class BranchTracker:
         the plan's branch (``evidence``; ``estimate`` when asked to re-plan within a branch);
         whether the planner has already re-planned at this step start is judged against the plan
         the last decision saw (``plan_seen``; ``replan_normal`` is None after it)."""
-        key = (np.asarray(p).tobytes(), np.asarray(planned_n).tobytes(), np.asarray(n_old).tobytes(),
-               np.asarray(plan_seen).tobytes(), np.asarray(nstate).tobytes(), float(time_s))
+        p, nstate = np.asarray(p), np.asarray(nstate)
+        # The time matters only to a frame the estimator has not seen (NormalEstimator.step leaves
+        # the state as it is for the frame it saw last, whenever it is asked): a held camera frame
+        # is then answered from the memo at every step until the next frame.
+        repeat = self.normals.exact or (nstate[SEEN] > 0 and np.array_equal(p, nstate[LAST]))
+        key = (p.tobytes(), np.asarray(planned_n).tobytes(), np.asarray(n_old).tobytes(),
+               np.asarray(plan_seen).tobytes(), nstate.tobytes(), None if repeat else float(time_s))
         if self._decision_memo is None or self._decision_memo[0] != key:
             self._decision_memo = (key, self._decide(p, planned_n, n_old, plan_seen, nstate, time_s))
         return self._decision_memo[1]
