@@ -48,7 +48,9 @@ class IiwaPositionCommander(LeafSystem):
       is one period of the velocity limit beyond where the arm can be): that bound is part
       of the solver's box (the camera then moves in the commanded direction, slower), and a
       final clamp (counted in ``clamped``) and the position limits guarantee it whatever the
-      acceleration limit did;
+      acceleration limit did. The clamp scales the period's whole step (the direction kept);
+      a late status that shows the arm behind an earlier command (beyond the bound already)
+      holds that joint's command where it is — the step stops — rather than pulling it back;
     - q̇ is solved every ``solve_every``-th period (the scenario's ``robot.control_period_s``,
       as the simulated station converts the twist) and held in between; the clamps and the
       watchdogs run every period;
@@ -215,8 +217,26 @@ class IiwaPositionCommander(LeafSystem):
         inside = np.clip(q_next, lim.lower_rad + self.margin, lim.upper_rad - self.margin)
         bounded = np.clip(inside, q_meas - reach, q_meas + reach)
         clamped = bool(np.any(bounded != inside))
+        if clamped:
+            bounded = self._scaled_step(q, inside, q_meas - reach, q_meas + reach)
         q_next = np.clip(bounded, lim.lower_rad, lim.upper_rad)  # never beyond a limit, whatever was measured
         return q_next, (q_next - q) / dt if dt > 0 else np.zeros_like(q), clamped
+
+    @staticmethod
+    def _scaled_step(q, q_next, lo, hi) -> np.ndarray:
+        """The reach clamp: the largest share α ∈ [0, 1] of the step q → ``q_next`` that keeps
+        every joint within [lo, hi] (the measured position ± the reach), or where the previous
+        command ``q`` is already beyond that box (a late status: the arm is farther along than it
+        shows) within its own side of it — the whole step scaled, so the camera keeps its
+        direction, slower or stopped, and a stale measurement never pulls the command back
+        (clipping joint by joint bent the motion and reversed it: the target left the view)."""
+        step = q_next - q
+        upper, lower = np.maximum(hi, q) - q, np.minimum(lo, q) - q  # room ahead (≥ 0) and behind (≤ 0)
+        share = np.ones_like(q)
+        ahead, behind = step > 0, step < 0
+        share[ahead] = upper[ahead] / step[ahead]
+        share[behind] = lower[behind] / step[behind]
+        return q + float(np.clip(np.min(share), 0.0, 1.0)) * step
 
 
 __all__ = ["CommanderMode", "HoldReason", "IiwaPositionCommander", "MODES", "REASONS"]

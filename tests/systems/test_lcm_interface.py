@@ -232,6 +232,54 @@ def test_commander_holds_on_image_timeout_and_on_request(fault):
     assert x["mode"] == CommanderMode.HOLDING and np.array_equal(c.GetOutputPort("position").Eval(ctx), q0)
 
 
+def test_the_reach_clamp_scales_the_whole_step_and_never_pulls_the_command_back():
+    """The geometry of the clamp (IiwaPositionCommander._scaled_step): the result is q + α (q_next
+    − q) with α ∈ [0, 1] the largest share inside [min(lo, q), max(hi, q)] joint by joint — the
+    step's direction kept, a joint already beyond the box never moved farther out nor pulled back."""
+    rng = np.random.default_rng(17)
+    for _ in range(2000):
+        q, q_meas = rng.normal(size=7), rng.normal(size=7)
+        reach = rng.uniform(0.01, 0.5)
+        q = q_meas + rng.uniform(-1.5, 1.5, size=7) * reach  # some joints beyond the box (a late status)
+        q_next = q + rng.normal(size=7) * reach
+        lo, hi = q_meas - reach, q_meas + reach
+        out = IiwaPositionCommander._scaled_step(q, q_next, lo, hi)
+        step = q_next - q
+        alpha = float(np.dot(out - q, step) / np.dot(step, step))
+        np.testing.assert_allclose(out, q + alpha * step, atol=1e-12)  # the same direction
+        assert -1e-12 <= alpha <= 1 + 1e-12
+        assert np.all(out <= np.maximum(hi, q) + 1e-12) and np.all(out >= np.minimum(lo, q) - 1e-12)
+        if alpha < 1 - 1e-9:  # the largest share: some joint sits on its bound
+            room = np.where(step > 0, np.maximum(hi, q) - out, out - np.minimum(lo, q))
+            assert np.min(np.abs(room[step != 0])) <= 1e-9
+
+
+def test_a_late_status_stops_the_command_instead_of_reversing_it():
+    """Statuses that stop arriving fresh (the last one repeated, the arm farther along than it
+    shows) while the commands go on: no joint's command goes back, and once the statuses are
+    fresh again the motion continues in its direction (a joint-by-joint clip toward the stale
+    measurement reversed the camera and lost the target in a rehearsal)."""
+    c, clock, limits = _commander()
+    ctx = c.CreateDefaultContext()
+    q0 = np.array([0.1, 0.5, 0.0, -1.2, 0.3, 1.0, 0.2])
+    twist = np.array([0.0, 0.0, 0.3, 0.0, 0.0, 0.6])  # fast: the acceleration limit cannot stop it at once
+    reach = limits.velocity_radps * 0.005 * 2.0
+    t, q_meas, commands = 0.0, q0.copy(), []
+    for k in range(200):
+        t += 0.005
+        if not 120 <= k < 130:  # ten late periods: the measurement does not move
+            q_meas = c.GetOutputPort("position").Eval(ctx).copy() if k > 70 else q_meas
+        _tick(c, ctx, clock, t, _link(t, t, t), q_meas, twist)
+        commands.append(c.GetOutputPort("position").Eval(ctx).copy())
+    assert c.state(ctx)["clamped"][0] > 0  # the clamp acted
+    steps = np.diff(np.array(commands[75:]), axis=0)
+    moving = np.abs(steps).max(axis=1) > 1e-9
+    direction = np.sign(steps[moving][0])
+    # every step that moves goes the way the arm was going (a stop is no reversal)
+    assert np.all(steps[moving] * direction >= -1e-12)
+    assert np.all(np.abs(np.array(commands[75:]) - np.array(commands[74:-1])) <= reach + 1e-12)
+
+
 def test_reference_at_capture_is_the_input_at_the_capture_time():
     """A ramp u(t) = a + b t recorded every 5 ms: the value held for a frame latched at t
     with age τ is a + b (t − τ), exactly (linear interpolation of a linear signal)."""
