@@ -232,27 +232,19 @@ def add_loggers(builder, signals, owners, servo: ServoController, period: float)
     for prefix, system in (("planner", servo.planner), ("controller", servo.controller)):
         for field, rows in record_slices(getattr(system, "log_record_layout", [])).items():
             records[f"{prefix}.{field}"] = (prefix, rows)
-    inputs, offsets, rows_of = [], {}, {}  # the Multiplexer's input ports; offset of each in its output
-    offset = 0
-
-    def joined(port) -> int:
-        nonlocal offset
-        key = (port.get_system().get_name(), port.get_name())
-        if key not in offsets:
-            inputs.append(port)
-            offsets[key] = offset
-            offset += port.size()
-        return offsets[key]
-
+    inputs, offsets, rows_of = [], {}, {}  # the Multiplexer's input ports; each one's first row in its output
     for name, owner, port in signals:
         if owner == "servo" and port in records:
             prefix, rows = records[port]
-            start = joined(owners["servo"].GetOutputPort(f"{prefix}.{LOG_RECORD_PORT}"))
-            rows_of[name] = slice(start + rows.start, start + rows.stop)
+            out = owners["servo"].GetOutputPort(f"{prefix}.{LOG_RECORD_PORT}")
         else:
             out = owners[owner].GetOutputPort(port)
-            start = joined(out)
-            rows_of[name] = slice(start, start + out.size())
+            rows = slice(0, out.size())
+        key = (out.get_system().get_name(), out.get_name())
+        if key not in offsets:
+            offsets[key] = sum(p.size() for p in inputs)
+            inputs.append(out)
+        rows_of[name] = slice(offsets[key] + rows.start, offsets[key] + rows.stop)
     if not inputs:
         return {}
     mux = builder.AddSystem(Multiplexer([port.size() for port in inputs]))

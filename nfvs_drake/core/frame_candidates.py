@@ -33,11 +33,11 @@ class FrameCandidates:
         estimators = [estimator] + [est for est, _, _ in self._calibrated]
         self._kernel_arguments = None
         if all(est.compiled for est in estimators):
-            columns = list(zip(*(est.kernel_arguments() + est.plausibility_bound() for est in estimators)))
-            self._kernel_arguments = tuple(np.ascontiguousarray(np.stack(c)) for c in columns[:6]) + (
-                np.array(columns[6], dtype=float), self.n_prior, np.ascontiguousarray(self.basis),
-                float(settings.min_translation), float(settings.fd_step_px),
-                np.array([sigma / step for _, step, sigma in self._calibrated], dtype=float))
+            # goal_T, goal_x, goal_m, A, A_inv, n_prior_unit, cos_max: one row per estimator
+            stacked = zip(*(est.kernel_arguments() + est.plausibility_bound() for est in estimators))
+            self._kernel_arguments = tuple(np.ascontiguousarray(np.stack(c), dtype=float) for c in stacked) + (
+                self.n_prior, np.ascontiguousarray(self.basis), float(settings.min_translation),
+                float(settings.fd_step_px), np.array([sigma / step for _, step, sigma in self._calibrated], dtype=float))
         self._candidates_memo: tuple | None = None  # (frame, candidates) of the last candidates()
         # Exact features (a noise-free ideal camera, pixel_noise_px = 0): the decomposition is the
         # truth frame by frame, nothing is fused and every turn of the decided branch is real.
@@ -67,12 +67,12 @@ class FrameCandidates:
     def cone_above(self, y, P, bound_deg: float) -> bool:
         """``cone_deg(y, P) > bound_deg``, the same answer in fewer steps: the largest
         eigenvalue of J P Jᵀ is that of P JᵀJ, and JᵀJ = (I − u uᵀ)/r² with u = B₂ n (B₂ the
-        basis' first two rows, orthonormal), a closed form for the 2 × 2; within 1e-6 of the
+        basis' first two rows, orthonormal: u = y / r), a closed form for the 2 × 2; within 1e-6 of the
         bound (where the two roundings could differ) :meth:`cone_deg` decides."""
         P = np.asarray(P, dtype=float)
-        v = self.basis @ self.to_n(y)
         r2 = 1.0 + float(y @ y)
-        g00, g01, g11 = (1.0 - v[0] * v[0]) / r2, -v[0] * v[1] / r2, (1.0 - v[1] * v[1]) / r2
+        u0, u1 = y[0] / math.sqrt(r2), y[1] / math.sqrt(r2)  # B₂ n(y) = y / r
+        g00, g01, g11 = (1.0 - u0 * u0) / r2, -u0 * u1 / r2, (1.0 - u1 * u1) / r2
         tr = P[0, 0] * g00 + P[0, 1] * g01 + P[1, 0] * g01 + P[1, 1] * g11
         det = (P[0, 0] * P[1, 1] - P[0, 1] * P[1, 0]) * (g00 * g11 - g01 * g01)
         lam = 0.5 * tr + math.sqrt(max(0.25 * tr * tr - det, 0.0))

@@ -35,17 +35,13 @@ def _normals(goal_T, goal_x, goal_m, A, A_inv, n_prior_unit, cos_max, n_prior, m
     if dec[0] != OK:
         return NEEDS_REFERENCE, 0, ns_out, margins_out, ts_out
     count, ts, ns, margins = dec[4], dec[6], dec[7], dec[8]
-    kept = 0
-    for k in range(count):  # HomographyEstimator._plausible_rows
-        if blas_dot(ns[k], n_prior_unit) >= cos_max:
-            kept += 1
-    if kept == 0:  # answered as a rotation by the estimator: the reference
-        return NEEDS_REFERENCE, 0, ns_out, margins_out, ts_out
+    plausible = False  # any row within HomographyEstimator._plausible_rows' bound
     out = 0
     for k in range(count):
         n = ns[k].copy()
         if not blas_dot(n, n_prior_unit) >= cos_max:
             continue
+        plausible = True
         if not (np.isfinite(n[0]) and np.isfinite(n[1]) and np.isfinite(n[2])) or blas_dot(n, n_prior) <= 0.05:
             continue
         t = ts[k].copy()
@@ -55,6 +51,8 @@ def _normals(goal_T, goal_x, goal_m, A, A_inv, n_prior_unit, cos_max, n_prior, m
         margins_out[out] = margins[k]
         ts_out[out] = t
         out += 1
+    if not plausible:  # answered as a rotation by the estimator: the reference
+        return NEEDS_REFERENCE, 0, ns_out, margins_out, ts_out
     return OK, out, ns_out, margins_out, ts_out
 
 
