@@ -160,7 +160,10 @@ class SyntheticCameraRig:
     synthetic``): the same ``image_message(q, utime)``, the view from posture ``q`` drawn by
     :class:`~nfvs_drake.vision.synthetic_camera.SyntheticCamera` from the camera pose of the
     forward kinematics (about 1 ms a 512² frame, against 20–30 ms of rendering), sent as an
-    RGB ``lcmt_image_array`` (image "color", zlib level 1)."""
+    RGBA ``lcmt_image_array`` (image "color", alpha 255, zlib level 1) — the format in which
+    Drake's ImageToLcmImageArrayT sends an RgbdSensor's colour image, as :class:`CameraRig`
+    does, and the one the controller's LcmImageArrayToImages unpacks without a per-pixel
+    conversion (0.6 ms a frame against 1.5 ms for RGB, measured)."""
 
     def __init__(self, scenario: Scenario):
         s = validate(scenario)
@@ -178,14 +181,16 @@ class SyntheticCameraRig:
 
     def image_message(self, q, utime: int) -> bytes:
         rgb = self.image(q)
+        rgba = np.empty(rgb.shape[:2] + (4,), dtype=np.uint8)
+        rgba[:, :, :3], rgba[:, :, 3] = rgb, 255
         image = lcmt_image()
         image.header.utime, image.header.frame_name = int(utime), "color"
-        image.height, image.width = rgb.shape[:2]
-        image.row_stride = rgb.shape[1] * 3
-        image.pixel_format, image.channel_type = lcmt_image.PIXEL_FORMAT_RGB, lcmt_image.CHANNEL_TYPE_UINT8
+        image.height, image.width = rgba.shape[:2]
+        image.row_stride = rgba.shape[1] * 4
+        image.pixel_format, image.channel_type = lcmt_image.PIXEL_FORMAT_RGBA, lcmt_image.CHANNEL_TYPE_UINT8
         image.bigendian = False
         image.compression_method = lcmt_image.COMPRESSION_METHOD_ZLIB
-        image.data = zlib.compress(rgb.tobytes(), 1)
+        image.data = zlib.compress(rgba.tobytes(), 1)
         image.size = len(image.data)
         msg = lcmt_image_array()
         msg.header.utime = int(utime)

@@ -56,8 +56,9 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
                                    "IIWA_COMMAND) and the camera (lcmt_image_array frames on hardware.image_channel, "
                                    "whatever camera.kind says: drawn or rendered, see --camera) at real time, speaking only "
                                    "LCM, to rehearse `nfvs-drake run SCENARIO --hardware`. Runs until Ctrl-C/SIGTERM "
-                                   "(exit 130) or --duration (exit 0); writes its ground truth (truth.npz, "
-                                   "truth.json) to --out every 0.5 s and at the end.")
+                                   "(exit 130) or --duration (exit 0); writes its ground truth to --out every 2 s (the rows "
+                                   "since the last write, truth_parts/) and as truth.npz at the end, with truth.json "
+                                   "saying how it ended.")
     p.add_argument("scenario", help=f"an iiwa scenario ({names}) or a scenario YAML file")
     p.add_argument("--lcm", type=lcm_url("--lcm"), metavar="URL", help=f"LCM bus (default: hardware.lcm_url, "
                                                                       f"{DEFAULT_LCM})")

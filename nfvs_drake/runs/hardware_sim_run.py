@@ -11,59 +11,37 @@ Two ways to run it:
   status, so a frame never delays a 5 ms status), until ``duration`` or SIGINT / SIGTERM.
 
 The ground truth (true features, camera pose, point depths, joint state every
-``TRUTH_PERIOD_S``, and every command received) is written to ``DIR/truth.npz`` every
-half second and at the end (atomically), with ``DIR/truth.json`` saying how it ended, so
-a rehearsal can be judged even when the simulator is killed.
+``TRUTH_PERIOD_S``, and every command received) is written to ``DIR`` every
+``TRUTH_FLUSH_S`` of robot time, each write only the rows since the last
+(``runs/truth_store.py``: a write's cost does not grow with the run), and as one
+``DIR/truth.npz`` at the end, with ``DIR/truth.json`` saying how it ended, so a rehearsal can
+be judged even when the simulator is killed.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
 import multiprocessing
 import os
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-from drake import lcmt_iiwa_command
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from ..builders.hardware_sim import CAMERA_RIGS, build_hardware_sim
 from ..scenarios import Scenario, dump_scenario, load_scenario, validate
-from ..systems.lcm_messages import Rejected, check_status, decode, drain
+from ..systems.lcm_messages import Rejected, check_status, drain
 from .interruption import stop_signals
 from .realtime_scheduling import ROBOT_FIFO_PRIORITY, ROBOT_NICENESS, quiet_gc, scheduled
 from .simulation import logs_of
+from .truth_store import CommandLog, TruthStore, load_truth
 
-TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each pauses the robot 2-5 ms on the 2-core VM)
+TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: about 1 ms)
 CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
-
-
-class CommandLog:
-    """Every well-formed command received: robot time (s) and positions (rad)."""
-
-    def __init__(self, lcm, channel: str, clock):
-        self.t, self.q, self.rejected = [], [], 0
-        self._clock = clock
-        lcm.Subscribe(channel, self._handle)
-
-    def _handle(self, data: bytes) -> None:
-        try:
-            msg = decode(lcmt_iiwa_command, bytes(data))
-        except Rejected:
-            self.rejected += 1
-            return
-        if msg.num_joints == 7:
-            self.t.append(self._clock())
-            self.q.append(list(msg.joint_position))
-
-    def arrays(self) -> dict:
-        return {"command_t": np.asarray(self.t, dtype=float), "command_q": np.asarray(self.q, dtype=float).reshape(-1, 7)}
 
 
 class LockstepRobot:
@@ -109,27 +87,6 @@ def truth_arrays(sim, context) -> dict:
     return logs_of(sim.truth, context)
 
 
-def write_truth(out: Path, truth: dict, info: dict, compress: bool = True) -> None:
-    """``truth.npz`` and ``truth.json`` in ``out``, each replaced atomically (``compress``:
-    zlib, for the final write; the periodic ones while the robot runs are plain copies)."""
-    tmp = out / "truth.npz.partial"
-    with open(tmp, "wb") as fh:
-        (np.savez_compressed if compress else np.savez)(fh, **truth)
-    os.replace(tmp, out / "truth.npz")
-    tmp = out / "truth.json.partial"
-    tmp.write_text(json.dumps(info, indent=2) + "\n")
-    os.replace(tmp, out / "truth.json")
-
-
-def load_truth(folder: Path) -> dict:
-    """The arrays of ``folder/truth.npz`` (written by ``hardware-sim --out folder``)."""
-    path = Path(folder) / "truth.npz"
-    if not path.exists():
-        raise FileNotFoundError(f"no ground truth at '{path}': pass the --out folder of `nfvs-drake hardware-sim`")
-    with np.load(path) as data:
-        return {k: data[k] for k in data.files}
-
-
 @dataclasses.dataclass
 class HardwareSimResult:
     ended: str  # "duration" or "stopped"
@@ -169,6 +126,7 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
     simulator.set_target_realtime_rate(1.0)
     context = simulator.get_context()
     commands = CommandLog(lcm, s.hardware.command_channel, context.get_time)
+    store = TruthStore(out, sim.truth, commands)
     camera = None
     if not in_process_camera:
         (out / "scenario.yaml").write_text(dump_scenario(s, header="The hardware simulator's scenario."))
@@ -197,13 +155,13 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
                 simulator.AdvanceTo(t)
                 if stop.requested:
                     break
-                # Between two chunks of the loop: the truth so far (uncompressed: a memory copy,
-                # not seconds of zlib at the end of a long run). No collection inside the loop: with
-                # the collector off, the young generation keeps every surviving object (the logs),
-                # and collecting it paused the robot 4 ms every 0.5 s, 20+ ms after 10 s (measured);
-                # the loop makes no cyclic garbage to speak of (RSS, docs/hardware.md).
-                write_truth(out, {**truth_arrays(sim, context), **commands.arrays()},
-                            {"ended": "running", "sim_time_s": context.get_time()}, compress=False)
+                # Between two chunks of the loop: the rows since the last write (uncompressed, about
+                # 1 ms whatever the run's length; rewriting the whole truth took 8-14 ms at 10-60 s and
+                # grew with the run). No collection inside the loop: with the collector off, the young
+                # generation keeps every surviving object (the logs), and collecting it paused the
+                # robot 4 ms every 0.5 s, 20+ ms after 10 s (measured); the loop makes no cyclic
+                # garbage to speak of (RSS, docs/hardware.md).
+                store.flush(context, {"ended": "running", "sim_time_s": context.get_time()})
                 if progress:
                     print(f"[hardware-sim {s.name}] t = {context.get_time():7.2f} s  commands received "
                           f"{len(commands.t)}", file=sys.stderr, flush=True)
@@ -219,7 +177,7 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
     result = HardwareSimResult(ended=ended, signal=signal_name, sim_time_s=context.get_time(),
                                wall_time_s=time.perf_counter() - t_wall, commands_received=len(commands.t),
                                statuses_late=late[0], scheduling=policy.describe(), camera=rig)
-    write_truth(out, {**truth_arrays(sim, context), **commands.arrays()}, result.info())
+    store.finish(context, result.info())
     return result
 
 
@@ -274,4 +232,4 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
 
 
 __all__ = ["CommandLog", "HardwareSimResult", "LockstepRobot", "camera_process_main", "load_truth",
-           "serve_hardware_sim", "truth_arrays", "write_truth"]
+           "serve_hardware_sim", "truth_arrays"]

@@ -23,6 +23,8 @@ import numpy as np
 import pytest
 from pydrake.lcm import DrakeLcm
 
+from nfvs_drake.runs.truth_store import load_truth
+
 pytestmark = pytest.mark.realtime
 
 GROUP = "239.241.129.92"
@@ -84,8 +86,7 @@ class Rehearsal:
         return json.loads((self.run_dir / "metrics.json").read_text())
 
     def truth(self) -> dict:
-        with np.load(self.sim_dir / "truth.npz") as d:
-            return {k: d[k] for k in d.files}
+        return load_truth(self.sim_dir)  # the parts written so far while hardware-sim runs, truth.npz after
 
     def stop(self):
         if self.sim.poll() is None:

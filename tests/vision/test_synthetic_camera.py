@@ -8,6 +8,9 @@ import zlib
 
 import numpy as np
 import pytest
+from drake import lcmt_image, lcmt_image_array
+from pydrake.systems.lcm import _Serializer_
+from pydrake.systems.sensors import LcmImageArrayToImages
 
 from helpers import random_board_view
 from nfvs_drake.builders import FreeCameraScene
@@ -105,9 +108,18 @@ def test_the_rig_sends_what_it_drew_as_an_lcm_image_array():
     msg = check_image_array(data, s.camera.width, s.camera.height, s.hardware.max_image_bytes)
     assert msg.header.utime == 123456 and msg.images[0].header.utime == 123456
     image = msg.images[0]
-    rgb = np.frombuffer(zlib.decompress(image.data), dtype=np.uint8).reshape(image.height, image.width, 3)
-    np.testing.assert_array_equal(rgb, rig.image(q))
-    det = MarkerDetector(MARKER_COLORS).detect(rgb)
+    assert image.pixel_format == lcmt_image.PIXEL_FORMAT_RGBA  # as Drake's ImageToLcmImageArrayT sends a colour image
+    rgba = np.frombuffer(zlib.decompress(image.data), dtype=np.uint8).reshape(image.height, image.width, 4)
+    np.testing.assert_array_equal(rgba[:, :, :3], rig.image(q))
+    assert (rgba[:, :, 3] == 255).all()
+    # and the controller's decoder (Drake's LcmImageArrayToImages) unpacks the same pixels
+    to_images = LcmImageArrayToImages()
+    context = to_images.CreateDefaultContext()
+    value = _Serializer_[lcmt_image_array]().CreateDefaultValue()
+    _Serializer_[lcmt_image_array]().Deserialize(data, value)
+    to_images.image_array_t_input_port().FixValue(context, value)
+    np.testing.assert_array_equal(to_images.color_image_output_port().Eval(context).data, rgba)
+    det = MarkerDetector(MARKER_COLORS).detect(rgba[:, :, :3])
     assert det.valid
     np.testing.assert_allclose(det.features, s.initial_features(), atol=0.5)
 
