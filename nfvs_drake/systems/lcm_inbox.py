@@ -14,6 +14,7 @@ LINK_FIELDS = ("latched_at", "status_utime_s", "status_received_at", "status_cou
                "image_received_at", "image_count", "first_status_at")
 LINK = {name: i for i, name in enumerate(LINK_FIELDS)}
 NUM_JOINTS = 7
+STALL_PERIODS = 2.0  # a latch more than this many periods after the bus's last drain: this process was paused
 
 
 class LcmInbox(LeafSystem):
@@ -26,7 +27,11 @@ class LcmInbox(LeafSystem):
     its drain stamps the messages with one clock reading — ``time.monotonic`` against a
     robot at real time, the robot simulator's time in lockstep — and that reading is the
     latch time. A status is decoded once, when it arrives (the check decodes it); its joint
-    values are copied into the state at the latch.
+    values are copied into the state at the latch. A latch more than ``STALL_PERIODS`` periods
+    after the bus's previous drain (this process was paused) that finds no new status waiting first
+    waits up to one more period for one, so that the commander's watchdog (15 ms by default)
+    does not read a pause of the whole machine as the robot's silence; a robot that is really
+    silent is still caught, one period later (:attr:`stalls` lists those pauses, s).
 
     Ports:
       outputs ``iiwa_state`` (14: q rad, q̇ rad/s — the status's ``joint_position_measured``
@@ -48,6 +53,7 @@ class LcmInbox(LeafSystem):
                  period_s: float, on_status=None):
         super().__init__()
         self.bus, self.clock, self.period = bus, bus.clock, float(period_s)
+        self.stalls: list[float] = []  # s between a late latch and the bus's drain before it (see _look_again)
         self.status = CheckedChannel(bus, status_channel, check_status, lambda m: m.utime, on_status)
         self.images = CheckedChannel(bus, image_channel,
                                      lambda b: check_image_array(b, width, height, max_image_bytes),
@@ -91,8 +97,21 @@ class LcmInbox(LeafSystem):
         return {self.status.channel: self.status.counts(), self.images.channel: self.images.counts()}
 
     def _latch(self, context, state):
+        previous, count = self.clock(), self.status.accepted  # the bus's last drain, whoever drained it
         self.bus.drain()
+        if self.clock() - previous > STALL_PERIODS * self.period and self.status.accepted == count:
+            self._look_again(self.clock() - previous)
         self._write(state, self.clock())
+
+    def _look_again(self, gap_s: float) -> None:
+        # This process was paused (the host's doing: both processes of a rehearsal stall together
+        # on the 2-core VM, 20-80 ms). The robot's status of that time is only now on its way, and
+        # the watchdogs would read the pause as the robot's silence: wait up to one period for a
+        # status before they read the ages. Every wait is a drain of the bus (recorded, replayed).
+        self.stalls.append(gap_s)
+        start, count = self.clock(), self.status.accepted
+        while self.status.accepted == count and self.clock() - start < self.period:
+            self.bus.drain(max(1, int(round(1e3 * (self.period - (self.clock() - start))))))
 
     def _write(self, state, now: float) -> None:
         link = state.get_mutable_discrete_state(self._link_index).get_mutable_value()

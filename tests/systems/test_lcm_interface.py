@@ -12,9 +12,10 @@ from hypothesis import example, given
 from hypothesis import strategies as st
 from pydrake.lcm import DrakeLcm
 from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.analysis import Simulator
 
 from nfvs_drake.robot.iiwa_model import add_iiwa, joint_limits
-from nfvs_drake.systems import IiwaPositionCommander, ReferenceAtCapture
+from nfvs_drake.systems import IiwaPositionCommander, LcmInbox, ReferenceAtCapture
 from nfvs_drake.systems.iiwa_position_commander import MODES, REASONS, CommanderMode, HoldReason
 from nfvs_drake.systems.lcm_inbox import LINK, LINK_FIELDS
 from nfvs_drake.systems.lcm_messages import (
@@ -299,3 +300,50 @@ def test_reference_at_capture_is_the_input_at_the_capture_time():
         ctx.SetDiscreteState(r.EvalUniquePeriodicDiscreteUpdate(ctx).Clone())
         if k % 7 == 3 and k > 10:
             np.testing.assert_allclose(r.GetOutputPort("y").Eval(ctx), a + b * (t - 0.0371), rtol=0, atol=1e-12)
+
+
+# ---- the inbox after a pause of this process -------------------------------------------------
+
+
+class _ScriptedBus:
+    """A bus whose drains are a script: (clock s, [(channel, bytes)]) each, in order."""
+
+    def __init__(self, drains):
+        self.drains, self.used, self.now, self._handlers = list(drains), 0, 0.0, {}
+
+    def clock(self):
+        return self.now
+
+    def subscribe(self, channel, handler):
+        self._handlers[channel] = handler
+
+    def drain(self, timeout_ms=0):
+        self.now, messages = self.drains[self.used]
+        self.used += 1
+        for channel, data in messages:
+            self._handlers[channel](data)
+        return len(messages)
+
+
+def _latches(drains, n_latches):
+    bus = _ScriptedBus(drains)
+    inbox = LcmInbox(bus, "IIWA_STATUS", "IMAGES", 8, 4, 10_000, 0.005)
+    simulator = Simulator(inbox)
+    simulator.AdvanceTo(0.005 * (n_latches - 1) + 1e-4)  # the latches at 0, 5, … ms of the diagram's time
+    link = inbox.GetOutputPort("link").Eval(simulator.get_context())
+    return bus, inbox, link[LINK["latched_at"]] - link[LINK["status_received_at"]]
+
+
+def test_a_latch_after_a_pause_of_this_process_waits_one_period_for_the_robot():
+    S = "IIWA_STATUS"
+    on_time = [(0.000, [(S, status_bytes(1))]), (0.005, [(S, status_bytes(2))])]
+    # paused 35 ms (the host's doing: the robot was paused too); its next status comes 1 ms later
+    bus, inbox, age = _latches(on_time + [(0.040, []), (0.041, [(S, status_bytes(3))])], 3)
+    assert bus.used == 4 and age == 0.0 and inbox.stalls == [pytest.approx(0.035)]
+    # the same pause, and the robot is really silent: the look ends after one period, the age
+    # (40 ms) is the silence, and the watchdog (15 ms) holds one period later than it would have
+    bus, inbox, age = _latches(on_time + [(0.040, []), (0.043, []), (0.0451, [])], 3)
+    assert bus.used == 5 and age == pytest.approx(0.0401)
+    # on time, the robot silent: one drain per latch, nothing waited for (the watchdogs as ever)
+    bus, inbox, age = _latches(on_time + [(0.010, []), (0.015, []), (0.020, [])], 5)
+    assert bus.used == 5 and age == pytest.approx(0.015) and inbox.stalls == []
