@@ -39,7 +39,7 @@ from .realtime_scheduling import ROBOT_FIFO_PRIORITY, ROBOT_NICENESS, quiet_gc, 
 from .simulation import logs_of
 from .truth_store import CommandLog, TruthStore, load_truth
 
-TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: about 1 ms)
+TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: 1.3-1.8 ms, measured)
 CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
@@ -155,8 +155,8 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
                 simulator.AdvanceTo(t)
                 if stop.requested:
                     break
-                # Between two chunks of the loop: the rows since the last write (uncompressed, about
-                # 1 ms whatever the run's length; rewriting the whole truth took 8-14 ms at 10-60 s and
+                # Between two chunks of the loop: the rows since the last write (uncompressed, 1.3-1.8
+                # ms whatever the run's length; rewriting the whole truth took 8-14 ms at 10-60 s and
                 # grew with the run). No collection inside the loop: with the collector off, the young
                 # generation keeps every surviving object (the logs), and collecting it paused the
                 # robot 4 ms every 0.5 s, 20+ ms after 10 s (measured); the loop makes no cyclic
