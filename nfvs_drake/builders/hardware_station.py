@@ -139,7 +139,8 @@ def build_hardware_station(scenario: Scenario, hardware: HardwareInterface) -> H
     latency = CommandLatency()
 
     inbox = builder.AddSystem(LcmInbox(bus, h.status_channel, h.image_channel, s.camera.width, s.camera.height,
-                                       h.max_image_bytes, period, on_status=latency.on_status))
+                                       h.max_image_bytes, period, on_status=latency.on_status,
+                                       look_again_s=limits_s.status_timeout_s))
     inbox.set_name("lcm_inbox")
     to_images = builder.AddSystem(LcmImageArrayToImages())
     to_images.set_name("lcm_image_array_to_images")

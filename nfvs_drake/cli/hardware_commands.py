@@ -71,6 +71,10 @@ def run_hardware_command(args) -> int:
     print(f"  commands: {c['published']} published, {c['withheld']} withheld (not armed), {c['hold_commands']} hold; "
           f"period {_ms(c['period_ms'])}; command→status latency {_ms(m['command_status_latency_ms'])}; "
           f"image age {_ms(m['image_age_ms'])}; {m['messages_rejected']} messages rejected")
+    stalls = m.get("controller_stalls") or {}
+    if stalls.get("count"):
+        print(f"  the controller was paused {stalls['count']} time(s), at most {stalls['max_ms']:.0f} ms, with no status "
+              "waiting after (each time it waited one period for the robot's before the watchdog judged)")
     if "true_final_feature_error_px" in m:
         print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
     if record:

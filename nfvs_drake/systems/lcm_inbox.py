@@ -29,9 +29,11 @@ class LcmInbox(LeafSystem):
     latch time. A status is decoded once, when it arrives (the check decodes it); its joint
     values are copied into the state at the latch. A latch more than ``STALL_PERIODS`` periods
     after the bus's previous drain (this process was paused) that finds no new status waiting first
-    waits up to one more period for one, so that the commander's watchdog (15 ms by default)
-    does not read a pause of the whole machine as the robot's silence; a robot that is really
-    silent is still caught, one period later (:attr:`stalls` lists those pauses, s).
+    waits up to ``look_again_s`` (the station passes the status watchdog's limit, 15 ms by
+    default; default one period) for one, so that the watchdog does not read a pause of the
+    whole machine as the robot's silence: the robot too gets the watchdog's time, counted while
+    this process runs; a robot that is really silent is still caught, that much later
+    (:attr:`stalls` lists those pauses, s).
 
     Ports:
       outputs ``iiwa_state`` (14: q rad, q̇ rad/s — the status's ``joint_position_measured``
@@ -50,10 +52,11 @@ class LcmInbox(LeafSystem):
     """
 
     def __init__(self, bus, status_channel: str, image_channel: str, width: int, height: int, max_image_bytes: int,
-                 period_s: float, on_status=None):
+                 period_s: float, on_status=None, look_again_s: float | None = None):
         super().__init__()
         self.bus, self.clock, self.period = bus, bus.clock, float(period_s)
         self.stalls: list[float] = []  # s between a late latch and the bus's drain before it (see _look_again)
+        self.look_again_s = float(period_s if look_again_s is None else look_again_s)
         self.status = CheckedChannel(bus, status_channel, check_status, lambda m: m.utime, on_status)
         self.images = CheckedChannel(bus, image_channel,
                                      lambda b: check_image_array(b, width, height, max_image_bytes),
@@ -105,13 +108,14 @@ class LcmInbox(LeafSystem):
 
     def _look_again(self, gap_s: float) -> None:
         # This process was paused (the host's doing: both processes of a rehearsal stall together
-        # on the 2-core VM, 20-80 ms). The robot's status of that time is only now on its way, and
-        # the watchdogs would read the pause as the robot's silence: wait up to one period for a
-        # status before they read the ages. Every wait is a drain of the bus (recorded, replayed).
+        # on the 2-core VM, 20-80 ms). The robot, paused too, answers only 10-16 ms after it resumes
+        # (measured), and the watchdogs would read the pause as its silence: give it look_again_s
+        # (the status watchdog's own limit) of this process's time to answer before they read the
+        # ages. Every wait is a drain of the bus (recorded, replayed).
         self.stalls.append(gap_s)
-        start, count = self.clock(), self.status.accepted
-        while self.status.accepted == count and self.clock() - start < self.period:
-            self.bus.drain(max(1, int(round(1e3 * (self.period - (self.clock() - start))))))
+        start, count, window = self.clock(), self.status.accepted, self.look_again_s
+        while self.status.accepted == count and self.clock() - start < window:
+            self.bus.drain(max(1, int(round(1e3 * (window - (self.clock() - start))))))
 
     def _write(self, state, now: float) -> None:
         link = state.get_mutable_discrete_state(self._link_index).get_mutable_value()

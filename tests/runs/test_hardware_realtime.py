@@ -233,6 +233,31 @@ def test_freezing_hardware_sim_for_half_a_second_ends_in_hardware_timeout(rehear
     r.traffic_stayed_on_lo()
 
 
+def test_a_pause_of_the_whole_machine_is_not_the_robots_silence(rehearsal):
+    # Both processes stop for longer than the status watchdog, as the whole VM does now and then:
+    # the robot a little first (so that no status of its waits on the socket), the controller
+    # comes back first. Its first tick finds no new status and looks once more; the robot's
+    # arrives, and the run goes on (without the look-again: hardware_timeout).
+    r = rehearsal()
+    ctl = r.controller("--set", "hardware.image_timeout_frames: 12", duration=10)  # the camera stops too
+    _wait_for_commands(r, 150, ctl)
+    pause = 2 * WATCHDOG_PERIODS * 0.005
+    os.killpg(r.sim.pid, signal.SIGSTOP)  # the robot and its camera
+    time.sleep(0.012)
+    os.kill(ctl.pid, signal.SIGSTOP)
+    time.sleep(pause)
+    os.kill(ctl.pid, signal.SIGCONT)
+    time.sleep(0.001)
+    os.killpg(r.sim.pid, signal.SIGCONT)
+    out, _ = ctl.communicate(timeout=120)
+    r.stop()
+    m = r.metrics()
+    assert ctl.returncode == 0 and m["status"] == "converged", out[-2000:]
+    assert m["controller_stalls"]["count"] >= 1 and m["controller_stalls"]["max_ms"] >= 0.8e3 * pause, m["controller_stalls"]
+    assert "the controller was paused" in out
+    r.traffic_stayed_on_lo()
+
+
 def test_sigint_sends_a_hold_command_then_exit_130(rehearsal):
     r = rehearsal()
     ctl = r.controller(duration=30)

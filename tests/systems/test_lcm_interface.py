@@ -327,23 +327,24 @@ class _ScriptedBus:
 
 def _latches(drains, n_latches):
     bus = _ScriptedBus(drains)
-    inbox = LcmInbox(bus, "IIWA_STATUS", "IMAGES", 8, 4, 10_000, 0.005)
+    inbox = LcmInbox(bus, "IIWA_STATUS", "IMAGES", 8, 4, 10_000, 0.005, look_again_s=0.015)
     simulator = Simulator(inbox)
     simulator.AdvanceTo(0.005 * (n_latches - 1) + 1e-4)  # the latches at 0, 5, … ms of the diagram's time
     link = inbox.GetOutputPort("link").Eval(simulator.get_context())
     return bus, inbox, link[LINK["latched_at"]] - link[LINK["status_received_at"]]
 
 
-def test_a_latch_after_a_pause_of_this_process_waits_one_period_for_the_robot():
+def test_a_latch_after_a_pause_of_this_process_gives_the_robot_the_watchdogs_time():
     S = "IIWA_STATUS"
     on_time = [(0.000, [(S, status_bytes(1))]), (0.005, [(S, status_bytes(2))])]
-    # paused 35 ms (the host's doing: the robot was paused too); its next status comes 1 ms later
-    bus, inbox, age = _latches(on_time + [(0.040, []), (0.041, [(S, status_bytes(3))])], 3)
-    assert bus.used == 4 and age == 0.0 and inbox.stalls == [pytest.approx(0.035)]
-    # the same pause, and the robot is really silent: the look ends after one period, the age
-    # (40 ms) is the silence, and the watchdog (15 ms) holds one period later than it would have
-    bus, inbox, age = _latches(on_time + [(0.040, []), (0.043, []), (0.0451, [])], 3)
-    assert bus.used == 5 and age == pytest.approx(0.0401)
+    # paused 35 ms (the host's doing: the robot was paused too); its next status comes 12 ms later
+    # (a robot answers 10-16 ms after a pause), an image before it
+    bus, inbox, age = _latches(on_time + [(0.040, []), (0.046, [("IMAGES", b"junk")]), (0.052, [(S, status_bytes(3))])], 3)
+    assert bus.used == 5 and age == 0.0 and inbox.stalls == [pytest.approx(0.035)]
+    # the same pause, and the robot is really silent: the look ends after the watchdog's 15 ms,
+    # the age (50 ms) is the silence, and the watchdog holds 15 ms later than it would have
+    bus, inbox, age = _latches(on_time + [(0.040, []), (0.050, []), (0.0551, [])], 3)
+    assert bus.used == 5 and age == pytest.approx(0.0501)
     # on time, the robot silent: one drain per latch, nothing waited for (the watchdogs as ever)
     bus, inbox, age = _latches(on_time + [(0.010, []), (0.015, []), (0.020, [])], 5)
     assert bus.used == 5 and age == pytest.approx(0.015) and inbox.stalls == []
