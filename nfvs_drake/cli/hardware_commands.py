@@ -74,7 +74,7 @@ def run_hardware_command(args) -> int:
     stalls = m.get("controller_stalls") or {}
     if stalls.get("count"):
         print(f"  the controller was paused {stalls['count']} time(s), at most {stalls['max_ms']:.0f} ms, with no status "
-              "waiting after (each time it waited one period for the robot's before the watchdog judged)")
+              "waiting after (each time the robot was given the status watchdog's limit to answer before it judged)")
     if "true_final_feature_error_px" in m:
         print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
     if record:

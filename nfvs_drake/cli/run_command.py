@@ -5,7 +5,6 @@ video after them, so a failing optional output never loses a result."""
 from __future__ import annotations
 
 import json
-import os
 import sys
 import tempfile
 from pathlib import Path
@@ -20,6 +19,7 @@ from ..report.meshcat_view import set_default_view
 from ..report.video import write_camera_video
 from ..robot.iiwa_model import model_url_from
 from ..runs import RunStatus, run
+from ..runs.atomic_write import write_atomic
 from ..scenarios import (
     ScenarioError,
     apply_overlay,
@@ -112,17 +112,6 @@ def remove_if_empty(path: Path, created: Path | None) -> None:
             return
 
 
-def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    write(tmp)
-    os.replace(tmp, path)
-
-
-def _save_npz(path: Path, arrays: dict) -> None:
-    with open(path, "wb") as fh:  # a file object: numpy would append .npz to a path
-        np.savez_compressed(fh, **arrays)
-
-
 def _seconds(value) -> str:
     return "not reached" if value is None else f"{value:.3f} s"
 
@@ -181,8 +170,8 @@ def write_results(scenario, result, out: Path) -> int:
     code = 0
     m = result.metrics
     try:
-        _write_atomic(out / "metrics.json", lambda p: p.write_text(json.dumps(m, indent=2) + "\n"))
-        _write_atomic(out / "log.npz", lambda p: _save_npz(p, result.logs))
+        write_atomic(out / "metrics.json", lambda fh: fh.write((json.dumps(m, indent=2) + "\n").encode()))
+        write_atomic(out / "log.npz", lambda fh: np.savez_compressed(fh, **result.logs))
         (out / "scenario.yaml").write_text(dump_scenario(scenario, header=f"The scenario of this run "
                                                          f"({scenario.name}); `nfvs-drake run` re-runs it."))
     except OSError as err:

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
 import shutil
 from pathlib import Path
 
@@ -31,6 +30,8 @@ import numpy as np
 from drake import lcmt_iiwa_command
 
 from ..systems.lcm_messages import Rejected, decode
+from .atomic_write import write_atomic
+from .simulation import logs_of
 
 PARTS = "truth_parts"
 
@@ -67,16 +68,9 @@ class CommandLog:
         return self._as_arrays(self.t[start:self._taken], self.q[start:self._taken])
 
 
-def _write_atomic(path: Path, write) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    with open(tmp, "wb") as fh:
-        write(fh)
-    os.replace(tmp, path)
-
-
 def write_info(out: Path, info: dict) -> None:
     """``out/truth.json`` (how the simulator ended, or that it is running), replaced atomically."""
-    _write_atomic(Path(out) / "truth.json", lambda fh: fh.write((json.dumps(info, indent=2) + "\n").encode()))
+    write_atomic(Path(out) / "truth.json", lambda fh: fh.write((json.dumps(info, indent=2) + "\n").encode()))
 
 
 class TruthStore:
@@ -94,20 +88,16 @@ class TruthStore:
         np.savez(io.BytesIO(), warm=np.zeros(1))  # the first savez of a process costs ~3 ms: not in the loop
 
     def _take(self, context) -> dict:
-        part = {}
-        for name, sink in self.loggers.items():
-            log = sink.FindMutableLog(context)
-            part.setdefault("t", log.sample_times().copy())
-            part[name] = log.data().T.copy()
-            log.Clear()
-        part.update(self.commands.take())
+        part = {**logs_of(self.loggers, context), **self.commands.take()}
+        for sink in self.loggers.values():
+            sink.FindMutableLog(context).Clear()
         self.parts.append(part)
         return part
 
     def flush(self, context, info: dict) -> None:
         """Write the rows since the last flush as the next part, and ``info`` as truth.json."""
         part = self._take(context)
-        _write_atomic(self._dir / f"{len(self.parts) - 1:06d}.npz", lambda fh: np.savez(fh, **part))
+        write_atomic(self._dir / f"{len(self.parts) - 1:06d}.npz", lambda fh: np.savez(fh, **part))
         write_info(self.out, info)
 
     def finish(self, context, info: dict) -> dict:
@@ -115,7 +105,7 @@ class TruthStore:
         parts; returns the truth."""
         self._take(context)
         truth = join_parts(self.parts)
-        _write_atomic(self.out / "truth.npz", lambda fh: np.savez_compressed(fh, **truth))
+        write_atomic(self.out / "truth.npz", lambda fh: np.savez_compressed(fh, **truth))
         write_info(self.out, info)
         shutil.rmtree(self._dir, ignore_errors=True)
         return truth
@@ -128,6 +118,11 @@ def join_parts(parts: list[dict]) -> dict:
     return {name: np.concatenate([p[name] for p in parts]) for name in parts[0]}
 
 
+def _read_npz(path: Path) -> dict:
+    with np.load(path) as data:
+        return {k: data[k] for k in data.files}
+
+
 def load_truth(folder: Path) -> dict:
     """The arrays of ``folder/truth.npz``, or, while hardware-sim runs (or after it was killed),
     of the parts it has written so far (``hardware-sim --out folder``)."""
@@ -135,17 +130,12 @@ def load_truth(folder: Path) -> dict:
     final = folder / "truth.npz"
     for _ in range(2):  # the simulator may finish (parts → truth.npz) while they are read
         if final.exists():
-            with np.load(final) as data:
-                return {k: data[k] for k in data.files}
+            return _read_npz(final)
         names = sorted((folder / PARTS).glob("*.npz")) if (folder / PARTS).is_dir() else []
         if not names:
             break
         try:
-            parts = []
-            for name in names:
-                with np.load(name) as data:
-                    parts.append({k: data[k] for k in data.files})
-            return join_parts(parts)
+            return join_parts([_read_npz(name) for name in names])
         except FileNotFoundError:
             continue
     raise FileNotFoundError(f"no ground truth in '{folder}' (no truth.npz, no {PARTS}/): pass the --out folder of "
