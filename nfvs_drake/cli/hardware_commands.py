@@ -73,8 +73,10 @@ def run_hardware_command(args) -> int:
           f"image age {_ms(m['image_age_ms'])}; {m['messages_rejected']} messages rejected")
     stalls = m.get("controller_stalls") or {}
     if stalls.get("count"):
-        print(f"  the controller was paused {stalls['count']} time(s), at most {stalls['max_ms']:.0f} ms, with no status "
-              "waiting after (each time the robot was given the status watchdog's limit to answer before it judged)")
+        waited = stalls.get("looked_again", 0)
+        print(f"  the controller was paused {stalls['count']} time(s), at most {stalls['max_ms']:.0f} ms"
+              + (f"; {waited} time(s) with no status waiting after, and the robot was given the status watchdog's "
+                 "limit to answer before it judged" if waited else "; a status was waiting each time"))
     if "true_final_feature_error_px" in m:
         print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
     if record:

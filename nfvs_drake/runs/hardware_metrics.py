@@ -29,7 +29,7 @@ class HardwareRecord:
     clamped: int  # commands limited by the final reach clamp
     control_period_s: float
     clock: str  # "monotonic" (real time) or "lockstep" (the robot simulator's time)
-    stalls_s: list[float] = dataclasses.field(default_factory=list)  # the controller's own pauses (LcmInbox.stalls)
+    stalls: list = dataclasses.field(default_factory=list)  # the controller's own pauses (LcmInbox.stalls: Pause)
 
 
 def percentiles_ms(values, qs=(50, 99)) -> dict | None:
@@ -100,8 +100,11 @@ def hardware_metrics(s: Scenario, logs: dict, record: HardwareRecord) -> dict:
     m["image_age_ms"] = percentiles_ms(image_ages_s(logs)) if len(t) else None
     m["status_age_ms"] = percentiles_ms(logs["link"][:, LINK["latched_at"]] - logs["link"][:, LINK["status_received_at"]]) \
         if len(t) else None
-    m["controller_stalls"] = {"count": len(record.stalls_s),
-                              "max_ms": float(1e3 * max(record.stalls_s)) if record.stalls_s else None}
+    pauses = record.stalls
+    m["controller_stalls"] = {"count": len(pauses), "looked_again": sum(1 for p in pauses if p.looked_again),
+                              "max_ms": float(1e3 * max(p.gap_s for p in pauses)) if pauses else None,
+                              "pauses": [{"at_s": float(p.at_s), "gap_ms": float(1e3 * p.gap_s),
+                                          "looked_again": bool(p.looked_again)} for p in pauses]}
     m["messages"] = record.message_counts
     m["messages_rejected"] = int(sum(n for c in record.message_counts.values() for k, n in c.items() if k != "accepted"))
     if "true_features" in logs and len(t):

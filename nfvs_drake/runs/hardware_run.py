@@ -272,7 +272,7 @@ def _result(s, loop, simulator, events, bus, url, sends, wall, duration, truth) 
         message_counts=st.inbox.counts(), commands_withheld=st.publisher.record.withheld,
         hold_commands=len(st.publisher.record.hold_at),
         clamped=int(loop.diagram.GetOutputPort("hardware.clamped").Eval(context)[0]),
-        control_period_s=s.hardware.command_period_s, clock=CLOCK_NAMES[bus.kind], stalls_s=list(st.inbox.stalls))
+        control_period_s=s.hardware.command_period_s, clock=CLOCK_NAMES[bus.kind], stalls=list(st.inbox.stalls))
     metrics = hardware_metrics(s, logs, record)
     metrics["events"] = event_dicts(events)
     branch_log = loop.branch_log(context)  # the re-plans, as a simulated run's metrics give them

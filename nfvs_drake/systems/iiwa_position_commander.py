@@ -96,6 +96,7 @@ class IiwaPositionCommander(LeafSystem):
         self.solve_every = max(1, int(solve_every))
         self.v_max = limits.velocity_radps * float(velocity_fraction)
         self.margin = float(margin_rad)
+        self._inner_lower, self._inner_upper = limits.lower_rad + self.margin, limits.upper_rad - self.margin
         self.q_nominal = None if q_nominal is None else np.asarray(q_nominal, dtype=float).reshape(7)
         self.posture_gain = float(posture_gain)
         self._hold_request: HoldReason | None = None
@@ -134,43 +135,48 @@ class IiwaPositionCommander(LeafSystem):
         self._hold_request = HoldReason(reason)
 
     def _update(self, context, discrete_state):
-        x = {name: self._value(context, name).copy() for name in self._groups}
+        # Drake hands the update the current discrete state: only the groups that change are written.
+        mode = MODES[int(self._value(context, "mode")[0])]
         link = self._link.Eval(context)
-        mode = MODES[int(x["mode"][0])]
         now = self.clock()
         if mode == CommanderMode.HOLDING:
             return  # the hold command stays
         if link[LINK["status_count"]] < 1:
             return  # WAITING: nothing to command from
         q_meas = np.array(self._q_measured.Eval(context), dtype=float)
+        new = {}
         if mode == CommanderMode.WAITING:
-            x["first_status_at"] = [link[LINK["first_status_at"]]]
+            new["first_status_at"] = [link[LINK["first_status_at"]]]
             mode = CommanderMode.START_GUARD
         reason = self._watchdog(link, now) if mode == CommanderMode.RUNNING else None
         if mode == CommanderMode.START_GUARD:
-            x["q_command"], x["qdot"] = q_meas, np.zeros(7)
-            if now - x["first_status_at"][0] >= self.start_guard_s:
+            new["q_command"], new["qdot"] = q_meas, np.zeros(7)
+            first = new["first_status_at"][0] if "first_status_at" in new else self._value(context, "first_status_at")[0]
+            if now - first >= self.start_guard_s:
                 mode = CommanderMode.RUNNING  # this period's command is the measured position
-                x["last_at"] = [now]
+                new["last_at"] = [now]
         elif reason is not None:
-            mode, x["hold_reason"] = CommanderMode.HOLDING, [REASONS.index(reason)]
-            x["q_command"], x["qdot"] = q_meas, np.zeros(7)
+            mode, new["hold_reason"] = CommanderMode.HOLDING, [REASONS.index(reason)]
+            new["q_command"], new["qdot"] = q_meas, np.zeros(7)
         else:
-            solve = int(x["ticks"][0]) % self.solve_every == 0
+            ticks, last_at = self._value(context, "ticks")[0], self._value(context, "last_at")[0]
+            solve = int(ticks) % self.solve_every == 0
             # The command advances by the clock time since the last one (h when on time): a
             # late period (a slow computation) then neither stalls the arm nor, followed by a
             # quick catch-up, sends it several periods' motion at once.
-            dt = float(np.clip(now - x["last_at"][0], 0.0, 3 * self.h)) if x["last_at"][0] >= 0 else self.h
-            x["q_command"], x["qdot"], clamped, solved = self._step(x["q_command"], x["qdot"], q_meas,
-                                                                   self._twist.Eval(context) if solve else None, dt)
+            dt = float(np.clip(now - last_at, 0.0, 3 * self.h)) if last_at >= 0 else self.h
+            new["q_command"], new["qdot"], clamped, solved = self._step(
+                self._value(context, "q_command").copy(), self._value(context, "qdot").copy(), q_meas,
+                self._twist.Eval(context) if solve else None, dt)
             if solved is not None:
-                x["task_scale"], x["requested_joint_speed_fraction"] = [solved.task_scale], [
+                new["task_scale"], new["requested_joint_speed_fraction"] = [solved.task_scale], [
                     float(np.max(np.abs(solved.requested) / self.limits.velocity_radps))]
-            x["clamped"] = x["clamped"] + (1.0 if clamped else 0.0)
-            x["ticks"], x["last_at"] = x["ticks"] + 1.0, [now]
-        x["mode"] = [MODES.index(mode)]
-        for name, index in self._groups.items():
-            discrete_state.get_mutable_vector(index).SetFromVector(x[name])
+            if clamped:
+                new["clamped"] = self._value(context, "clamped") + 1.0
+            new["ticks"], new["last_at"] = [ticks + 1.0], [now]
+        new["mode"] = [MODES.index(mode)]
+        for name, value in new.items():
+            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
 
     def _watchdog(self, link, now: float) -> HoldReason | None:
         # Ages at the latch, when the inbox had just drained the bus: a late computation in
@@ -214,12 +220,14 @@ class IiwaPositionCommander(LeafSystem):
 
     def _clamp(self, q, q_next, q_meas, reach, dt: float):
         lim = self.limits
-        inside = np.clip(q_next, lim.lower_rad + self.margin, lim.upper_rad - self.margin)
-        bounded = np.clip(inside, q_meas - reach, q_meas + reach)
-        clamped = bool(np.any(bounded != inside))
+        # np.minimum(np.maximum(·)) is np.clip's arithmetic, without its Python wrapper's cost
+        inside = np.minimum(np.maximum(q_next, self._inner_lower), self._inner_upper)
+        lo, hi = q_meas - reach, q_meas + reach
+        bounded = np.minimum(np.maximum(inside, lo), hi)
+        clamped = bool((bounded != inside).any())
         if clamped:
-            bounded = self._scaled_step(q, inside, q_meas - reach, q_meas + reach)
-        q_next = np.clip(bounded, lim.lower_rad, lim.upper_rad)  # never beyond a limit, whatever was measured
+            bounded = self._scaled_step(q, inside, lo, hi)
+        q_next = np.minimum(np.maximum(bounded, lim.lower_rad), lim.upper_rad)  # never beyond a limit, whatever was measured
         return q_next, (q_next - q) / dt if dt > 0 else np.zeros_like(q), clamped
 
     @staticmethod

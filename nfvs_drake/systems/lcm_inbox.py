@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from drake import lcmt_image_array
 from pydrake.systems.framework import BasicVector, LeafSystem
@@ -15,6 +17,17 @@ LINK_FIELDS = ("latched_at", "status_utime_s", "status_received_at", "status_cou
 LINK = {name: i for i, name in enumerate(LINK_FIELDS)}
 NUM_JOINTS = 7
 STALL_PERIODS = 2.0  # a latch more than this many periods after the bus's last drain: this process was paused
+
+
+class Pause(NamedTuple):
+    """A latch that came more than ``STALL_PERIODS`` periods after the bus's previous drain:
+    ``at_s`` the late latch's time (s of the run, the diagram's time), ``gap_s`` the pause (s
+    of the bus's clock), ``looked_again`` whether no status was waiting, so that the latch gave
+    the robot ``look_again_s`` to answer."""
+
+    at_s: float
+    gap_s: float
+    looked_again: bool
 
 
 class LcmInbox(LeafSystem):
@@ -33,7 +46,7 @@ class LcmInbox(LeafSystem):
     default; default one period) for one, so that the watchdog does not read a pause of the
     whole machine as the robot's silence: the robot too gets the watchdog's time, counted while
     this process runs; a robot that is really silent is still caught, that much later
-    (:attr:`stalls` lists those pauses, s).
+    (:attr:`stalls` lists every pause, as :class:`Pause`, whether a status was waiting or not).
 
     Ports:
       outputs ``iiwa_state`` (14: q rad, q̇ rad/s — the status's ``joint_position_measured``
@@ -55,7 +68,7 @@ class LcmInbox(LeafSystem):
                  period_s: float, on_status=None, look_again_s: float | None = None):
         super().__init__()
         self.bus, self.clock, self.period = bus, bus.clock, float(period_s)
-        self.stalls: list[float] = []  # s between a late latch and the bus's drain before it (see _look_again)
+        self.stalls: list[Pause] = []  # the latches that came late: this process was paused (see _latch)
         self.look_again_s = float(period_s if look_again_s is None else look_again_s)
         self.status = CheckedChannel(bus, status_channel, check_status, lambda m: m.utime, on_status)
         self.images = CheckedChannel(bus, image_channel,
@@ -102,17 +115,20 @@ class LcmInbox(LeafSystem):
     def _latch(self, context, state):
         previous, count = self.clock(), self.status.accepted  # the bus's last drain, whoever drained it
         self.bus.drain()
-        if self.clock() - previous > STALL_PERIODS * self.period and self.status.accepted == count:
-            self._look_again(self.clock() - previous)
+        gap = self.clock() - previous
+        if gap > STALL_PERIODS * self.period:  # this process was paused
+            waited = self.status.accepted == count
+            if waited:
+                self._look_again()
+            self.stalls.append(Pause(at_s=context.get_time(), gap_s=gap, looked_again=waited))
         self._write(state, self.clock())
 
-    def _look_again(self, gap_s: float) -> None:
+    def _look_again(self) -> None:
         # This process was paused (the host's doing: both processes of a rehearsal stall together
         # on the 2-core VM, 20-80 ms). The robot, paused too, answers only 10-16 ms after it resumes
         # (measured), and the watchdogs would read the pause as its silence: give it look_again_s
         # (the status watchdog's own limit) of this process's time to answer before they read the
         # ages. Every wait is a drain of the bus (recorded, replayed).
-        self.stalls.append(gap_s)
         start, count, window = self.clock(), self.status.accepted, self.look_again_s
         while self.status.accepted == count and self.clock() - start < window:
             self.bus.drain(max(1, int(round(1e3 * (window - (self.clock() - start))))))
@@ -141,4 +157,4 @@ class LcmInbox(LeafSystem):
             link[LINK["image_count"]] = image.count
 
 
-__all__ = ["LINK", "LINK_FIELDS", "LcmInbox", "NUM_JOINTS"]
+__all__ = ["LINK", "LINK_FIELDS", "LcmInbox", "NUM_JOINTS", "Pause"]

@@ -158,8 +158,12 @@ def test_killing_hardware_sim_ends_the_run_with_hardware_timeout(rehearsal):
     print(f"watchdog fired with the newest status {1e3 * age:.1f} ms old; the process ended "
           f"{time.monotonic() - killed:.1f} s after the kill (results written)")
     # the watchdog checks at each latch (every period, late by up to a period or two under
-    # load here): the exact bound (≤ 4 periods) is the lockstep test's
-    assert WATCHDOG_PERIODS * period < age <= (WATCHDOG_PERIODS + 3) * period
+    # load here): the exact bound (≤ 4 periods) is the lockstep test's. A pause of this process
+    # around the kill (the VM's) gives the robot the watchdog's limit once more before it judges.
+    t_fired, stalls = m["events"]["hardware_timeout"]["time_s"], m["controller_stalls"]
+    looked = any(p["looked_again"] and t_fired - 2 * WATCHDOG_PERIODS * period <= p["at_s"] <= t_fired
+                 for p in stalls["pauses"])
+    assert WATCHDOG_PERIODS * period < age <= (WATCHDOG_PERIODS * (2 if looked else 1) + 3) * period, stalls
     assert (r.run_dir / "log.npz").exists() and m["commands"]["hold_commands"] == 3
     r.traffic_stayed_on_lo()
 
@@ -253,6 +257,8 @@ def test_a_pause_of_the_whole_machine_is_not_the_robots_silence(rehearsal):
     r.stop()
     m = r.metrics()
     assert ctl.returncode == 0 and m["status"] == "converged", out[-2000:]
+    # the pause is recorded whether the robot's first status came before the controller's first
+    # drain (a status waiting) or after it (the look again)
     assert m["controller_stalls"]["count"] >= 1 and m["controller_stalls"]["max_ms"] >= 0.8e3 * pause, m["controller_stalls"]
     assert "the controller was paused" in out
     r.traffic_stayed_on_lo()

@@ -17,7 +17,7 @@ from pydrake.systems.analysis import Simulator
 from nfvs_drake.robot.iiwa_model import add_iiwa, joint_limits
 from nfvs_drake.systems import IiwaPositionCommander, LcmInbox, ReferenceAtCapture
 from nfvs_drake.systems.iiwa_position_commander import MODES, REASONS, CommanderMode, HoldReason
-from nfvs_drake.systems.lcm_inbox import LINK, LINK_FIELDS
+from nfvs_drake.systems.lcm_inbox import LINK, LINK_FIELDS, Pause
 from nfvs_drake.systems.lcm_messages import (
     MALFORMED,
     NOT_FINITE,
@@ -197,6 +197,8 @@ def test_commander_start_guard_first_command_limits_and_watchdogs():
         assert np.all(q >= limits.lower_rad) and np.all(q <= limits.upper_rad)
         q_meas = q_meas + 0.6 * (q - q_meas)  # an arm that lags its command
     assert x["mode"] == CommanderMode.RUNNING
+    # The groups an update leaves alone keep their values (each update writes only what changes).
+    assert x["first_status_at"][0] == 0.0 and x["ticks"][0] == 400 and x["last_at"][0] == t
     # The status stops: hold at the last measured position, reason status_timeout.
     last = t
     t += 0.005
@@ -340,11 +342,16 @@ def test_a_latch_after_a_pause_of_this_process_gives_the_robot_the_watchdogs_tim
     # paused 35 ms (the host's doing: the robot was paused too); its next status comes 12 ms later
     # (a robot answers 10-16 ms after a pause), an image before it
     bus, inbox, age = _latches(on_time + [(0.040, []), (0.046, [("IMAGES", b"junk")]), (0.052, [(S, status_bytes(3))])], 3)
-    assert bus.used == 5 and age == 0.0 and inbox.stalls == [pytest.approx(0.035)]
+    assert bus.used == 5 and age == 0.0
+    assert inbox.stalls == [Pause(at_s=0.010, gap_s=pytest.approx(0.035), looked_again=True)]
     # the same pause, and the robot is really silent: the look ends after the watchdog's 15 ms,
     # the age (50 ms) is the silence, and the watchdog holds 15 ms later than it would have
     bus, inbox, age = _latches(on_time + [(0.040, []), (0.050, []), (0.0551, [])], 3)
-    assert bus.used == 5 and age == pytest.approx(0.0501)
+    assert bus.used == 5 and age == pytest.approx(0.0501) and [p.looked_again for p in inbox.stalls] == [True]
+    # the same pause with the robot's status already waiting: recorded as a pause, nothing waited for
+    bus, inbox, age = _latches(on_time + [(0.040, [(S, status_bytes(3))])], 3)
+    assert bus.used == 3 and age == 0.0
+    assert inbox.stalls == [Pause(at_s=0.010, gap_s=pytest.approx(0.035), looked_again=False)]
     # on time, the robot silent: one drain per latch, nothing waited for (the watchdogs as ever)
     bus, inbox, age = _latches(on_time + [(0.010, []), (0.015, []), (0.020, [])], 5)
     assert bus.used == 5 and age == pytest.approx(0.015) and inbox.stalls == []
