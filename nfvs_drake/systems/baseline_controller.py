@@ -20,6 +20,10 @@ from pydrake.systems.framework import LeafSystem
 from ..core.baseline_laws import hybrid_twist, ibvs_twist, pbvs_twist
 from ..core.camera_model import check_intrinsics, normalized_coordinates
 from ..core.homography_estimator import HomographyEstimator
+from ..core.kernels import baseline_kernel, kernels_enabled
+from ..core.kernels.lapack_calls import addresses
+from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels.status_codes import OK
 from ..core.normal_estimator_model import STATE_SIZE
 from ..core.pose_image_map import PoseImageMap
 from ..core.rotations import axis_angle_from_rotation
@@ -67,6 +71,15 @@ class BaselineController(LeafSystem):
         d_star = self.depth_m * (self.n_prior @ self.m_star[0])
         self.Z_star = d_star / (self.m_star @ self.n_prior)
         self.d_star = d_star
+        # The IBVS twist compiled (core/kernels/baseline_kernel.py: numpy's own LAPACK, the same
+        # twist bit for bit) where this process's check says so; else the reference.
+        self._ibvs_kernel = self._gesv = None
+        if kernels_enabled() and routines_match_numpy():
+            ad = addresses()
+            self._gesv = ad["dgesv"]
+            if kind == ControllerKind.IBVS:
+                self._ibvs_kernel = (ad["dgesdd"], ad["cblas_dgemm"], ad["cblas_dgemv"])
+        self._xy_star, self._A_c = np.ascontiguousarray(self.m_star[:, :2]), np.ascontiguousarray(self.A, dtype=float)
         self._features = self.DeclareVectorInputPort("features", 8)
         self.DeclareVectorInputPort("upsilon_d", 6)
         self.DeclareVectorInputPort("upsilon_d_dot", 6)
@@ -110,7 +123,7 @@ class BaselineController(LeafSystem):
         ``depth: true``, the true point ``depths`` (4, m)."""
         p = np.asarray(features, dtype=float).reshape(4, 2)
         est = self._estimator.estimate(p, n_star)
-        m = normalized_coordinates(self.A, p)
+        m = self._normalized(p)
         if self.kind == ControllerKind.IBVS:
             if self.depth == IbvsDepth.TRUE:
                 Z = depths
@@ -118,7 +131,7 @@ class BaselineController(LeafSystem):
                 Z = self.Z_star / est.alphas
             else:
                 Z = self.Z_star
-            twist = ibvs_twist(m[:, :2], self.m_star[:, :2], Z, self.Z_star, self.gain, self.interaction.value)
+            twist = self._ibvs_twist(m[:, :2], Z)
         elif self.kind == ControllerKind.PBVS:
             twist = pbvs_twist(est.R, est.t, self.d_star, self.gain)
         else:
@@ -131,6 +144,27 @@ class BaselineController(LeafSystem):
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
                 "branch_normal": est.n_star, "branch_candidate": est.n_star, "branch_switch_count": 0.0,
                 "n_star_estimator": NO_ESTIMATOR}
+
+    def _normalized(self, p) -> np.ndarray:
+        """m_i = A⁻¹ p_i (eq. 8, (4, 3)): compiled (numpy's solve, the same bits) or the reference."""
+        if self._gesv is not None:
+            status, m = baseline_kernel.normalized_coordinates(self._gesv, self._A_c, np.ascontiguousarray(p, dtype=float))
+            if status == OK:
+                return m
+        return normalized_coordinates(self.A, p)
+
+    def _ibvs_twist(self, xy, Z) -> np.ndarray:
+        """v_c = −λ L̂⁺ (s − s*) for the normalised points ``xy`` (4, 2) at depths ``Z`` (m): the
+        one place IBVS chooses between the compiled kernel and the reference
+        (:func:`~nfvs_drake.core.baseline_laws.ibvs_twist`, which also raises, with the words)."""
+        Z = np.asarray(Z, dtype=float)
+        if self._ibvs_kernel is not None and Z.shape == (len(xy),):
+            status, twist = baseline_kernel.ibvs_twist(
+                *self._ibvs_kernel, np.ascontiguousarray(xy, dtype=float), self._xy_star, np.ascontiguousarray(Z),
+                self.Z_star, self.gain, baseline_kernel.INTERACTIONS.index(self.interaction.value))
+            if status == OK:
+                return twist
+        return ibvs_twist(xy, self.m_star[:, :2], Z, self.Z_star, self.gain, self.interaction.value)
 
 
 __all__ = ["BaselineController"]

@@ -17,6 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.corner_homography import CornerFitSettings, fit_board_homography, normalised_board, weighted_dlt
+from ..core.kernels import board_view_kernel, kernels_enabled
+from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels.status_codes import OK
 from ..core.lens_distortion import distort_pixels, is_identity
 from ..core.tag_board import TagBoardLayout
 from .undistortion import undistort_pixels
@@ -55,6 +58,7 @@ class FrameMeasurement:
             # Constant every frame: the outer corners' side of the DLT, the corners homogeneous.
             self._outer_normalised = normalised_board(self.outer_xy)
             self._corners_h = np.column_stack([self.corners_xy, np.ones(len(self.corners_xy))])
+            self._board_view = self._compiled_board_view()
         self.last_fit = None  # the CornerFit of the latest frame (diagnostics)
 
     @property
@@ -68,8 +72,34 @@ class FrameMeasurement:
         under pixel noise alone."""
         return self.board is not None
 
+    def _compiled_board_view(self):
+        """The compiled corner_pixels' arguments (core/kernels/board_view_kernel.py: numpy's own
+        LAPACK and BLAS, the same pixels bit for bit) where this process's checks say so, else None."""
+        routines = board_view_kernel.routine_addresses() if kernels_enabled() and routines_match_numpy() else None
+        if routines is None:
+            return None
+        Tb, xb = self._outer_normalised
+        view = (*routines, np.ascontiguousarray(xb), np.ascontiguousarray(Tb), np.ascontiguousarray(self._corners_h))
+        rng = np.random.default_rng(20261221)  # checked against the reference on a few frames of this board
+        for _ in range(20):
+            features = (self.outer_xy @ rng.normal(0.0, 1.0, (2, 2)) * 10.0 ** rng.uniform(2, 4)
+                        + rng.uniform(0, 600, 2)).reshape(8)
+            status, pixels = board_view_kernel.corner_pixels(*view, features)
+            if status != OK or not np.array_equal(pixels, self._corner_pixels_reference(features)):
+                return None
+        return view
+
     def corner_pixels(self, features) -> np.ndarray:
-        """The true (pinhole) pixels of every corner (N, 2, px) given the outer ones (8, px)."""
+        """The true (pinhole) pixels of every corner (N, 2, px) given the outer ones (8, px):
+        compiled where :meth:`_compiled_board_view` holds, else the reference (the same numbers)."""
+        if self._board_view is not None:
+            status, pixels = board_view_kernel.corner_pixels(*self._board_view,
+                                                             np.ascontiguousarray(features, dtype=float).reshape(8))
+            if status == OK:
+                return pixels
+        return self._corner_pixels_reference(features)
+
+    def _corner_pixels_reference(self, features) -> np.ndarray:
         G = weighted_dlt(self.outer_xy, np.asarray(features, dtype=float).reshape(4, 2), np.ones(4),
                          self._outer_normalised)
         q = self._corners_h @ G.T  # apply_homography(G, corners_xy)

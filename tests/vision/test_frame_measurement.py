@@ -3,7 +3,9 @@ of earlier versions for 4 points, the board's fit exact without noise and better
 dropped tags, and the lens with and without undistortion."""
 
 import numpy as np
+import pytest
 
+from nfvs_drake.core.kernels import board_view_kernel, lapack_calls
 from nfvs_drake.core.lens_distortion import full_coefficients
 from nfvs_drake.core.tag_board import TagBoardLayout
 from nfvs_drake.scenarios import get_scenario
@@ -96,3 +98,26 @@ def test_any_board_frame_can_be_refused_and_the_station_holds_it():
     valid_source = station.diagram.GetOutputPort(ports.FEATURES_VALID)
     feeding = [sys for sys in station.diagram.GetSystems() if isinstance(sys, ConstantVectorSource)]
     assert not any(sys.get_name() == "features_valid" for sys in feeding) and valid_source.size() == 1
+
+
+def test_the_compiled_corner_pixels_are_the_references_bit_for_bit_and_the_true_projection():
+    if lapack_calls.addresses() is None:
+        pytest.skip("numpy's OpenBLAS not found in this process: the reference serves corner_pixels")
+    m = FrameMeasurement(A, A, NO_LENS, board=BOARD)
+    assert m._board_view is not None  # the compiled path serves this process
+    rng = np.random.default_rng(12)
+    corners = BOARD.corners_xy()
+    for _ in range(500):
+        # a board seen from a random pose: the projection of its corners is the truth
+        th = rng.normal(0.0, 0.5, 3)
+        K = np.array([[0.0, -th[2], th[1]], [th[2], 0.0, -th[0]], [-th[1], th[0], 0.0]])
+        R = np.eye(3) + np.sin(np.linalg.norm(th)) / np.linalg.norm(th) * K + (1 - np.cos(np.linalg.norm(th))) \
+            / np.linalg.norm(th) ** 2 * K @ K
+        t = np.array([rng.normal(0, 0.05), rng.normal(0, 0.05), rng.uniform(0.2, 1.0)])
+        P = corners @ R[:, :2].T + t
+        truth = (P @ A.T)[:, :2] / (P @ A.T)[:, 2:3]
+        u = truth[BOARD.outer_corner_rows()].reshape(8)
+        status, pixels = board_view_kernel.corner_pixels(*m._board_view, u)
+        assert status == 0 and np.array_equal(pixels, m._corner_pixels_reference(u))
+        np.testing.assert_allclose(pixels, truth, atol=1e-7)
+    assert np.array_equal(m.corner_pixels(u), m._corner_pixels_reference(u))

@@ -24,11 +24,14 @@ import numpy as np
 from numba.core.errors import NumbaPerformanceWarning
 
 from . import (
+    baseline_kernel,
     blas_products,
     board_fit_kernel,
+    board_view_kernel,
     camera_kernel,
     candidates_kernel,
     homography_kernel,
+    lapack_routines,
     loop_kernel,
     marker_kernel,
     planner_kernel,
@@ -47,7 +50,8 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
             camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative,
-            candidates_kernel.frame_candidates, blas_products.blas_matvec3)
+            candidates_kernel.frame_candidates, blas_products.blas_matvec3, baseline_kernel.ibvs_twist,
+            board_view_kernel.corner_pixels)
 
 
 def _cached_on_disk() -> bool:
@@ -158,6 +162,9 @@ def _call_every_kernel(group: int | None = None) -> None:
     rotation_kernels.axis_angle_from_rotation(rotation_kernels.rotation_from_axis_angle(np.array([0.1, 0.2, 0.3])))
     rotation_kernels.is_rotation(np.eye(3))
     blas_products.products_match_numpy()
+    baseline_kernel.warm(A)
+    board_view_kernel.warm()
+    lapack_routines.routines_match_numpy()
     small_linalg.det3(np.eye(3))
     x = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.4])
     camera_kernel.view(x, np.zeros((4, 3)), A)
