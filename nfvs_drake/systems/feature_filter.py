@@ -32,6 +32,10 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.baseline_laws import interaction_matrix
 from ..core.corner_homography import weighted_dlt
+from ..core.kernels import board_view_kernel, feature_rate_kernel, kernels_enabled
+from ..core.kernels.lapack_calls import addresses
+from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels.status_codes import OK
 
 
 def plane_depths(A, target_xy, features) -> np.ndarray:
@@ -58,6 +62,7 @@ class FeatureKalmanFilter(LeafSystem):
         self.target_xy = np.asarray(target_xy, dtype=float)[:, :2]
         self.period = 1.0 / float(frame_rate_hz)
         self.q, self.r2 = float(process_noise_px2_per_s), float(measurement_noise_px) ** 2
+        self._compiled = self._compiled_rate()
         self._z = self.DeclareVectorInputPort("features", 8)
         self._valid = self.DeclareVectorInputPort("valid", 1)
         self._twist = self.DeclareVectorInputPort("camera_twist", 6)
@@ -71,8 +76,37 @@ class FeatureKalmanFilter(LeafSystem):
         self.DeclareVectorOutputPort("valid", 1, lambda c, o: o.SetFromVector(self._valid.Eval(c)),
                                      prerequisites_of_calc={self._valid.ticket()})
 
+    def _compiled_rate(self):
+        """The compiled feature_rate's arguments (core/kernels/feature_rate_kernel.py: numpy's own
+        LAPACK and BLAS, the same rates bit for bit) where this process's checks say so, else None."""
+        routines = board_view_kernel.routine_addresses() if kernels_enabled() and routines_match_numpy() else None
+        if routines is None or self.target_xy.shape != (4, 2):
+            return None
+        args = (*routines, addresses()["cblas_dgemv"], np.ascontiguousarray(self.A), np.ascontiguousarray(self.A_inv),
+                np.ascontiguousarray(self.target_xy))
+        rng = np.random.default_rng(20261221)  # checked against the reference on a few views of this target
+        scale = 0.5 * self.A[0, 0] / max(np.ptp(self.target_xy[:, 0]), 1e-9)
+        for _ in range(20):
+            R = rng.normal(0.0, 0.3, (2, 2)) + np.eye(2)
+            features = ((self.target_xy @ R.T) * scale * rng.uniform(0.3, 1.0) + rng.uniform(100, 400, 2)).reshape(8)
+            twist = rng.normal(0.0, 0.1, 6)
+            status, rate = feature_rate_kernel.feature_rate(*args, features, twist)
+            if status != OK or not np.array_equal(rate, self._feature_rate_reference(features, twist)):
+                return None
+        return args
+
     def feature_rate(self, features, twist) -> np.ndarray:
-        """ṗ̄ (8, px/s) of the features under the camera twist (module docstring)."""
+        """ṗ̄ (8, px/s) of the features under the camera twist (module docstring): compiled where
+        :meth:`_compiled_rate` holds, else the reference (the same numbers)."""
+        if self._compiled is not None:
+            status, rate = feature_rate_kernel.feature_rate(*self._compiled,
+                                                            np.ascontiguousarray(features, dtype=float).reshape(8),
+                                                            np.ascontiguousarray(twist, dtype=float).reshape(6))
+            if status == OK:
+                return rate
+        return self._feature_rate_reference(features, twist)
+
+    def _feature_rate_reference(self, features, twist) -> np.ndarray:
         p = np.asarray(features, dtype=float).reshape(4, 2)
         m = np.column_stack([p, np.ones(4)]) @ self.A_inv.T
         Z = plane_depths(self.A, self.target_xy, p)

@@ -7,6 +7,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from nfvs_drake.core.camera_model import project_points
 from nfvs_drake.core.camera_pose import points_in_camera
+from nfvs_drake.core.kernels import lapack_calls
 from nfvs_drake.scenarios import get_scenario
 from nfvs_drake.systems import FeatureKalmanFilter
 from nfvs_drake.systems.feature_filter import plane_depths
@@ -36,6 +37,18 @@ def test_the_motion_model_is_the_derivative_of_the_projection():
         np.testing.assert_allclose(f.feature_rate(_features(X), twist), fd, rtol=1e-5, atol=1e-4)
         np.testing.assert_allclose(plane_depths(A, TARGET[:, :2], _features(X)), points_in_camera(X, S.target_points_world())[:, 2],
                                    rtol=1e-9)
+
+
+def test_the_compiled_feature_rate_is_the_references_bit_for_bit():
+    f = FeatureKalmanFilter(A, TARGET, 30.0, 1.0, 0.5)
+    if lapack_calls.addresses() is None:
+        pytest.skip("numpy's OpenBLAS not found in this process: the reference serves feature_rate")
+    assert f._compiled is not None  # the compiled path serves this process
+    rng = np.random.default_rng(1)
+    for _ in range(300):
+        X = S.X_WC_initial().multiply(RigidTransform(RollPitchYaw(rng.uniform(-0.3, 0.3, 3)), rng.uniform(-0.1, 0.1, 3)))
+        p, twist = _features(X) + rng.normal(0.0, 0.5, 8), rng.uniform(-0.3, 0.3, 6)
+        assert np.array_equal(f.feature_rate(p, twist), f._feature_rate_reference(p, twist))
 
 
 def test_the_filter_reduces_noise_and_follows_a_moving_camera_without_lag():

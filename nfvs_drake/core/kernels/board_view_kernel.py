@@ -57,21 +57,35 @@ def normalising_transform(p):
 
 
 @njit
-def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h, features):
-    """(status, pixels (N, 2)) of every corner ``corners_h`` (N, 3: board xy, 1) under the
-    homography of the outer corners (board side: ``outer_normalised`` (4, 3) and its ``Tb``) to
-    ``features`` (8, px) — see the module docstring."""
-    n_corners = corners_h.shape[0]
-    out = np.zeros((n_corners, 2))
-    p = features.reshape(4, 2).copy()
-    ok, Tp = normalising_transform(p)
-    if not ok:
-        return COINCIDENT, out
-    X = np.empty((4, 3))
-    for i in range(4):
+def homogeneous(p):
+    """[p, 1] (n, 3) of the points ``p`` (n, 2): ``np.column_stack([p, np.ones(n)])``."""
+    X = np.empty((p.shape[0], 3))
+    for i in range(p.shape[0]):
         X[i, 0], X[i, 1], X[i, 2] = p[i, 0], p[i, 1], 1.0
-    xp = np.empty((4, 3))  # X @ Tp.T
-    cblas_dgemm(gemm, ROW_MAJOR, NO_TRANS, TRANS, 4, 3, 3, 1.0, X, 3, Tp, 3, 0.0, xp, 3)
+    return X
+
+
+@njit
+def normalised_points(gemm, p):
+    """(ok, T, X, x) of the points ``p`` (n, 2): Hartley's T (:func:`normalising_transform`),
+    X = [p, 1] and x = X @ Tᵀ — ``normalised_board``'s numbers (numpy's dgemm)."""
+    X = homogeneous(p)
+    ok, T = normalising_transform(p)
+    x = np.empty((p.shape[0], 3))
+    if ok:
+        cblas_dgemm(gemm, ROW_MAJOR, NO_TRANS, TRANS, p.shape[0], 3, 3, 1.0, X, 3, T, 3, 0.0, x, 3)
+    return ok, T, X, x
+
+
+@njit
+def homography_4(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, p):
+    """(status, G (3, 3)) of ``core.corner_homography.weighted_dlt(board_xy, p, ones(4), board)``
+    for the pixels ``p`` (4, 2) and the board side ``(Tb, outer_normalised)``
+    (``normalised_board``): ‖G‖_F = 1, G[2, 2] ≥ 0."""
+    G = np.zeros((3, 3))
+    ok, Tp, _, xp = normalised_points(gemm, p)
+    if not ok:
+        return COINCIDENT, G
     M = np.zeros((8, 9))  # dlt_matrix(xb, xp), the weights all 1
     for i in range(4):
         for j in range(3):
@@ -87,7 +101,7 @@ def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h,
             S[j, i] = S[i, j]
     info, _, V = eigh(syevd, S)
     if info != 0:
-        return NEEDS_REFERENCE, out
+        return NEEDS_REFERENCE, G
     v = np.empty((3, 3))
     for i in range(9):
         v[i // 3, i % 3] = V[i, 0]
@@ -95,7 +109,7 @@ def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h,
     cblas_dgemm(gemm, ROW_MAJOR, NO_TRANS, NO_TRANS, 3, 3, 3, 1.0, v, 3, Tb, 3, 0.0, Y, 3)
     info, G = solve(gesv, Tp, Y)
     if info != 0:
-        return NEEDS_REFERENCE, out
+        return NEEDS_REFERENCE, G
     norm = math.sqrt(cblas_ddot(dot, 9, G, 1, G, 1))
     for i in range(3):
         for j in range(3):
@@ -104,6 +118,19 @@ def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h,
         for i in range(3):
             for j in range(3):
                 G[i, j] = -G[i, j]
+    return OK, G
+
+
+@njit
+def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h, features):
+    """(status, pixels (N, 2)) of every corner ``corners_h`` (N, 3: board xy, 1) under the
+    homography of the outer corners (board side: ``outer_normalised`` (4, 3) and its ``Tb``) to
+    ``features`` (8, px) — see the module docstring."""
+    n_corners = corners_h.shape[0]
+    out = np.zeros((n_corners, 2))
+    status, G = homography_4(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, features.reshape(4, 2).copy())
+    if status != OK:
+        return status, out
     q = np.empty((n_corners, 3))  # corners_h @ G.T
     cblas_dgemm(gemm, ROW_MAJOR, NO_TRANS, TRANS, n_corners, 3, 3, 1.0, corners_h, 3, G, 3, 0.0, q, 3)
     for i in range(n_corners):
@@ -117,9 +144,9 @@ def warm() -> None:
     if routines is None:
         return
     outer = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
-    ok, Tb = normalising_transform(outer)
-    xb = np.column_stack([outer, np.ones(4)]) @ Tb.T
-    corner_pixels(*routines, xb, Tb, np.column_stack([outer, np.ones(4)]), (100.0 * outer + 250.0).reshape(8))
+    ok, Tb, X, xb = normalised_points(routines[2], outer)
+    corner_pixels(*routines, xb, Tb, X, (100.0 * outer + 250.0).reshape(8))
 
 
-__all__ = ["corner_pixels", "normalising_transform", "routine_addresses", "warm"]
+__all__ = ["corner_pixels", "homogeneous", "homography_4", "normalised_points", "normalising_transform",
+           "routine_addresses", "warm"]

@@ -30,6 +30,7 @@ from . import (
     board_view_kernel,
     camera_kernel,
     candidates_kernel,
+    feature_rate_kernel,
     homography_kernel,
     lapack_routines,
     loop_kernel,
@@ -51,7 +52,7 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
             camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative,
             candidates_kernel.frame_candidates, blas_products.blas_matvec3, baseline_kernel.ibvs_twist,
-            board_view_kernel.corner_pixels)
+            board_view_kernel.corner_pixels, feature_rate_kernel.feature_rate)
 
 
 def _cached_on_disk() -> bool:
@@ -164,6 +165,7 @@ def _call_every_kernel(group: int | None = None) -> None:
     blas_products.products_match_numpy()
     baseline_kernel.warm(A)
     board_view_kernel.warm()
+    feature_rate_kernel.warm(A)
     lapack_routines.routines_match_numpy()
     small_linalg.det3(np.eye(3))
     x = np.array([0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.4])
