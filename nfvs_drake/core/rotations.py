@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-_SMALL_ANGLE = 1e-4  # rad; below this the closed forms switch to Taylor series
+SMALL_ANGLE = _SMALL_ANGLE = 1e-4  # rad; below this the closed forms switch to Taylor series
 
 
 def skew(v) -> np.ndarray:

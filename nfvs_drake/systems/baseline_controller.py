@@ -26,7 +26,7 @@ from ..core.kernels.lapack_routines import routines_match_numpy
 from ..core.kernels.status_codes import OK
 from ..core.normal_estimator_model import STATE_SIZE
 from ..core.pose_image_map import PoseImageMap
-from ..core.rotations import axis_angle_from_rotation
+from ..core.rotations import SMALL_ANGLE, axis_angle_from_rotation
 from ..core.time_scaling import saturate_twist
 from ..kinds import ControllerKind, IbvsDepth, IbvsInteraction, parse_kind
 from .cached_value import declare_object_cache
@@ -73,10 +73,10 @@ class BaselineController(LeafSystem):
         self.d_star = d_star
         # The IBVS twist compiled (core/kernels/baseline_kernel.py: numpy's own LAPACK, the same
         # twist bit for bit) where this process's check says so; else the reference.
-        self._ibvs_kernel = self._gesv = None
+        self._ibvs_kernel = self._gesv = self._ddot = None
         if kernels_enabled() and routines_match_numpy():
             ad = addresses()
-            self._gesv = ad["dgesv"]
+            self._gesv, self._ddot = ad["dgesv"], ad["cblas_ddot"]
             if kind == ControllerKind.IBVS:
                 self._ibvs_kernel = (ad["dgesdd"], ad["cblas_dgemm"], ad["cblas_dgemv"])
         self._xy_star, self._A_c = np.ascontiguousarray(self.m_star[:, :2]), np.ascontiguousarray(self.A, dtype=float)
@@ -137,13 +137,29 @@ class BaselineController(LeafSystem):
         else:
             twist = hybrid_twist(m[0], self.m_star[0], est.alphas[0], est.R, self.Z_star[0], self.gain)
         v, w, s = saturate_twist(twist[:3], twist[3:], self.v_max, self.omega_max)
-        theta = axis_angle_from_rotation(est.R)
+        theta = self._axis_angle(est.R)
         upsilon = PoseImageMap.upsilon_from(p.reshape(8), est.alphas[0], theta)
         e_v = upsilon[:3] - np.array([self.goal_features[0], self.goal_features[1], 0.0])
         return {"camera_twist": np.concatenate([v, w]), "e_v": e_v, "e_omega": theta, "upsilon": upsilon,
                 "alpha1": est.alphas[0], "gamma": est.gamma, "saturation": s, "z1_hat": self.depth_m,
                 "branch_normal": est.n_star, "branch_candidate": est.n_star, "branch_switch_count": 0.0,
                 "n_star_estimator": NO_ESTIMATOR}
+
+    def _axis_angle(self, R) -> np.ndarray:
+        """Θ of the estimate's rotation (eqs. 17–18), as the reference
+        (:func:`~nfvs_drake.core.rotations.axis_angle_from_rotation`) computes it: its checks,
+        sin θ μ, its norm and cos θ compiled (``baseline_kernel.rotation_terms``), θ by numpy's
+        arctan2, on the reference's two lower branches; its branch near π, and anything that is
+        not clearly a rotation, by the reference."""
+        if self._ddot is not None:
+            ok, s_vec, s, c = baseline_kernel.rotation_terms(self._ddot, np.ascontiguousarray(R, dtype=float))
+            if ok:
+                theta = float(np.arctan2(s, np.clip(c, -1.0, 1.0)))
+                if theta < SMALL_ANGLE:
+                    return s_vec * (1.0 + theta**2 / 6.0)
+                if theta < np.pi - 1e-3:
+                    return s_vec * (theta / s)
+        return axis_angle_from_rotation(R)
 
     def _normalized(self, p) -> np.ndarray:
         """m_i = A⁻¹ p_i (eq. 8, (4, 3)): compiled (numpy's solve, the same bits) or the reference."""

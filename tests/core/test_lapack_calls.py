@@ -8,6 +8,7 @@ from nfvs_drake.core.baseline_laws import ibvs_twist
 from nfvs_drake.core.camera_model import normalized_coordinates
 from nfvs_drake.core.kernels import baseline_kernel, lapack_calls, lapack_routines
 from nfvs_drake.core.kernels.status_codes import OK
+from nfvs_drake.core.rotations import axis_angle_from_rotation, rotation_from_axis_angle
 from nfvs_drake.systems.baseline_controller import BaselineController
 
 ADDRESSES = lapack_calls.addresses()
@@ -92,3 +93,22 @@ def test_a_bad_depth_goes_to_the_reference_which_says_what_is_wrong():
     m = np.column_stack([goal.reshape(4, 2) + 5.0, np.ones(4)]) @ np.linalg.inv(A).T
     assert np.array_equal(c._ibvs_twist(m[:, :2], c.Z_star),
                           ibvs_twist(m[:, :2], c.m_star[:, :2], c.Z_star, c.Z_star, c.gain, "current"))
+
+
+def test_the_baselines_axis_angle_is_the_references_bit_for_bit_on_every_branch():
+    c = BaselineController("ibvs", np.array([[1267.5, 0.0, 257.0], [0.0, 1267.5, 253.0], [0.0, 0.0, 1.0]]),
+                           np.array([130.0, 380.0, 390.0, 367.0, 400.0, 127.0, 143.0, 114.0]), [0.0, 0.0, 1.0])
+    assert c._ddot is not None  # the compiled terms serve this process
+    rng = np.random.default_rng(13)
+    angles = [*rng.uniform(1e-4, np.pi - 1e-3, 2000), *10.0 ** rng.uniform(-7, -4, 100), *(np.pi - 10.0 ** rng.uniform(
+        -6, -3, 100)), 0.0, np.pi]
+    for angle in angles:
+        axis = rng.standard_normal(3)
+        R = rotation_from_axis_angle(axis / np.linalg.norm(axis) * angle)
+        theta = c._axis_angle(R)
+        assert np.array_equal(theta, axis_angle_from_rotation(R))
+        np.testing.assert_allclose(np.linalg.norm(theta), angle, rtol=1e-6, atol=1e-9)  # the angle it was built from
+    with pytest.raises(ValueError, match="not a rotation"):
+        c._axis_angle(np.eye(3) * 1.01)
+    ok = baseline_kernel.rotation_terms(ADDRESSES["cblas_ddot"], np.diag([1.0, 1.0, -1.0]))[0]
+    assert not ok  # a reflection: the reference's case

@@ -14,10 +14,12 @@ converging) sends the caller to the reference, which words the error.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from .jit import njit
-from .lapack_calls import addresses
+from .lapack_calls import addresses, cblas_ddot
 from .lapack_routines import pinv_times, solve
 from .status_codes import NEEDS_REFERENCE, OK
 
@@ -47,6 +49,28 @@ def normalized_coordinates(gesv, A, pixels):
         ph[0, i], ph[1, i], ph[2, i] = pixels[i, 0], pixels[i, 1], 1.0
     info, x = solve(gesv, A, ph)
     return (OK if info == 0 else NEEDS_REFERENCE), x.T.copy()
+
+
+@njit
+def rotation_terms(dot, R):
+    """(ok, vee(R) = sin θ μ (3), its norm, cos θ from the trace) of the rotation ``R`` as
+    :func:`nfvs_drake.core.rotations.axis_angle_from_rotation` computes them (the norm by
+    numpy's ddot, the trace summed in numpy's order); the caller finishes θ = atan2 with
+    numpy's ``np.arctan2``, whose last bit libm's ``atan2`` does not always share. Not ok
+    unless R is clearly a rotation (the reference's test, ‖RᵀR − I‖_F ≤ 1e-6 and det R ≥ 0, is
+    passed by a margin): the reference then decides, with its words."""
+    e2 = 0.0
+    for i in range(3):
+        for j in range(3):
+            g = R[0, i] * R[0, j] + R[1, i] * R[1, j] + R[2, i] * R[2, j] - (1.0 if i == j else 0.0)
+            e2 += g * g
+    det = (R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1]) - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+           + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0]))
+    v = np.empty(3)
+    v[0], v[1], v[2] = 0.5 * (R[2, 1] - R[1, 2]), 0.5 * (R[0, 2] - R[2, 0]), 0.5 * (R[1, 0] - R[0, 1])
+    if not (math.sqrt(e2) < 0.5e-6 and det > 0.5):
+        return False, v, 0.0, 0.0
+    return True, v, math.sqrt(cblas_ddot(dot, 3, v, 1, v, 1)), 0.5 * (((R[0, 0] + R[1, 1]) + R[2, 2]) - 1.0)
 
 
 @njit
@@ -93,6 +117,7 @@ def warm(A) -> None:
     ibvs_twist(ad["dgesdd"], ad["cblas_dgemm"], ad["cblas_dgemv"], xy + 0.01, xy, np.full(4, 0.4), np.full(4, 0.4),
                0.5, 0)
     normalized_coordinates(ad["dgesv"], np.ascontiguousarray(A, dtype=float), 300.0 * xy + 250.0)
+    rotation_terms(ad["cblas_ddot"], np.eye(3))
 
 
-__all__ = ["INTERACTIONS", "ibvs_twist", "interaction_matrix", "normalized_coordinates", "warm"]
+__all__ = ["INTERACTIONS", "ibvs_twist", "interaction_matrix", "normalized_coordinates", "rotation_terms", "warm"]
