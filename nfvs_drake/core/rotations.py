@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-SMALL_ANGLE = _SMALL_ANGLE = 1e-4  # rad; below this the closed forms switch to Taylor series
+SMALL_ANGLE = 1e-4  # rad; below this the closed forms switch to Taylor series
 
 
 def skew(v) -> np.ndarray:
@@ -32,7 +32,7 @@ def rotation_from_axis_angle(theta_vec) -> np.ndarray:
     w = np.asarray(theta_vec, dtype=float).reshape(3)
     th = float(np.linalg.norm(w))
     W = skew(w)
-    if th < _SMALL_ANGLE:
+    if th < SMALL_ANGLE:
         a = 1.0 - th**2 / 6.0
         b = 0.5 - th**2 / 24.0
     else:
@@ -57,7 +57,7 @@ def axis_angle_from_rotation(R) -> np.ndarray:
     s = float(np.linalg.norm(s_vec))
     c = 0.5 * (np.trace(R) - 1.0)
     theta = float(np.arctan2(s, np.clip(c, -1.0, 1.0)))
-    if theta < _SMALL_ANGLE:
+    if theta < SMALL_ANGLE:
         return s_vec * (1.0 + theta**2 / 6.0)
     if theta < np.pi - 1e-3:
         return s_vec * (theta / s)

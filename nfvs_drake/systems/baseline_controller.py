@@ -20,9 +20,8 @@ from pydrake.systems.framework import LeafSystem
 from ..core.baseline_laws import hybrid_twist, ibvs_twist, pbvs_twist
 from ..core.camera_model import check_intrinsics, normalized_coordinates
 from ..core.homography_estimator import HomographyEstimator
-from ..core.kernels import baseline_kernel, kernels_enabled
-from ..core.kernels.lapack_calls import addresses
-from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels import baseline_kernel
+from ..core.kernels.lapack_routines import checked_addresses
 from ..core.kernels.status_codes import OK
 from ..core.normal_estimator_model import STATE_SIZE
 from ..core.pose_image_map import PoseImageMap
@@ -74,8 +73,8 @@ class BaselineController(LeafSystem):
         # The IBVS twist compiled (core/kernels/baseline_kernel.py: numpy's own LAPACK, the same
         # twist bit for bit) where this process's check says so; else the reference.
         self._ibvs_kernel = self._gesv = self._ddot = None
-        if kernels_enabled() and routines_match_numpy():
-            ad = addresses()
+        ad = checked_addresses()
+        if ad is not None:
             self._gesv, self._ddot = ad["dgesv"], ad["cblas_ddot"]
             if kind == ControllerKind.IBVS:
                 self._ibvs_kernel = (ad["dgesdd"], ad["cblas_dgemm"], ad["cblas_dgemv"])

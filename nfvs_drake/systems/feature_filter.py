@@ -32,9 +32,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from ..core.baseline_laws import interaction_matrix
 from ..core.corner_homography import weighted_dlt
-from ..core.kernels import board_view_kernel, feature_rate_kernel, kernels_enabled
-from ..core.kernels.lapack_calls import addresses
-from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels import feature_rate_kernel
+from ..core.kernels.lapack_routines import checked_addresses
 from ..core.kernels.status_codes import OK
 
 
@@ -79,10 +78,10 @@ class FeatureKalmanFilter(LeafSystem):
     def _compiled_rate(self):
         """The compiled feature_rate's arguments (core/kernels/feature_rate_kernel.py: numpy's own
         LAPACK and BLAS, the same rates bit for bit) where this process's checks say so, else None."""
-        routines = board_view_kernel.routine_addresses() if kernels_enabled() and routines_match_numpy() else None
+        routines = feature_rate_kernel.routine_addresses(checked_addresses())
         if routines is None or self.target_xy.shape != (4, 2):
             return None
-        args = (*routines, addresses()["cblas_dgemv"], np.ascontiguousarray(self.A), np.ascontiguousarray(self.A_inv),
+        args = (*routines, np.ascontiguousarray(self.A), np.ascontiguousarray(self.A_inv),
                 np.ascontiguousarray(self.target_xy))
         rng = np.random.default_rng(20261221)  # checked against the reference on a few views of this target
         scale = 0.5 * self.A[0, 0] / max(np.ptp(self.target_xy[:, 0]), 1e-9)

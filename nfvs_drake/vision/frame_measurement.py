@@ -17,8 +17,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..core.corner_homography import CornerFitSettings, fit_board_homography, normalised_board, weighted_dlt
-from ..core.kernels import board_view_kernel, kernels_enabled
-from ..core.kernels.lapack_routines import routines_match_numpy
+from ..core.kernels import board_view_kernel
+from ..core.kernels.lapack_routines import checked_addresses
 from ..core.kernels.status_codes import OK
 from ..core.lens_distortion import distort_pixels, is_identity
 from ..core.tag_board import TagBoardLayout
@@ -75,7 +75,7 @@ class FrameMeasurement:
     def _compiled_board_view(self):
         """The compiled corner_pixels' arguments (core/kernels/board_view_kernel.py: numpy's own
         LAPACK and BLAS, the same pixels bit for bit) where this process's checks say so, else None."""
-        routines = board_view_kernel.routine_addresses() if kernels_enabled() and routines_match_numpy() else None
+        routines = board_view_kernel.routine_addresses(checked_addresses())
         if routines is None:
             return None
         Tb, xb = self._outer_normalised

@@ -19,8 +19,8 @@ import math
 import numpy as np
 
 from .jit import njit
-from .lapack_calls import addresses, cblas_ddot
-from .lapack_routines import pinv_times, solve
+from .lapack_calls import addresses
+from .lapack_routines import norm, pinv_times, solve
 from .status_codes import NEEDS_REFERENCE, OK
 
 INTERACTIONS = ("current", "desired", "mean")
@@ -70,11 +70,12 @@ def rotation_terms(dot, R):
     v[0], v[1], v[2] = 0.5 * (R[2, 1] - R[1, 2]), 0.5 * (R[0, 2] - R[2, 0]), 0.5 * (R[1, 0] - R[0, 1])
     if not (math.sqrt(e2) < 0.5e-6 and det > 0.5):
         return False, v, 0.0, 0.0
-    return True, v, math.sqrt(cblas_ddot(dot, 3, v, 1, v, 1)), 0.5 * (((R[0, 0] + R[1, 1]) + R[2, 2]) - 1.0)
+    return True, v, norm(dot, v), 0.5 * (((R[0, 0] + R[1, 1]) + R[2, 2]) - 1.0)
 
 
 @njit
-def _depths_ok(Z):
+def depths_ok(Z):
+    """Whether every depth is positive and finite (the reference interaction matrix's test)."""
     for z in Z:
         if not (z > 0.0 and np.isfinite(z)):
             return False
@@ -89,15 +90,15 @@ def ibvs_twist(gesdd, gemm, gemv, xy, xy_star, Z, Z_star, gain, interaction):
     for i in range(n):
         e[2 * i], e[2 * i + 1] = xy[i, 0] - xy_star[i, 0], xy[i, 1] - xy_star[i, 1]
     if interaction == 0:
-        if not _depths_ok(Z):
+        if not depths_ok(Z):
             return NEEDS_REFERENCE, np.zeros(6)
         L = interaction_matrix(xy, Z)
     elif interaction == 1:
-        if not _depths_ok(Z_star):
+        if not depths_ok(Z_star):
             return NEEDS_REFERENCE, np.zeros(6)
         L = interaction_matrix(xy_star, Z_star)
     else:
-        if not (_depths_ok(Z) and _depths_ok(Z_star)):
+        if not (depths_ok(Z) and depths_ok(Z_star)):
             return NEEDS_REFERENCE, np.zeros(6)
         L1, L2 = interaction_matrix(xy, Z), interaction_matrix(xy_star, Z_star)
         L = np.empty_like(L1)
@@ -120,4 +121,4 @@ def warm(A) -> None:
     rotation_terms(ad["cblas_ddot"], np.eye(3))
 
 
-__all__ = ["INTERACTIONS", "ibvs_twist", "interaction_matrix", "normalized_coordinates", "rotation_terms", "warm"]
+__all__ = ["INTERACTIONS", "depths_ok", "ibvs_twist", "interaction_matrix", "normalized_coordinates", "rotation_terms", "warm"]

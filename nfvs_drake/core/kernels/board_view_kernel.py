@@ -6,7 +6,7 @@ compiled call, bit for bit: the same sums in numpy's order (a mean over 4 values
 left to right), numpy's own LAPACK and BLAS for its products, eigenvectors and solve
 (:mod:`.lapack_calls`, :mod:`.lapack_routines`).
 
-``corner_pixels(routines, outer_normalised, Tb, corners_h, features)`` returns a status and
+``corner_pixels(*routine_addresses(found), outer_normalised, Tb, corners_h, features)`` returns a status and
 the corners (N, 2, px). Status other than ``OK`` (coincident outer corners, a LAPACK
 failure) sends the caller to the reference, which words the error.
 """
@@ -18,17 +18,19 @@ import math
 import numpy as np
 
 from .jit import njit
-from .lapack_calls import NO_TRANS, ROW_MAJOR, TRANS, UPPER, addresses, cblas_ddot, cblas_dgemm, cblas_dsyrk
-from .lapack_routines import eigh, solve
+from .lapack_calls import NO_TRANS, ROW_MAJOR, TRANS, UPPER, addresses, cblas_dgemm, cblas_dsyrk
+from .lapack_routines import eigh, norm, solve
 from .status_codes import COINCIDENT, NEEDS_REFERENCE, OK
 
 SQRT2 = float(np.sqrt(2.0))  # numpy's √2, as _normalising_transform takes it
 
 
-def routine_addresses() -> tuple | None:
-    """(dsyevd, dgesv, cblas_dgemm, cblas_dsyrk, cblas_ddot) of numpy's OpenBLAS, or None."""
-    ad = addresses()
-    return None if ad is None else (ad["dsyevd"], ad["dgesv"], ad["cblas_dgemm"], ad["cblas_dsyrk"], ad["cblas_ddot"])
+def routine_addresses(found: dict | None) -> tuple | None:
+    """(dsyevd, dgesv, cblas_dgemm, cblas_dsyrk, cblas_ddot) from ``found`` (numpy's OpenBLAS:
+    ``lapack_calls.addresses()`` or ``lapack_routines.checked_addresses()``), or None."""
+    if found is None:
+        return None
+    return found["dsyevd"], found["dgesv"], found["cblas_dgemm"], found["cblas_dsyrk"], found["cblas_ddot"]
 
 
 @njit
@@ -110,10 +112,10 @@ def homography_4(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, p):
     info, G = solve(gesv, Tp, Y)
     if info != 0:
         return NEEDS_REFERENCE, G
-    norm = math.sqrt(cblas_ddot(dot, 9, G, 1, G, 1))
+    size = norm(dot, G.reshape(9))  # np.linalg.norm(G): the flattened matrix's
     for i in range(3):
         for j in range(3):
-            G[i, j] = G[i, j] / norm
+            G[i, j] = G[i, j] / size
     if G[2, 2] < 0:
         for i in range(3):
             for j in range(3):
@@ -140,7 +142,7 @@ def corner_pixels(syevd, gesv, gemm, syrk, dot, outer_normalised, Tb, corners_h,
 
 def warm() -> None:
     """Compile / load :func:`corner_pixels` on a sample."""
-    routines = routine_addresses()
+    routines = routine_addresses(addresses())
     if routines is None:
         return
     outer = np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])

@@ -5,31 +5,28 @@ scale) in one compiled call, bit for bit: numpy's sums in its order and numpy's 
 BLAS for its products, eigenvectors and solves (:mod:`.lapack_calls`, :mod:`.lapack_routines`;
 the DLT is :func:`.board_view_kernel.homography_4`).
 
-``feature_rate(routines, A, A_inv, target_xy, features, twist)`` returns a status and ṗ̄ (8,
+``feature_rate(*routine_addresses(found), A, A_inv, target_xy, features, twist)`` returns a status and ṗ̄ (8,
 px/s). A status other than ``OK`` sends the caller to the reference, which words the error.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
-from .baseline_kernel import interaction_matrix
-from .board_view_kernel import homogeneous, homography_4, normalised_points, routine_addresses
+from . import board_view_kernel
+from .baseline_kernel import depths_ok, interaction_matrix
+from .board_view_kernel import homogeneous, homography_4, normalised_points
 from .jit import njit
-from .lapack_calls import COL_MAJOR, NO_TRANS, ROW_MAJOR, TRANS, addresses, cblas_ddot, cblas_dgemm, cblas_dgemv
-from .lapack_routines import solve
+from .lapack_calls import COL_MAJOR, NO_TRANS, ROW_MAJOR, TRANS, addresses, cblas_dgemm, cblas_dgemv
+from .lapack_routines import norm, solve
 from .status_codes import NEEDS_REFERENCE, OK
 
 
-@njit
-def _column_norm(dot, H, j):
-    """np.linalg.norm(H[:, j]) (a copy of the column, then ddot)."""
-    col = np.empty(3)
-    for i in range(3):
-        col[i] = H[i, j]
-    return math.sqrt(cblas_ddot(dot, 3, col, 1, col, 1))
+def routine_addresses(found: dict | None) -> tuple | None:
+    """The routines :func:`feature_rate` takes first, from ``found`` (numpy's OpenBLAS:
+    ``lapack_calls.addresses()`` or ``lapack_routines.checked_addresses()``), or None."""
+    board = board_view_kernel.routine_addresses(found)
+    return None if board is None else (*board, found["cblas_dgemv"])
 
 
 @njit
@@ -45,7 +42,7 @@ def plane_depths(syevd, gesv, gemm, syrk, dot, A, target_xy, p):
     info, H = solve(gesv, A, G)
     if info != 0:
         return NEEDS_REFERENCE, Z
-    lam = 2.0 / (_column_norm(dot, H, 0) + _column_norm(dot, H, 1))
+    lam = 2.0 / (norm(dot, H[:, 0].copy()) + norm(dot, H[:, 1].copy()))  # the columns' norms, as numpy's
     lH = np.empty((3, 3))
     for i in range(3):
         for j in range(3):
@@ -68,9 +65,8 @@ def feature_rate(syevd, gesv, gemm, syrk, dot, gemv, A, A_inv, target_xy, featur
     status, Z = plane_depths(syevd, gesv, gemm, syrk, dot, A, target_xy, p)
     if status != OK:
         return status, rate
-    for z in Z:
-        if not (z > 0.0 and np.isfinite(z)):
-            return NEEDS_REFERENCE, rate
+    if not depths_ok(Z):
+        return NEEDS_REFERENCE, rate
     L = interaction_matrix(m[:, :2].copy(), Z)
     w = twist.copy()
     out = np.empty(8)  # L @ twist: numpy's gemv of a C-ordered matrix
@@ -82,13 +78,12 @@ def feature_rate(syevd, gesv, gemm, syrk, dot, gemv, A, A_inv, target_xy, featur
 
 def warm(A) -> None:
     """Compile / load :func:`feature_rate` on a sample."""
-    routines = routine_addresses()
+    routines = routine_addresses(addresses())
     if routines is None:
         return
     xy = np.array([[-0.04, -0.04], [0.04, -0.04], [0.04, 0.04], [-0.04, 0.04]])
     A = np.ascontiguousarray(A, dtype=float)
-    feature_rate(*routines, addresses()["cblas_dgemv"], A, np.linalg.inv(A), xy, (3000.0 * xy + 250.0).reshape(8),
-                 np.full(6, 0.01))
+    feature_rate(*routines, A, np.linalg.inv(A), xy, (3000.0 * xy + 250.0).reshape(8), np.full(6, 0.01))
 
 
-__all__ = ["feature_rate", "plane_depths", "warm"]
+__all__ = ["feature_rate", "plane_depths", "routine_addresses", "warm"]

@@ -6,18 +6,22 @@ for them (:mod:`.lapack_calls`: the same library, the same arguments, so the sam
 - :func:`solve`: ``np.linalg.solve(a, b)`` for a matrix ``b`` (dgesv);
 - :func:`eigh`: ``np.linalg.eigh(a)`` (dsyevd, ``'V'``, ``'L'``);
 - :func:`pinv_times`: ``scale * np.linalg.pinv(a) @ e`` (numpy's pinv: the SVD, its cut-off,
-  dgemm, then dgemv).
+  dgemm, then dgemv);
+- :func:`norm`: ``np.linalg.norm(x)`` of a vector (ddot).
 
 Each takes the routine's address (:func:`~.lapack_calls.addresses`) first. Callers use them
-only where :func:`routines_match_numpy` holds in the process (checked once on random draws).
+only where :func:`routines_match_numpy` holds in the process (checked once on random draws):
+:func:`checked_addresses` gives the addresses then, and None otherwise.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
-from .jit import njit
-from .lapack_calls import COL_MAJOR, NO_TRANS, ROW_MAJOR, TRANS, addresses, call_pointers, cblas_dgemm, cblas_dgemv
+from .jit import kernels_enabled, njit
+from .lapack_calls import COL_MAJOR, NO_TRANS, ROW_MAJOR, TRANS, addresses, call_pointers, cblas_ddot, cblas_dgemm, cblas_dgemv
 
 _MATCH: bool | None = None
 
@@ -29,10 +33,7 @@ def svd_thin(address, a):
     in column order, with the workspace its query asks for."""
     m, n = a.shape
     k = min(m, n)
-    af = np.empty((n, m))  # column-major a: af[j, i] = a[i, j]
-    for i in range(m):
-        for j in range(n):
-            af[j, i] = a[i, j]
+    af = a.T.copy()  # column-major a
     s = np.empty(k)
     uf = np.empty((k, m))  # column-major u (m, k)
     vtf = np.empty((n, k))  # column-major vt (k, n)
@@ -59,14 +60,7 @@ def solve(address, a, b):
     """(info, x) with a x = b for ``a`` (m, m) and ``b`` (m, n): numpy's ``np.linalg.solve(a, b)``
     — LAPACK's dgesv on both in column order."""
     m, n = b.shape
-    af = np.empty((m, m))  # column-major a
-    for i in range(m):
-        for j in range(m):
-            af[j, i] = a[i, j]
-    bf = np.empty((n, m))  # column-major b
-    for i in range(m):
-        for j in range(n):
-            bf[j, i] = b[i, j]
+    af, bf = a.T.copy(), b.T.copy()  # column-major a and b
     ints = np.array([m, n, m, m, 0], dtype=np.int64)  # n, nrhs, lda, ldb, info
     ipiv = np.empty(m, dtype=np.int64)
     call_pointers(address, (ints[0:].ctypes.data, ints[1:].ctypes.data, af.ctypes.data, ints[2:].ctypes.data,
@@ -103,14 +97,17 @@ def pinv_times(gesdd, gemm, gemv, a, scale, e):
 
 
 @njit
+def norm(address, x):
+    """np.linalg.norm(x) of a contiguous vector ``x``: √(x·x), the dot product by ddot as numpy's."""
+    return math.sqrt(cblas_ddot(address, x.shape[0], x, 1, x, 1))
+
+
+@njit
 def eigh(address, a):
     """(info, w (n), v (n, n)) of the symmetric ``a`` (its lower triangle): numpy's
     ``np.linalg.eigh(a)`` — LAPACK's dsyevd, ``'V'``, ``'L'``, with the workspace its query asks for."""
     n = a.shape[0]
-    vf = np.empty((n, n))  # column-major a, then the eigenvectors
-    for i in range(n):
-        for j in range(n):
-            vf[j, i] = a[i, j]
+    vf = a.T.copy()  # column-major a, then the eigenvectors
     w = np.empty(n)
     ints = np.array([n, n, -1, -1, 0], dtype=np.int64)  # n, lda, lwork, liwork, info
     flags = np.array([86, 76], dtype=np.uint8)  # 'V', 'L'
@@ -127,8 +124,8 @@ def eigh(address, a):
 
 
 def routines_match_numpy(samples: int = 300) -> bool:
-    """Whether :func:`pinv_times`, :func:`solve` and :func:`eigh` equal numpy's
-    ``scale * np.linalg.pinv(a) @ e``, ``np.linalg.solve`` and ``np.linalg.eigh`` bit for bit on
+    """Whether :func:`pinv_times`, :func:`solve`, :func:`eigh` and :func:`norm` equal numpy's
+    ``scale * np.linalg.pinv(a) @ e``, ``np.linalg.solve``, ``np.linalg.eigh`` and ``np.linalg.norm`` bit for bit on
     ``samples`` random draws each — full rank and rank-deficient 2N × 6 matrices of mixed column
     scales, intrinsics-like and general 3 × 3 systems, 9 × 9 normal matrices (checked once per
     process; False when numpy's OpenBLAS is not found)."""
@@ -162,8 +159,18 @@ def routines_match_numpy(samples: int = 300) -> bool:
             if info != 0 or not (np.array_equal(w, w0) and np.array_equal(v, v0)):
                 ok = False
                 break
+            x = rng.standard_normal(3 + 6 * (t % 2)) * 10.0 ** rng.uniform(-3, 3)
+            if norm(ad["cblas_ddot"], x) != float(np.linalg.norm(x)):
+                ok = False
+                break
         _MATCH = bool(ok)
     return _MATCH
 
 
-__all__ = ["eigh", "pinv_times", "routines_match_numpy", "solve", "svd_thin"]
+def checked_addresses() -> dict | None:
+    """numpy's OpenBLAS routines (:func:`~.lapack_calls.addresses`) where the kernels are
+    enabled and :func:`routines_match_numpy` holds in this process, else None (the numpy path)."""
+    return addresses() if kernels_enabled() and routines_match_numpy() else None
+
+
+__all__ = ["checked_addresses", "eigh", "norm", "pinv_times", "routines_match_numpy", "solve", "svd_thin"]

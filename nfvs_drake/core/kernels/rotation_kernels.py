@@ -8,7 +8,7 @@ import numpy as np
 from .jit import njit
 from .small_linalg import det3, dot, mm
 
-SMALL_ANGLE = 1e-4  # rad, as rotations._SMALL_ANGLE
+SMALL_ANGLE = 1e-4  # rad, as rotations.SMALL_ANGLE
 
 
 @njit
