@@ -67,15 +67,18 @@ class BranchTracker:
         whether the planner has already re-planned at this step start is judged against the plan
         the last decision saw (``plan_seen``; ``replan_normal`` is None after it)."""
         p, nstate = np.asarray(p), np.asarray(nstate)
-        # The time matters only to a frame the estimator has not seen (NormalEstimator.step leaves
-        # the state as it is for the frame it saw last, whenever it is asked): a held camera frame
-        # is then answered from the memo at every step until the next frame.
-        repeat = self.normals.exact or (nstate[SEEN] > 0 and np.array_equal(p, nstate[LAST]))
         key = (p.tobytes(), np.asarray(planned_n).tobytes(), np.asarray(n_old).tobytes(),
-               np.asarray(plan_seen).tobytes(), nstate.tobytes(), None if repeat else float(time_s))
+               np.asarray(plan_seen).tobytes(), nstate.tobytes(), None if self.time_free(p, nstate) else float(time_s))
         if self._decision_memo is None or self._decision_memo[0] != key:
             self._decision_memo = (key, self._decide(p, planned_n, n_old, plan_seen, nstate, time_s))
         return self._decision_memo[1]
+
+    def time_free(self, p, nstate) -> bool:
+        """Whether :meth:`decide` on the frame ``p`` with the estimator's state ``nstate`` does
+        not depend on the time: the time matters only to a frame the estimator has not seen
+        (NormalEstimator.step leaves the state as it is for the frame it saw last, whenever it is
+        asked), so a held camera frame is answered alike at every step until the next frame."""
+        return self.normals.exact or (nstate[SEEN] > 0 and np.array_equal(p, nstate[LAST]))
 
     def _decide(self, p, planned_n, n_old, plan_seen, nstate, time_s) -> BranchDecision:
         est = self.anchored(p, planned_n)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import struct
 import time
 
 import numpy as np
@@ -21,14 +22,18 @@ class CommandRecord:
     withheld: int = 0  # commands computed but not sent (not armed)
 
 
+# An lcmt_iiwa_command of 7 positions and no torques, as its generated encode() writes it: the
+# type's fingerprint, utime (int64), num_joints (int32), the positions (7 doubles), num_torques
+# (int32), all big-endian — one precompiled pack instead of the generated code's five.
+_POSITION_COMMAND = struct.Struct(">8sqi7di")
+_FINGERPRINT = lcmt_iiwa_command._get_packed_fingerprint()
+
+
 def position_command(utime: int, q) -> bytes:
     """The encoded ``lcmt_iiwa_command`` of a position-only command (no torques) at ``q``
-    (7, rad), as Drake's ``IiwaCommandSender(7, kPositionOnly)`` writes it."""
-    msg = lcmt_iiwa_command()
-    msg.utime, msg.num_joints = int(utime), 7
-    msg.joint_position = [float(v) for v in q]
-    msg.num_torques, msg.joint_torque = 0, []
-    return msg.encode()
+    (7, rad), as Drake's ``IiwaCommandSender(7, kPositionOnly)`` writes it: the bytes of
+    ``lcmt_iiwa_command.encode()`` (tests/systems check them against it)."""
+    return _POSITION_COMMAND.pack(_FINGERPRINT, int(utime), 7, *(float(v) for v in q), 0)
 
 
 class CommandPublisher(LeafSystem):
@@ -81,8 +86,8 @@ class CommandPublisher(LeafSystem):
         if not self.armed:
             self.record.withheld += 1
             return
-        q = tuple(float(v) for v in self._position.Eval(context))
-        self._send(position_command(int(context.get_time() * 1e6), q), q)
+        q = tuple(self._position.Eval(context).tolist())  # Python floats, the same values
+        self._send(_POSITION_COMMAND.pack(_FINGERPRINT, int(context.get_time() * 1e6), 7, *q, 0), q)
 
     def publish_hold(self, q, utime: int) -> bool:
         """Send a position-hold command at ``q`` (7, rad); False when not armed (nothing sent)."""

@@ -10,7 +10,7 @@ from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
-from .nf_step_events import BRANCH, N_STAR, NSTATE, PLAN_SEEN, SEEN, initial_nf_state, reference_normal, replan, track_branch
+from .nf_step_events import BRANCH, N_STAR, NSTATE, PLAN_SEEN, SEEN, QuietStep, initial_nf_state, reference_normal, replan, track_branch
 from .planner import NavigationFunctionPlanner
 from .reference_at_capture import ReferenceAtCapture
 from .twist_hold import held_twist
@@ -61,6 +61,7 @@ class FusedServoController(LeafSystem):
         self.DeclareDiscreteState(BasicVector(initial_nf_state(planner, controller)))
         initial = capture.initial_state()
         self._capture_groups = {name: self.DeclareDiscreteState(BasicVector(initial[name])) for name in CAPTURE_GROUPS}
+        self._held, self._samples = self._capture_groups["held"], self._capture_groups["samples"]
         self._features = self.DeclareVectorInputPort("features", 8)
         self._valid = self.DeclareVectorInputPort("features_valid", 1)
         self._stamp = self.DeclareVectorInputPort("frame_stamp", 1)
@@ -75,6 +76,8 @@ class FusedServoController(LeafSystem):
             self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
         self._memo: tuple | None = None  # (state and inputs, evaluation) of the last evaluate()
+        # the step-start events' "nothing changes" at a held frame (nf_step_events.QuietStep)
+        self._quiet_replan, self._quiet_track = QuietStep(controller.branches), QuietStep(controller.branches)
         deps = {self.all_state_ticket(), self._features.ticket(), self._valid.ticket()}
         self.DeclareVectorOutputPort("camera_twist", 6, lambda c, o: o.SetFromVector(self.evaluate(c).applied),
                                      prerequisites_of_calc=deps)
@@ -109,8 +112,8 @@ class FusedServoController(LeafSystem):
         before the first frame), and the TwistHold's twist; answered from the last call for the
         same state and inputs."""
         x = context.get_continuous_state_vector().CopyToVector()
-        d = context.get_discrete_state(0).value()
-        held, samples = self._capture(context, "held"), self._capture(context, "samples")
+        xd = context.get_discrete_state()  # one handle for the three groups read
+        d, held, samples = xd.value(0), xd.value(self._held), xd.value(self._samples)
         p, valid = self._features.Eval(context), self._valid.Eval(context)
         key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), p.tobytes(), valid.tobytes())
         if self._memo is not None and self._memo[0] == key:
@@ -133,9 +136,6 @@ class FusedServoController(LeafSystem):
     def _controller_record(self, e) -> np.ndarray:
         return self.controller.record_of(e.law, e.x[Z1_HAT:Z1_HAT + 1], e.nstate)
 
-    def _capture(self, context, name) -> np.ndarray:
-        return context.get_discrete_state(self._capture_groups[name]).value()
-
     # --- events ------------------------------------------------------------------------------
     def _initialize_plan(self, context, state):
         upsilon_d, n_star = self.planner.initial_plan(self._features.Eval(context))
@@ -152,8 +152,11 @@ class FusedServoController(LeafSystem):
 
     def _follow_branch(self, context, state):
         """The planner's re-plan (nf_step_events.replan)."""
-        d = context.get_discrete_state(0).value()
-        plan = replan(self.planner, self.controller, self._features.Eval(context), d, context.get_time())
+        d, p = context.get_discrete_state(0).value(), self._features.Eval(context)
+        if self._quiet_replan.holds(p, d):
+            return EventStatus.DidNothing()
+        plan = replan(self.planner, self.controller, p, d, context.get_time())
+        self._quiet_replan.note(p, d, plan is not None)
         if plan is None:
             return EventStatus.DidNothing()
         x = context.get_continuous_state_vector().CopyToVector()
@@ -165,8 +168,11 @@ class FusedServoController(LeafSystem):
 
     def _track_branch(self, context, discrete_state):
         """The controller's decision (nf_step_events.track_branch), on the state the re-plan left."""
-        rows = track_branch(self.controller, self._features.Eval(context), context.get_discrete_state(0).value(),
-                            context.get_time(), lambda: context_log(self._log, context))
+        d, p = context.get_discrete_state(0).value(), self._features.Eval(context)
+        if self._quiet_track.holds(p, d):
+            return EventStatus.DidNothing()
+        rows = track_branch(self.controller, p, d, context.get_time(), lambda: context_log(self._log, context))
+        self._quiet_track.note(p, d, rows is not None)
         if rows is None:
             return EventStatus.DidNothing()
         discrete_state.get_mutable_vector(0).SetFromVector(rows)
@@ -174,7 +180,8 @@ class FusedServoController(LeafSystem):
 
     def _record_reference(self, context, discrete_state):
         """ReferenceAtCapture's periodic update, on Υ_d after the re-plan."""
-        groups = {name: self._capture(context, name) for name in CAPTURE_GROUPS}
+        xd = context.get_discrete_state()
+        groups = {name: xd.value(index) for name, index in self._capture_groups.items()}
         x = context.get_continuous_state_vector().CopyToVector()
         out = self.capture.updated(groups, context.get_time(), x[UPSILON_D], self._stamp.Eval(context)[0],
                                    lambda: self._age.Eval(context)[0])

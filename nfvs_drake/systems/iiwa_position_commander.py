@@ -74,8 +74,8 @@ class IiwaPositionCommander(LeafSystem):
     State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
     ``first_status_at`` (1, s of ``clock``), ``clamped`` (1), ``ticks`` (1: running periods),
     ``last_at`` (1, s of ``clock``: the last running period), ``task_scale`` (1),
-    ``requested_joint_speed_fraction`` (1). ``publish`` and ``desired_state`` are computed
-    from the state; every other output is a state group.
+    ``requested_joint_speed_fraction`` (1), ``publish`` (1: 1 from RUNNING on, written with
+    ``mode``). ``desired_state`` is computed from the state; every other output is a state group.
 
     ``clock()`` is the bus's drain time (:class:`~nfvs_drake.systems.message_bus.MessageBus`):
     the inbox drains just before this update, so every reading within a period is the same
@@ -107,19 +107,16 @@ class IiwaPositionCommander(LeafSystem):
                         for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
                                             ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0]),
                                             ("ticks", [0.0]), ("last_at", [-1.0]), ("task_scale", [1.0]),
-                                            ("requested_joint_speed_fraction", [0.0])]}
+                                            ("requested_joint_speed_fraction", [0.0]), ("publish", [0.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
         # The outputs that are a state group are state output ports (no Python call to read one).
         for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
                             ("joint_velocity_command", "qdot"), ("clamped", "clamped"), ("task_scale", "task_scale"),
-                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction")]:
+                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction"), ("publish", "publish")]:
             self.DeclareStateOutputPort(name, self._groups[group])
         xd = {self.xd_ticket()}
         self.DeclareVectorOutputPort("desired_state", 14, lambda c, o: o.SetFromVector(
             np.concatenate([self._value(c, "q_command"), self._value(c, "qdot")])), prerequisites_of_calc=xd)
-        self.DeclareVectorOutputPort("publish", 1, lambda c, o: o.SetFromVector(
-            [1.0 if self._value(c, "mode")[0] >= MODES.index(CommanderMode.RUNNING) else 0.0]),
-            prerequisites_of_calc=xd)
 
     def _value(self, context, name) -> np.ndarray:
         return context.get_discrete_state(self._groups[name]).value()
@@ -136,7 +133,9 @@ class IiwaPositionCommander(LeafSystem):
 
     def _update(self, context, discrete_state):
         # Drake hands the update the current discrete state: only the groups that change are written.
-        mode = MODES[int(self._value(context, "mode")[0])]
+        xd = context.get_discrete_state()
+        groups = self._groups
+        mode = start = MODES[int(xd.value(groups["mode"])[0])]
         link = self._link.Eval(context)
         now = self.clock()
         if mode == CommanderMode.HOLDING:
@@ -151,7 +150,7 @@ class IiwaPositionCommander(LeafSystem):
         reason = self._watchdog(link, now) if mode == CommanderMode.RUNNING else None
         if mode == CommanderMode.START_GUARD:
             new["q_command"], new["qdot"] = q_meas, np.zeros(7)
-            first = new["first_status_at"][0] if "first_status_at" in new else self._value(context, "first_status_at")[0]
+            first = new["first_status_at"][0] if "first_status_at" in new else xd.value(groups["first_status_at"])[0]
             if now - first >= self.start_guard_s:
                 mode = CommanderMode.RUNNING  # this period's command is the measured position
                 new["last_at"] = [now]
@@ -159,24 +158,26 @@ class IiwaPositionCommander(LeafSystem):
             mode, new["hold_reason"] = CommanderMode.HOLDING, [REASONS.index(reason)]
             new["q_command"], new["qdot"] = q_meas, np.zeros(7)
         else:
-            ticks, last_at = self._value(context, "ticks")[0], self._value(context, "last_at")[0]
+            ticks, last_at = xd.value(groups["ticks"])[0], xd.value(groups["last_at"])[0]
             solve = int(ticks) % self.solve_every == 0
             # The command advances by the clock time since the last one (h when on time): a
             # late period (a slow computation) then neither stalls the arm nor, followed by a
             # quick catch-up, sends it several periods' motion at once.
-            dt = float(np.clip(now - last_at, 0.0, 3 * self.h)) if last_at >= 0 else self.h
+            dt = min(max(now - last_at, 0.0), 3 * self.h) if last_at >= 0 else self.h  # np.clip's values
             new["q_command"], new["qdot"], clamped, solved = self._step(
-                self._value(context, "q_command").copy(), self._value(context, "qdot").copy(), q_meas,
+                xd.value(groups["q_command"]).copy(), xd.value(groups["qdot"]).copy(), q_meas,
                 self._twist.Eval(context) if solve else None, dt)
             if solved is not None:
                 new["task_scale"], new["requested_joint_speed_fraction"] = [solved.task_scale], [
                     float(np.max(np.abs(solved.requested) / self.limits.velocity_radps))]
             if clamped:
-                new["clamped"] = self._value(context, "clamped") + 1.0
+                new["clamped"] = xd.value(groups["clamped"]) + 1.0
             new["ticks"], new["last_at"] = [ticks + 1.0], [now]
-        new["mode"] = [MODES.index(mode)]
+        if mode != start:
+            new["mode"] = [MODES.index(mode)]
+            new["publish"] = [1.0 if MODES.index(mode) >= MODES.index(CommanderMode.RUNNING) else 0.0]
         for name, value in new.items():
-            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
+            discrete_state.get_mutable_vector(groups[name]).SetFromVector(value)
 
     def _watchdog(self, link, now: float) -> HoldReason | None:
         # Ages at the latch, when the inbox had just drained the bus: a late computation in

@@ -27,7 +27,14 @@ NOT_FINITE = "not_finite"  # NaN or infinite joint values
 OUT_OF_ORDER = "out_of_order"  # utime not newer than the last accepted message's (late, or a duplicate)
 REJECTION_REASONS = (MALFORMED, TRUNCATED, OVERSIZED, WRONG_SHAPE, NOT_FINITE, OUT_OF_ORDER)
 
-STATUS_MAX_BYTES = 4096  # an lcmt_iiwa_status of 7 joints is 484 bytes
+STATUS_MAX_BYTES = 4096  # an lcmt_iiwa_status of 7 joints is 412 bytes
+
+# An lcmt_iiwa_status of 7 joints as its generated code lays it out: the type's fingerprint,
+# utime (int64), num_joints (int32), then its seven arrays of 7 doubles, big-endian.
+_STATUS_FIELDS = ("joint_position_measured", "joint_velocity_estimated", "joint_position_commanded",
+                  "joint_position_ipo", "joint_torque_measured", "joint_torque_commanded", "joint_torque_external")
+_STATUS_7 = struct.Struct(">8sqi" + "7d" * len(_STATUS_FIELDS))
+_STATUS_FINGERPRINT = lcmt_iiwa_status._get_packed_fingerprint()
 
 # lcmt_image formats LcmImageArrayToImages turns into a colour image (8-bit channels).
 _COLOR_FORMATS = {lcmt_image.PIXEL_FORMAT_RGB: 3, lcmt_image.PIXEL_FORMAT_RGBA: 4}
@@ -69,15 +76,30 @@ def decode(lcm_type, data: bytes):
         raise Rejected(MALFORMED, f"{type(err).__name__}: {err}") from None
 
 
+def decode_status(data: bytes) -> lcmt_iiwa_status:
+    """``decode(lcmt_iiwa_status, data)``: a message of exactly 7 joints, the driver's every
+    message, by one precompiled unpack into the same fields (tuples of the same floats);
+    anything else by the generated decoder, with its failures."""
+    if len(data) == _STATUS_7.size and data[:8] == _STATUS_FINGERPRINT:
+        values = _STATUS_7.unpack(data)
+        if values[2] == 7:
+            msg = lcmt_iiwa_status()
+            msg.utime, msg.num_joints = values[1], 7
+            for k, name in enumerate(_STATUS_FIELDS):
+                setattr(msg, name, values[3 + 7 * k:10 + 7 * k])
+            return msg
+    return decode(lcmt_iiwa_status, data)
+
+
 def check_status(data: bytes, num_joints: int = 7) -> lcmt_iiwa_status:
     """A decoded lcmt_iiwa_status of ``num_joints`` finite joints, else :class:`Rejected`."""
     if len(data) > STATUS_MAX_BYTES:
         raise Rejected(OVERSIZED, f"{len(data)} bytes > {STATUS_MAX_BYTES}")
-    msg = decode(lcmt_iiwa_status, data)
+    msg = decode_status(data)
     if msg.num_joints != num_joints:
         raise Rejected(WRONG_SHAPE, f"num_joints {msg.num_joints}, expected {num_joints}")
     values = (*msg.joint_position_measured, *msg.joint_velocity_estimated, *msg.joint_position_commanded)
-    if not all(math.isfinite(v) for v in values):
+    if not all(map(math.isfinite, values)):
         raise Rejected(NOT_FINITE, "a joint position or velocity is not finite")
     return msg
 
@@ -164,4 +186,4 @@ class CheckedChannel:
 
 
 __all__ = ["Accepted", "CheckedChannel", "REJECTION_REASONS", "Rejected", "check_image_array", "check_status",
-           "decode", "drain"]
+           "decode", "decode_status", "drain"]

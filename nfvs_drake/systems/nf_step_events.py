@@ -67,5 +67,24 @@ def track_branch(controller, p, d, time_s: float, log) -> np.ndarray | None:
     return rows
 
 
-__all__ = ["BRANCH", "NF_ROWS", "NSTATE", "N_STAR", "PLAN_SEEN", "SEEN", "SWITCHES", "decision", "initial_nf_state",
+class QuietStep:
+    """One step-start event's memo of "nothing changes": the frame and the rows of its last call
+    that changed nothing, kept only where the decision did not depend on the time
+    (:meth:`~nfvs_drake.systems.branch_tracking.BranchTracker.time_free`: a held camera frame).
+    The event is then a pure function of the frame and the rows, so the same two give the same
+    nothing, and a hardware tick or a sampled camera's step between frames skips the decision."""
+
+    def __init__(self, branches):
+        self.branches, self._key = branches, None
+
+    def holds(self, p, d) -> bool:
+        """Whether the event at the frame ``p`` (8, px) and the rows ``d`` changes nothing, as known."""
+        return self._key is not None and self._key == (p.tobytes(), d.tobytes())
+
+    def note(self, p, d, changed: bool) -> None:
+        """Record the outcome of the event at ``p`` and ``d``."""
+        self._key = None if changed or not self.branches.time_free(p, d[NSTATE]) else (p.tobytes(), d.tobytes())
+
+
+__all__ = ["BRANCH", "NF_ROWS", "NSTATE", "N_STAR", "PLAN_SEEN", "QuietStep", "SEEN", "SWITCHES", "decision", "initial_nf_state",
            "reference_normal", "replan", "track_branch"]

@@ -29,6 +29,7 @@ from nfvs_drake.systems.lcm_messages import (
     Rejected,
     check_image_array,
     check_status,
+    decode_status,
 )
 from nfvs_drake.systems.message_bus import MessageBus
 
@@ -77,6 +78,46 @@ def test_valid_messages_pass_and_each_defect_has_its_reason():
         with pytest.raises(Rejected) as err:
             check()
         assert err.value.reason == reason, (reason, str(err.value))
+
+
+_STATUS_NAMES = ("joint_position_measured", "joint_velocity_estimated", "joint_position_commanded",
+                 "joint_position_ipo", "joint_torque_measured", "joint_torque_commanded", "joint_torque_external")
+
+
+def _decodes_alike(data: bytes) -> bool:
+    """decode_status and the generated lcmt_iiwa_status.decode: the same fields, bit for bit and
+    of the same types, or both fail."""
+    try:
+        lcm = lcmt_iiwa_status.decode(data)
+    except Exception:
+        with pytest.raises(Rejected):
+            decode_status(data)
+        return True
+    mine = decode_status(data)
+    assert (mine.utime, mine.num_joints) == (lcm.utime, lcm.num_joints)
+    for name in _STATUS_NAMES:
+        assert np.asarray(getattr(mine, name)).tobytes() == np.asarray(getattr(lcm, name), dtype=float).tobytes()
+        assert type(getattr(mine, name)) is type(getattr(lcm, name))
+    return True
+
+
+@given(st.integers(-2**63, 2**63 - 1), st.lists(st.floats(allow_nan=True, allow_infinity=True, width=64),
+                                               min_size=49, max_size=49), st.integers(1, 9), st.integers(0, 16))
+@example(0, [0.0] * 48 + [-0.0], 7, 0)
+def test_the_status_decoder_gives_lcms_fields(utime, values, num_joints, trailing):
+    """decode_status (one precompiled unpack for the driver's 7 joints) against the generated
+    decoder: the same fields for any values, another joint count, trailing bytes, a joint count
+    field that disagrees with the length, a truncated message or a wrong fingerprint."""
+    m = lcmt_iiwa_status()
+    m.utime, m.num_joints = utime, num_joints
+    for k, name in enumerate(_STATUS_NAMES):
+        setattr(m, name, [values[(7 * k + j) % 49] for j in range(num_joints)])
+    data = m.encode() + bytes(trailing)
+    assert _decodes_alike(data)
+    assert decode_status(m.encode()).encode() == m.encode()
+    tampered = data[:16] + (6).to_bytes(4, "big", signed=True) + data[20:]  # the field says 6 joints
+    for other in (tampered, data[:-9 - trailing], b"\x00" * 8 + data[8:]):
+        assert _decodes_alike(other)
 
 
 class _TickingPeer:  # a lockstep clock that moves 1 ms at each reading
