@@ -6,6 +6,8 @@ from __future__ import annotations
 import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
 
+from ..core.kernels import loop_kernel
+from ..core.kernels.status_codes import OK
 from ..core.rotations import finite_vector
 from .branch_records import BranchLog
 from .context_log import context_log, declare_context_log
@@ -78,6 +80,8 @@ class FusedServoController(LeafSystem):
         self._memo: tuple | None = None  # (state and inputs, evaluation) of the last evaluate()
         # the step-start events' "nothing changes" at a held frame (nf_step_events.QuietStep)
         self._quiet_replan, self._quiet_track = QuietStep(controller.branches), QuietStep(controller.branches)
+        # the derivative in one compiled call (loop_kernel.servo_derivative) when the planner and the law are compiled
+        self._compiled = bool(planner.compiled and controller.estimator.compiled)
         deps = {self.all_state_ticket(), self._features.ticket(), self._valid.ticket()}
         self.DeclareVectorOutputPort("camera_twist", 6, lambda c, o: o.SetFromVector(self.evaluate(c).applied),
                                      prerequisites_of_calc=deps)
@@ -111,24 +115,62 @@ class FusedServoController(LeafSystem):
         """Eq. (28) at Υ_d, the law (eqs. 36–42) on the frame and Υ_d at its capture (Υ_d itself
         before the first frame), and the TwistHold's twist; answered from the last call for the
         same state and inputs."""
+        values = self._values(context)
+        if self._memo is not None and self._memo[0] == values[0]:
+            return self._memo[1]
+        return self._evaluate(values)
+
+    def _values(self, context) -> tuple:
+        """(memo key, x, d, Υ_d at capture or None before the first frame, p, valid) of ``context``."""
         x = context.get_continuous_state_vector().CopyToVector()
         xd = context.get_discrete_state()  # one handle for the three groups read
         d, held, samples = xd.value(0), xd.value(self._held), xd.value(self._samples)
         p, valid = self._features.Eval(context), self._valid.Eval(context)
         key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), p.tobytes(), valid.tobytes())
-        if self._memo is not None and self._memo[0] == key:
-            return self._memo[1]
+        return key, x, d, held if samples[0] != 0 else None, p, valid
+
+    def _evaluate(self, values) -> ServoEvaluation:
+        key, x, d, held, p, valid = values
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        y_d = held if samples[0] != 0 else x[UPSILON_D]
+        y_d = held if held is not None else x[UPSILON_D]
         law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
         e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
         self._memo = (key, e)
         return e
 
     def DoCalcTimeDerivatives(self, context, derivatives):
-        e = self.evaluate(context)
+        values = self._values(context)
+        if self._memo is not None and self._memo[0] == values[0]:
+            e = self._memo[1]
+        else:
+            x_dot = self._compiled_derivative(values) if self._compiled else None
+            if x_dot is not None:
+                derivatives.get_mutable_vector().SetFromVector(x_dot)
+                return
+            e = self._evaluate(values)
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
+
+    def _compiled_derivative(self, values) -> np.ndarray | None:
+        """ẋ in one call of ``loop_kernel.servo_derivative``: the compiled functions of
+        :meth:`evaluate`'s planner and law on the same arguments (the estimator's memoised
+        decomposition of the frame), so the same ẋ; None where a kernel leaves the case to the
+        Python path (which :meth:`DoCalcTimeDerivatives` then takes). An integrator stage is not
+        a state the outputs are read at, so only the derivative is computed, without the records."""
+        _, x, d, held, p, _ = values
+        dec = self.controller.estimator.decomposition(p)
+        k = dec.arrays
+        if k is None:  # the reference decomposed this image: the Python path
+            return None
+        n_star = d[N_STAR].copy()
+        y = x[UPSILON_D].copy()
+        # copies, not the Context's read-only views (numba would compile another specialisation)
+        status, x_dot = loop_kernel.servo_derivative(
+            *self.planner.kernel_arguments(n_star), y, self.controller.A, self.controller.estimator.A_inv,
+            np.array(p, dtype=float), dec.alphas, k.count, k.Rs, k.ns,
+            np.array(reference_normal(d[BRANCH].copy(), n_star), dtype=float),
+            y if held is None else held.copy(), float(x[Z1_HAT]), *self.controller.law_kernel_gains())
+        return x_dot if status == OK else None
 
     def _planner_record(self, e) -> np.ndarray:
         return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)

@@ -75,3 +75,29 @@ def test_fused_servo_has_the_ports_the_loop_uses():
     out_fused, out_modular = names(fused, "out"), names(modular, "out")
     for name in used:
         assert out_fused[name] == out_modular[name], name
+
+
+def test_the_compiled_servo_derivative_is_the_python_paths_bit_for_bit(monkeypatch):
+    """loop_kernel.servo_derivative (the planner and the law in one compiled call, at every
+    integrator stage) against the servo's Python evaluation at the same state and inputs, at
+    every stage of a re-planning run: the same ẋ, bit for bit, and the compiled path taken."""
+    from nfvs_drake.systems.fused_servo_controller import FusedServoController
+
+    compiled = FusedServoController._compiled_derivative
+    seen = []
+
+    def checked(self, values):
+        x_dot = compiled(self, values)
+        if x_dot is not None:
+            memo = self._memo
+            e = self._evaluate(values)  # the Python path (planner.evaluate_memoised, controller.law)
+            self._memo = memo
+            seen.append((x_dot, np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]])))
+        return x_dot
+
+    monkeypatch.setattr(FusedServoController, "_compiled_derivative", checked)
+    result = lockstep(tilted_board(), 2.6, True)
+    assert result.metrics["branch_switches"]  # the re-plan path is in the run
+    assert len(seen) > 500
+    for fast, reference in seen:
+        assert fast.tobytes() == reference.tobytes()

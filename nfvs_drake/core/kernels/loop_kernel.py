@@ -1,4 +1,4 @@
-"""Loop kernel: one derivative evaluation of the fused free-flying NF loop
+"""Loop kernels: one derivative evaluation of the fused free-flying NF loop
 (:class:`~nfvs_drake.systems.FreeFlyingServoLoop`) in one compiled call — the camera's view
 (eqs. 7–9), the planner (eq. 28, :mod:`.planner_kernel`), the decomposition of the measured
 image (eqs. 5, 10, :mod:`.homography_kernel`) with the estimator's plausibility filter, the
@@ -14,6 +14,9 @@ plausibility filter (a branch is kept when n*·n_prior ≥ cos 70°), sums its d
 right: a branch within an ulp of the 70° bound could fall on the other side than numpy's.
 Any status other than ``OK`` from a kernel sends the caller to the Python path, which answers
 every case (the references, and their words for degenerate input).
+
+:func:`servo_derivative` is the hardware servo's (:class:`~nfvs_drake.systems.FusedServoController`):
+the planner and the law on a camera driver's frame, whose decomposition the estimator memoises.
 """
 
 from __future__ import annotations
@@ -87,6 +90,31 @@ def nf_derivative(x, points_W, A_camera, plan_A, plan_A_inv, m_star, n_star, K, 
     return OK, x_dot
 
 
+@njit
+def servo_derivative(plan_A, plan_A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star_max,
+                     v_max, w_max, y, law_A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, z1_hat, K_omega, K_v, k2,
+                     v_limit, omega_limit, normaliser):
+    """(status, ẋ (7)) of the hardware servo's state [Υ_d (6), ẑ1* (1, m)]
+    (:class:`~nfvs_drake.systems.FusedServoController`): the planner (eq. 28) at ``y`` = Υ_d and
+    the tracking law with its branch choice (eqs. 36–42) on the frame ``p`` (8, px), its
+    decomposition's solutions (``alphas``, ``count``, ``Rs``, ``ns``: the estimator's memoised
+    ones) and Υ_d at its capture ``y_d`` — the same two compiled functions, on the same arguments,
+    as the system's Python path (``NavigationFunctionPlanner.evaluate`` and
+    ``AdaptiveHomographyController.law``), so ẋ is the same, bit for bit."""
+    x_dot = np.zeros(7)
+    plan = _plan(plan_A, plan_A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star_max,
+                 v_max, w_max, y)
+    if plan[0] != OK:
+        return plan[0], x_dot
+    law = _evaluate_branch(law_A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, plan[3], z1_hat, K_omega, K_v, k2,
+                           v_limit, omega_limit, normaliser)
+    if law[0] != OK:
+        return law[0], x_dot
+    x_dot[0:6] = plan[3]
+    x_dot[6] = law[7]
+    return OK, x_dot
+
+
 def warm(A, goal, m_star, goal_T, goal_x):
     """Compile / load :func:`nf_derivative` on a sample (continuous and held frames: one
     specialisation, ``held`` is an argument)."""
@@ -100,6 +128,10 @@ def warm(A, goal, m_star, goal_T, goal_x):
     nf_derivative(x, points_W, A, A, A_inv, m_star, n, K, 8.0, scale, offset, zeta, 1e5, 0.0, 1.0, np.inf, np.inf,
                   goal_T, goal_x, m_star, A, A_inv, n, 0.34, A, n, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf,
                   0.0, goal.reshape(8) + 1.0, np.zeros(6), True)
+    y = x[7:13].copy()
+    servo_derivative(A, A_inv, m_star, n, K, 8.0, scale, offset, zeta, 1e5, 0.0, 1.0, np.inf, np.inf, y, A, A_inv,
+                     goal.reshape(8) + 1.0, np.ones(1), 1, np.eye(3).reshape(1, 3, 3), n.reshape(1, 3), n, y, 0.4,
+                     np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf, 0.0)
 
 
-__all__ = ["nf_derivative", "warm"]
+__all__ = ["nf_derivative", "servo_derivative", "warm"]
