@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import sys
+import time
 from pathlib import Path
 
 from ..kinds import RobotKind
@@ -11,7 +12,10 @@ from ..runs import RunStatus
 from ..runs.hardware_replay import ReplayBus, replay
 from ..runs.hardware_run import publishes, run_hardware
 from ..runs.hardware_sim_run import load_truth, serve_hardware_sim
+from ..runs.realtime_lag import late_near
+from ..runs.truth_store import load_truth_info
 from ..scenarios import ScenarioError, apply_overlay, builtin_scenarios, get_scenario, load_scenario
+from ..systems.lcm_inbox import LINK
 from ..systems.lcm_log import LcmLogError
 from . import exit_codes
 from .errors import UserError
@@ -65,6 +69,7 @@ def run_hardware_command(args) -> int:
     except BaseException:
         remove_if_empty(out, created)
         raise
+    robot_late = robot_lateness(args.truth, scenario, result)
     code = write_results(scenario, result, out)
     m = result.metrics
     c = m["commands"]
@@ -79,11 +84,43 @@ def run_hardware_command(args) -> int:
                  "limit to answer before it judged" if waited else "; a status was waiting each time"))
     if "true_final_feature_error_px" in m:
         print(f"  ground truth (--truth): final feature error {m['true_final_feature_error_px']:.3g} px")
+    if robot_late is not None:
+        t, ms = robot_late
+        print(f"  hardware-sim itself was {ms:.0f} ms behind its real-time schedule at robot time t = {t:.3f} s (its "
+              "process did not get the CPU): the status watchdog read the statuses it owed as the robot's silence; "
+              "on a busy or virtual machine see docs/hardware.md (rehearsing on few cores)")
     if record:
         print(f"  recorded {m['record']['events']} LCM events to {record} (`nfvs-drake replay {record}` re-runs it)")
     if result.status == RunStatus.INTERRUPTED:
         print(f"  interrupted: a hold command was sent and the partial results are in {out}/", file=sys.stderr)
     return code or STATUS_EXIT.get(result.status, exit_codes.NOT_CONVERGED)
+
+
+def robot_lateness(truth_dir: str | None, scenario, result) -> tuple[float, float] | None:
+    """With ``--truth``: hardware-sim's lateness (truth.json, runs/realtime_lag) added to the
+    metrics as ``robot_simulator``, and, when the run ended ``hardware_timeout``, the simulator's
+    late episode (robot time s, ms behind) right after the newest status the controller had —
+    the robot simulator's own stall, not the link's — else None."""
+    info = load_truth_info(truth_dir) if truth_dir else None
+    if not info or "max_behind_ms" not in info:
+        return None
+    link = result.logs.get("link")
+    late = None
+    if result.status == RunStatus.HARDWARE_TIMEOUT and link is not None and len(link):
+        h = scenario.hardware
+        last_status = float(link[-1, LINK["status_utime_s"]])
+        window = h.status_timeout_periods * h.command_period_s + 4 * h.command_period_s
+        late = late_near(info, last_status, window)
+        if late is None:  # the simulator writes an episode once it has caught up: it may still be stopped
+            time.sleep(0.3)
+            info = load_truth_info(truth_dir) or info
+            late = late_near(info, last_status, window)
+    result.metrics["robot_simulator"] = {k: info.get(k) for k in ("statuses_late", "max_behind_ms", "max_behind_at_s",
+                                                                  "late_episodes", "scheduling")}
+    if result.status == RunStatus.HARDWARE_TIMEOUT:
+        result.metrics["robot_simulator"]["late_at_timeout"] = (None if late is None
+                                                                else {"at_s": late[0], "behind_ms": late[1]})
+    return late
 
 
 def record_path(path: str | None) -> str | None:
@@ -182,4 +219,4 @@ def hardware_sim_command(args) -> int:
 
 
 __all__ = ["hardware_sim_command", "iiwa_scenario", "record_path", "replay_command", "run_hardware_command",
-           "truth_reader"]
+           "robot_lateness", "truth_reader"]

@@ -35,9 +35,10 @@ from ..builders.hardware_sim import CAMERA_RIGS, build_hardware_sim
 from ..scenarios import Scenario, dump_scenario, load_scenario, validate
 from ..systems.lcm_messages import Rejected, check_status, drain
 from .interruption import stop_signals
+from .realtime_lag import RealTimeLag
 from .realtime_scheduling import ROBOT_FIFO_PRIORITY, ROBOT_NICENESS, quiet_gc, scheduled
 from .simulation import logs_of
-from .truth_store import CommandLog, TruthStore, load_truth
+from .truth_store import CommandLog, TruthStore, load_truth, write_info
 
 TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: 1.3-1.8 ms, measured)
 CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
@@ -94,12 +95,14 @@ class HardwareSimResult:
     sim_time_s: float
     wall_time_s: float
     commands_received: int
-    statuses_late: int  # status periods the real-time simulator missed by more than one period
+    statuses_late: int  # status periods the real-time simulator passed more than one period late
     scheduling: str = ""  # what the robot's loop ran under (runs/realtime_scheduling)
     camera: str = ""  # the camera process's rig (CAMERA_RIGS)
+    lag: dict = dataclasses.field(default_factory=dict)  # RealTimeLag.summary(): how far it fell behind, when
 
     def info(self) -> dict:
         d = dataclasses.asdict(self)
+        d.update(d.pop("lag"))
         d["realtime_factor"] = self.sim_time_s / self.wall_time_s if self.wall_time_s > 0 else None
         return d
 
@@ -137,14 +140,20 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
         camera.start()
     t_wall = time.perf_counter()
     ended, signal_name = "duration", None
-    late = [0]
+    lag = RealTimeLag(s.hardware.command_period_s)  # the robot's own lateness (its statuses' period)
     with stop_signals(catch_signals) as stop, scheduled(ROBOT_FIFO_PRIORITY, ROBOT_NICENESS) as policy, quiet_gc():
         if progress:
             print(f"hardware-sim: the robot's loop runs under {policy.describe()}", file=sys.stderr)
+        def running_info(ctx) -> dict:  # truth.json while it runs
+            return {"ended": "running", "sim_time_s": ctx.get_time(), "scheduling": policy.describe(), **lag.summary()}
+
         def monitor(ctx):
             if stop.requested:
                 return EventStatus.ReachedTermination(sim.diagram, "stopped")
-            late[0] += int(simulator.get_actual_realtime_rate() < 0.5 and ctx.get_time() > 1.0)
+            closed = len(lag.episodes)
+            lag.observe(time.perf_counter(), ctx.get_time())
+            if len(lag.episodes) != closed:  # it has caught up after falling behind: say so now (rare)
+                write_info(out, running_info(ctx))
             return EventStatus.Succeeded()
         simulator.set_monitor(monitor)
         simulator.Initialize()
@@ -161,7 +170,7 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
                 # generation keeps every surviving object (the logs), and collecting it paused the
                 # robot 4 ms every 0.5 s, 20+ ms after 10 s (measured); the loop makes no cyclic
                 # garbage to speak of (RSS, docs/hardware.md).
-                store.flush(context, {"ended": "running", "sim_time_s": context.get_time()})
+                store.flush(context, running_info(context))
                 if progress:
                     print(f"[hardware-sim {s.name}] t = {context.get_time():7.2f} s  commands received "
                           f"{len(commands.t)}", file=sys.stderr, flush=True)
@@ -176,7 +185,8 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
             camera.terminate()
     result = HardwareSimResult(ended=ended, signal=signal_name, sim_time_s=context.get_time(),
                                wall_time_s=time.perf_counter() - t_wall, commands_received=len(commands.t),
-                               statuses_late=late[0], scheduling=policy.describe(), camera=rig)
+                               statuses_late=lag.late_periods, scheduling=policy.describe(), camera=rig,
+                               lag=lag.summary())
     store.finish(context, result.info())
     return result
 

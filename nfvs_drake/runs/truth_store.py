@@ -142,4 +142,14 @@ def load_truth(folder: Path) -> dict:
                             "`nfvs-drake hardware-sim`")
 
 
-__all__ = ["PARTS", "CommandLog", "TruthStore", "join_parts", "load_truth", "write_info"]
+def load_truth_info(folder: Path) -> dict | None:
+    """``folder/truth.json`` (what hardware-sim says of its run: how it ended, its scheduling,
+    how far it fell behind its real-time schedule), or None where there is none yet or it
+    cannot be read."""
+    try:
+        return json.loads((Path(folder) / "truth.json").read_text())
+    except (OSError, ValueError):
+        return None
+
+
+__all__ = ["PARTS", "CommandLog", "TruthStore", "join_parts", "load_truth", "load_truth_info", "write_info"]
