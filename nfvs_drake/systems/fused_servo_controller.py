@@ -133,7 +133,8 @@ class FusedServoController(LeafSystem):
         key, x, d, held, p, valid = values
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        y_d = held if held is not None else x[UPSILON_D]
+        # a copy, not the Context's read-only view (numba would compile another specialisation, ~20 ms, mid-run)
+        y_d = held.copy() if held is not None else x[UPSILON_D]
         law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
         e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
         self._memo = (key, e)

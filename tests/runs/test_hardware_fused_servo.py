@@ -101,3 +101,17 @@ def test_the_compiled_servo_derivative_is_the_python_paths_bit_for_bit(monkeypat
     assert len(seen) > 500
     for fast, reference in seen:
         assert fast.tobytes() == reference.tobytes()
+
+
+@pytest.mark.parametrize("name", ["iiwa_task4", "iiwa_apriltag"])
+def test_a_hardware_run_compiles_nothing_after_the_warm_up(name):
+    """Every kernel the loop calls has the specialisation the warm-up compiled: an argument of
+    another type (a Context's read-only view) compiled a second one at the first tick of every
+    hardware run, a 20-25 ms pause of the control loop before its second command."""
+    from nfvs_drake.core.kernels import warm, warm_up
+
+    warm_up()
+    before = {k.py_func.__qualname__: len(k.signatures) for k in warm._KERNELS}
+    lockstep(get_scenario(name), 0.6, True)
+    after = {k.py_func.__qualname__: len(k.signatures) for k in warm._KERNELS}
+    assert after == before, {k: (before[k], n) for k, n in after.items() if n != before[k]}
