@@ -56,11 +56,10 @@ def axis_angle_from_rotation(R) -> np.ndarray:
     s_vec = vee(R)  # = sin(θ) μ
     s = float(np.linalg.norm(s_vec))
     c = 0.5 * (np.trace(R) - 1.0)
-    theta = float(np.arctan2(s, np.clip(c, -1.0, 1.0)))
-    if theta < SMALL_ANGLE:
-        return s_vec * (1.0 + theta**2 / 6.0)
-    if theta < np.pi - 1e-3:
-        return s_vec * (theta / s)
+    below_pi = axis_angle_from_terms(s_vec, s, c)
+    if below_pi is not None:
+        return below_pi
+    theta = angle_from_terms(s, c)
     # Near π: μμᵀ = ((R + Rᵀ)/2 − cos θ I) / (1 − cos θ).
     M = (0.5 * (R + R.T) - c * np.eye(3)) / (1.0 - c)
     k = int(np.argmax(np.diag(M)))
@@ -68,6 +67,24 @@ def axis_angle_from_rotation(R) -> np.ndarray:
     if s > 1e-12 and mu @ s_vec < 0.0:
         mu = -mu
     return theta * mu / np.linalg.norm(mu)
+
+
+def angle_from_terms(s: float, c: float) -> float:
+    """θ (rad, 0 ≤ θ ≤ π) from sin θ (``s`` ≥ 0) and cos θ (``c``, clipped to [−1, 1])."""
+    return float(np.arctan2(s, np.clip(c, -1.0, 1.0)))
+
+
+def axis_angle_from_terms(s_vec, s: float, c: float) -> np.ndarray | None:
+    """Θ of eq. (17) from sin θ μ (``s_vec``, the vee of R's skew part), its norm ``s`` and
+    cos θ (``c``), with the first-order series near θ = 0 — what
+    :func:`axis_angle_from_rotation` returns below θ = π − 10⁻³; None nearer π, where it needs
+    the symmetric part of R."""
+    theta = angle_from_terms(s, c)
+    if theta < SMALL_ANGLE:
+        return s_vec * (1.0 + theta**2 / 6.0)
+    if theta < np.pi - 1e-3:
+        return s_vec * (theta / s)
+    return None
 
 
 def _l_omega_coefficient(theta: float) -> float:

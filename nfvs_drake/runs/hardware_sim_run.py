@@ -95,10 +95,11 @@ class HardwareSimResult:
     sim_time_s: float
     wall_time_s: float
     commands_received: int
-    statuses_late: int  # status periods the real-time simulator passed more than one period late
     scheduling: str = ""  # what the robot's loop ran under (runs/realtime_scheduling)
     camera: str = ""  # the camera process's rig (CAMERA_RIGS)
-    lag: dict = dataclasses.field(default_factory=dict)  # RealTimeLag.summary(): how far it fell behind, when
+    # RealTimeLag.summary(): statuses_late (status periods passed more than one period late),
+    # how far it fell behind its real-time schedule, and when
+    lag: dict = dataclasses.field(default_factory=dict)
 
     def info(self) -> dict:
         d = dataclasses.asdict(self)
@@ -185,8 +186,7 @@ def serve_hardware_sim(scenario: Scenario, *, lcm_url: str, out: Path, duration:
             camera.terminate()
     result = HardwareSimResult(ended=ended, signal=signal_name, sim_time_s=context.get_time(),
                                wall_time_s=time.perf_counter() - t_wall, commands_received=len(commands.t),
-                               statuses_late=lag.late_periods, scheduling=policy.describe(), camera=rig,
-                               lag=lag.summary())
+                               scheduling=policy.describe(), camera=rig, lag=lag.summary())
     store.finish(context, result.info())
     return result
 

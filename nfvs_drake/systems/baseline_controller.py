@@ -25,7 +25,7 @@ from ..core.kernels.lapack_routines import checked_addresses
 from ..core.kernels.status_codes import OK
 from ..core.normal_estimator_model import STATE_SIZE
 from ..core.pose_image_map import PoseImageMap
-from ..core.rotations import SMALL_ANGLE, axis_angle_from_rotation
+from ..core.rotations import axis_angle_from_rotation, axis_angle_from_terms
 from ..core.time_scaling import saturate_twist
 from ..kinds import ControllerKind, IbvsDepth, IbvsInteraction, parse_kind
 from .cached_value import declare_object_cache
@@ -153,11 +153,9 @@ class BaselineController(LeafSystem):
         if self._ddot is not None:
             ok, s_vec, s, c = baseline_kernel.rotation_terms(self._ddot, np.ascontiguousarray(R, dtype=float))
             if ok:
-                theta = float(np.arctan2(s, np.clip(c, -1.0, 1.0)))
-                if theta < SMALL_ANGLE:
-                    return s_vec * (1.0 + theta**2 / 6.0)
-                if theta < np.pi - 1e-3:
-                    return s_vec * (theta / s)
+                below_pi = axis_angle_from_terms(s_vec, s, c)
+                if below_pi is not None:
+                    return below_pi
         return axis_angle_from_rotation(R)
 
     def _normalized(self, p) -> np.ndarray:

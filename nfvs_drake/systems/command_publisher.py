@@ -33,7 +33,7 @@ def position_command(utime: int, q) -> bytes:
     """The encoded ``lcmt_iiwa_command`` of a position-only command (no torques) at ``q``
     (7, rad), as Drake's ``IiwaCommandSender(7, kPositionOnly)`` writes it: the bytes of
     ``lcmt_iiwa_command.encode()`` (tests/systems check them against it)."""
-    return _POSITION_COMMAND.pack(_FINGERPRINT, int(utime), 7, *(float(v) for v in q), 0)
+    return _POSITION_COMMAND.pack(_FINGERPRINT, int(utime), 7, *map(float, q), 0)
 
 
 class CommandPublisher(LeafSystem):
@@ -87,7 +87,7 @@ class CommandPublisher(LeafSystem):
             self.record.withheld += 1
             return
         q = tuple(self._position.Eval(context).tolist())  # Python floats, the same values
-        self._send(_POSITION_COMMAND.pack(_FINGERPRINT, int(context.get_time() * 1e6), 7, *q, 0), q)
+        self._send(position_command(int(context.get_time() * 1e6), q), q)
 
     def publish_hold(self, q, utime: int) -> bool:
         """Send a position-hold command at ``q`` (7, rad); False when not armed (nothing sent)."""

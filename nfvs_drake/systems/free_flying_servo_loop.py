@@ -16,7 +16,7 @@ from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
 from .feature_filter import FeatureKalmanFilter
 from .frame_sample_hold import frame_value
-from .nf_step_events import BRANCH, N_STAR, NSTATE, QuietStep, initial_nf_state, reference_normal
+from .nf_step_events import BRANCH, N_STAR, NSTATE, initial_nf_state, reference_normal
 from .planner import NavigationFunctionPlanner
 from .servo_loop_events import ServoLoopEvents
 from .servo_loop_state import (
@@ -110,8 +110,6 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
             self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
         self._memo: tuple | None = None  # (state, evaluation) of the last evaluate()
-        # the step-start events' "nothing changes" at a held frame (nf_step_events.QuietStep)
-        self._quiet_replan, self._quiet_track = QuietStep(controller.branches), QuietStep(controller.branches)
         # The derivative in one compiled call (core/kernels/loop_kernel.py) when every part is compiled.
         self._kernel_constants = None
         if camera.compiled and planner.compiled and controller.estimator.compiled:

@@ -121,20 +121,21 @@ class FusedServoController(LeafSystem):
         return self._evaluate(values)
 
     def _values(self, context) -> tuple:
-        """(memo key, x, d, Υ_d at capture or None before the first frame, p, valid) of ``context``."""
+        """(memo key, x, d, Υ_d at capture or None before the first frame, p, valid) of ``context``.
+        Υ_d at capture is a copy, not the Context's read-only view: numba would compile another
+        specialisation of the law for that (~20 ms, mid-run)."""
         x = context.get_continuous_state_vector().CopyToVector()
         xd = context.get_discrete_state()  # one handle for the three groups read
         d, held, samples = xd.value(0), xd.value(self._held), xd.value(self._samples)
         p, valid = self._features.Eval(context), self._valid.Eval(context)
         key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), p.tobytes(), valid.tobytes())
-        return key, x, d, held if samples[0] != 0 else None, p, valid
+        return key, x, d, held.copy() if samples[0] != 0 else None, p, valid
 
     def _evaluate(self, values) -> ServoEvaluation:
         key, x, d, held, p, valid = values
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        # a copy, not the Context's read-only view (numba would compile another specialisation, ~20 ms, mid-run)
-        y_d = held.copy() if held is not None else x[UPSILON_D]
+        y_d = held if held is not None else x[UPSILON_D]
         law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
         e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
         self._memo = (key, e)
@@ -165,12 +166,11 @@ class FusedServoController(LeafSystem):
             return None
         n_star = d[N_STAR].copy()
         y = x[UPSILON_D].copy()
-        # copies, not the Context's read-only views (numba would compile another specialisation)
         status, x_dot = loop_kernel.servo_derivative(
             *self.planner.kernel_arguments(n_star), y, self.controller.A, self.controller.estimator.A_inv,
             np.array(p, dtype=float), dec.alphas, k.count, k.Rs, k.ns,
             np.array(reference_normal(d[BRANCH].copy(), n_star), dtype=float),
-            y if held is None else held.copy(), float(x[Z1_HAT]), *self.controller.law_kernel_gains())
+            y if held is None else held, float(x[Z1_HAT]), *self.controller.law_kernel_gains())
         return x_dot if status == OK else None
 
     def _planner_record(self, e) -> np.ndarray:

@@ -74,8 +74,8 @@ class IiwaPositionCommander(LeafSystem):
     State: discrete ``mode``, ``hold_reason``, ``q_command`` (7), ``qdot`` (7),
     ``first_status_at`` (1, s of ``clock``), ``clamped`` (1), ``ticks`` (1: running periods),
     ``last_at`` (1, s of ``clock``: the last running period), ``task_scale`` (1),
-    ``requested_joint_speed_fraction`` (1), ``publish`` (1: 1 from RUNNING on, written with
-    ``mode``). ``desired_state`` is computed from the state; every other output is a state group.
+    ``requested_joint_speed_fraction`` (1). ``publish`` and ``desired_state`` are computed
+    from the state; every other output is a state group.
 
     ``clock()`` is the bus's drain time (:class:`~nfvs_drake.systems.message_bus.MessageBus`):
     the inbox drains just before this update, so every reading within a period is the same
@@ -107,16 +107,19 @@ class IiwaPositionCommander(LeafSystem):
                         for name, value in [("mode", [0.0]), ("hold_reason", [0.0]), ("q_command", np.zeros(7)),
                                             ("qdot", np.zeros(7)), ("first_status_at", [-1.0]), ("clamped", [0.0]),
                                             ("ticks", [0.0]), ("last_at", [-1.0]), ("task_scale", [1.0]),
-                                            ("requested_joint_speed_fraction", [0.0]), ("publish", [0.0])]}
+                                            ("requested_joint_speed_fraction", [0.0])]}
         self.DeclarePeriodicDiscreteUpdateEvent(self.h, 0.0, self._update)
         # The outputs that are a state group are state output ports (no Python call to read one).
         for name, group in [("position", "q_command"), ("mode", "mode"), ("hold_reason", "hold_reason"),
                             ("joint_velocity_command", "qdot"), ("clamped", "clamped"), ("task_scale", "task_scale"),
-                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction"), ("publish", "publish")]:
+                            ("requested_joint_speed_fraction", "requested_joint_speed_fraction")]:
             self.DeclareStateOutputPort(name, self._groups[group])
         xd = {self.xd_ticket()}
         self.DeclareVectorOutputPort("desired_state", 14, lambda c, o: o.SetFromVector(
             np.concatenate([self._value(c, "q_command"), self._value(c, "qdot")])), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("publish", 1, lambda c, o: o.SetFromVector(
+            [1.0 if self._value(c, "mode")[0] >= MODES.index(CommanderMode.RUNNING) else 0.0]),
+            prerequisites_of_calc=xd)
 
     def _value(self, context, name) -> np.ndarray:
         return context.get_discrete_state(self._groups[name]).value()
@@ -175,7 +178,6 @@ class IiwaPositionCommander(LeafSystem):
             new["ticks"], new["last_at"] = [ticks + 1.0], [now]
         if mode != start:
             new["mode"] = [MODES.index(mode)]
-            new["publish"] = [1.0 if MODES.index(mode) >= MODES.index(CommanderMode.RUNNING) else 0.0]
         for name, value in new.items():
             discrete_state.get_mutable_vector(groups[name]).SetFromVector(value)
 

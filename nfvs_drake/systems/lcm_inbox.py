@@ -59,10 +59,9 @@ class LcmInbox(LeafSystem):
       ``link`` (8, s / counts: ``LINK_FIELDS`` — the clock at the latch, the status utime and
       arrival time, accepted statuses, the image utime and arrival time, accepted images,
       the first status's arrival; −1 where none yet).
-    State: discrete ``iiwa_state`` (14), ``torque_commanded`` (7), ``frame_stamp`` (1: the
-    link's image utime, a group of its own so that the output reads no Python) and ``link`` (8),
-    the abstract image message, all updated by the periodic unrestricted update;
-    ``position_measured`` and ``capture_age`` are computed from them.
+    State: discrete ``iiwa_state`` (14), ``torque_commanded`` (7) and ``link`` (8), the abstract
+    image message, all updated by the periodic unrestricted update; ``position_measured``,
+    ``frame_stamp`` and ``capture_age`` are computed from them.
     """
 
     def __init__(self, bus, status_channel: str, image_channel: str, width: int, height: int, max_image_bytes: int,
@@ -79,8 +78,7 @@ class LcmInbox(LeafSystem):
         self._image_index = self.DeclareAbstractState(self._image_serializer.CreateDefaultValue())
         n = NUM_JOINTS
         self._groups = {name: self.DeclareDiscreteState(BasicVector(np.asarray(value, dtype=float)))
-                        for name, value in [("iiwa_state", np.zeros(2 * n)), ("torque_commanded", np.zeros(n)),
-                                            ("frame_stamp", [-1.0])]}
+                        for name, value in [("iiwa_state", np.zeros(2 * n)), ("torque_commanded", np.zeros(n))]}
         initial = np.full(len(LINK_FIELDS), -1.0)
         initial[[LINK["status_count"], LINK["image_count"]]] = 0.0
         self._link_index = self.DeclareDiscreteState(BasicVector(initial))
@@ -92,7 +90,11 @@ class LcmInbox(LeafSystem):
         xd = {self.xd_ticket()}
         self.DeclareVectorOutputPort("position_measured", n, lambda c, o: o.SetFromVector(
             c.get_discrete_state(self._groups["iiwa_state"]).value()[:n]), prerequisites_of_calc=xd)
+        self.DeclareVectorOutputPort("frame_stamp", 1, self._calc_stamp, prerequisites_of_calc=xd)
         self.DeclareVectorOutputPort("capture_age", 1, self._calc_age, prerequisites_of_calc=xd)
+
+    def _calc_stamp(self, context, output):
+        output.SetFromVector([context.get_discrete_state(self._link_index).value()[LINK["image_utime_s"]]])
 
     def _calc_age(self, context, output):
         # the image's age at the latch on the robot's clock: the newest status's utime plus its age
@@ -151,7 +153,6 @@ class LcmInbox(LeafSystem):
             self._image_serializer.Deserialize(image.data,
                                                state.get_mutable_abstract_state().get_mutable_value(self._image_index))
             link[LINK["image_utime_s"]] = image.utime * 1e-6
-            state.get_mutable_discrete_state(self._groups["frame_stamp"]).get_mutable_value()[0] = image.utime * 1e-6
             link[LINK["image_received_at"]] = image.received_at
             link[LINK["image_count"]] = image.count
 

@@ -72,7 +72,9 @@ class QuietStep:
     that changed nothing, kept only where the decision did not depend on the time
     (:meth:`~nfvs_drake.systems.branch_tracking.BranchTracker.time_free`: a held camera frame).
     The event is then a pure function of the frame and the rows, so the same two give the same
-    nothing, and a hardware tick or a sampled camera's step between frames skips the decision."""
+    nothing, and the hardware servo's ticks between two camera frames skip the decision (the
+    free-flying loop does without: there its decision memo already answers a held frame, and
+    the shortcut measured no gain)."""
 
     def __init__(self, branches):
         self.branches, self._key = branches, None

@@ -31,8 +31,8 @@ from .servo_loop_state import (
 
 class ServoLoopEvents:
     """FreeFlyingServoLoop's event handlers (a mixin: the loop holds ``camera``, ``planner``,
-    ``controller``, ``feature_filter``, ``_measurement``, ``_log``, ``_memo``, ``evaluate``,
-    ``_seen`` and the step-start events' ``_quiet_replan`` / ``_quiet_track``: QuietStep)."""
+    ``controller``, ``feature_filter``, ``_measurement``, ``_log``, ``_memo``, ``evaluate`` and
+    ``_seen``)."""
 
     def _initialize(self, context, state):
         x = context.get_continuous_state_vector().CopyToVector()
@@ -51,9 +51,6 @@ class ServoLoopEvents:
         call a step); the filter's update needs the twist in between: then :meth:`_track_branch`."""
         d = context.get_discrete_state(0).value()
         p, t = self.evaluate(context).filtered, context.get_time()
-        if self._quiet_replan.holds(p, d):  # a held frame that changed nothing (nf_step_events.QuietStep)
-            return EventStatus.DidNothing()
-        d_start = d
         plan = replan(self.planner, self.controller, p, d, t)
         x = None
         if plan is not None:
@@ -63,7 +60,6 @@ class ServoLoopEvents:
         rows = None
         if self.feature_filter is None:
             rows = track_branch(self.controller, p, d, t, lambda: context_log(self._log, context))
-        self._quiet_replan.note(p, d_start, plan is not None or rows is not None)
         if plan is None and rows is None:
             return EventStatus.DidNothing()
         if x is not None:
@@ -78,11 +74,8 @@ class ServoLoopEvents:
         """With the feature filter: the controller's branch decision (its discrete update,
         nf_step_events.track_branch), on the state the re-plan left, beside the holds' and the
         filter's updates (its rows only)."""
-        p, d = self._servo_features(context), context.get_discrete_state(0).value()
-        if self._quiet_track.holds(p, d):
-            return EventStatus.DidNothing()
-        rows = track_branch(self.controller, p, d, context.get_time(), lambda: context_log(self._log, context))
-        self._quiet_track.note(p, d, rows is not None)
+        rows = track_branch(self.controller, self._servo_features(context), context.get_discrete_state(0).value(),
+                            context.get_time(), lambda: context_log(self._log, context))
         if rows is None:
             return EventStatus.DidNothing()
         discrete_state.get_mutable_vector(0).get_mutable_value()[NF_ROWS] = rows
