@@ -53,10 +53,23 @@ def camera_jacobian(plant, plant_context, camera_frame, q) -> np.ndarray:
 
 def damped_pseudoinverse_solve(J: np.ndarray, V: np.ndarray, epsilon: float = 0.02, lambda_max: float = 0.05):
     """q̇ = Jᵀ(JJᵀ + λ²I)⁻¹V with the singular-value-dependent damping λ described above."""
-    U, sig, Wt = np.linalg.svd(J, full_matrices=False)
+    return _damped_solve(*np.linalg.svd(J, full_matrices=False), V, epsilon, lambda_max)
+
+
+def _damped_solve(U, sig, Wt, V, epsilon: float, lambda_max: float):
+    """:func:`damped_pseudoinverse_solve` from the SVD U, σ, Wᵀ of J (``full_matrices=False``)."""
     smin = sig[-1] if len(sig) else 0.0
     lam2 = lambda_max ** 2 * (1.0 - (smin / epsilon) ** 2) if smin < epsilon else 0.0
     return Wt.T @ ((sig / (sig ** 2 + lam2)) * (U.T @ V))
+
+
+def _pinv(U, sig, Wt, rcond: float):
+    """``np.linalg.pinv(J, rcond)`` from the SVD of J that it would compute (numpy's own steps
+    on the same singular values, so the same matrix), without a second SVD."""
+    large = sig > rcond * np.amax(sig, axis=-1, keepdims=True)
+    s = np.divide(1, sig, where=large, out=sig.copy())
+    s[~large] = 0
+    return np.matmul(np.transpose(Wt), np.multiply(s[..., np.newaxis], np.transpose(U)))
 
 
 def joint_velocity_bounds(q, lower, upper, v_max, margin: float, time_constant: float):
@@ -84,9 +97,10 @@ def _max_uniform_scale(qd, lo, hi) -> float:
 
 
 def _task_and_null(J, V, qdot_null, epsilon, lambda_max):
-    qd = damped_pseudoinverse_solve(J, V, epsilon, lambda_max)
+    svd = np.linalg.svd(J, full_matrices=False)  # one SVD for the task and the null-space projection
+    qd = _damped_solve(*svd, V, epsilon, lambda_max)
     if qdot_null is not None:
-        qd = qd + qdot_null - np.linalg.pinv(J, rcond=1e-6) @ (J @ qdot_null)
+        qd = qd + qdot_null - _pinv(*svd, 1e-6) @ (J @ qdot_null)
     return qd
 
 

@@ -4,20 +4,18 @@ each frame's capture time, adaptive controller (eqs. 36–42) and TwistHold — 
 from __future__ import annotations
 
 import numpy as np
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem, WitnessFunctionDirection
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
-from ..core.kernels import loop_kernel
-from ..core.kernels.status_codes import OK
-from ..core.rotations import finite_vector
 from .branch_records import BranchLog
+from .cached_value import declare_object_cache
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
 from .nf_step_events import BRANCH, N_STAR, NSTATE, PLAN_SEEN, SEEN, QuietStep, initial_nf_state, reference_normal, replan, track_branch
 from .planner import NavigationFunctionPlanner
 from .reference_at_capture import ReferenceAtCapture
+from .servo_kernel_calls import UPSILON_D, Z1_HAT, CompiledServo
 from .twist_hold import held_twist
 
-UPSILON_D, Z1_HAT = slice(0, 6), 6  # rows of the continuous state
 # The servo's discrete group 0 is nf_step_events' rows (the planner's and the controller's groups).
 CAPTURE_GROUPS = ("times", "values", "next", "held", "stamp", "samples")  # ReferenceAtCapture's, groups 1–6
 
@@ -46,7 +44,9 @@ class FusedServoController(LeafSystem):
     planner's re-plan (unrestricted), then the controller's branch decision (discrete, on the
     state the re-plan leaves, beside the station's updates, which read this system's outputs
     before it); every ``capture_period_s`` the record of Υ_d and, on a new frame, Υ_d at its
-    capture time (discrete); the witness of the branch in use.
+    capture time (discrete). No witness: the modular controller's (the branch in use stays
+    valid) reads the frame and the branch, both held over every step here (discrete state), so
+    its value is constant over a step and could never cross zero within one.
     """
 
     def __init__(self, planner: NavigationFunctionPlanner, controller: AdaptiveHomographyController,
@@ -68,33 +68,35 @@ class FusedServoController(LeafSystem):
         self._valid = self.DeclareVectorInputPort("features_valid", 1)
         self._stamp = self.DeclareVectorInputPort("frame_stamp", 1)
         self._age = self.DeclareVectorInputPort("capture_age", 1)
+        # the frame and its validity, read once per change of them (not at every integrator stage)
+        self._frame = declare_object_cache(self, "features, features_valid and their bytes", self._read_frame,
+                                           {self._features.ticket(), self._valid.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize_plan)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_plan_seen)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
         self.DeclarePerStepDiscreteUpdateEvent(self._track_branch)
         self.DeclarePeriodicDiscreteUpdateEvent(capture.period, 0.0, self._record_reference)
-        self._witness = self.MakeWitnessFunction(
-            "decomposition branch in use stays valid", WitnessFunctionDirection.kPositiveThenNonPositive,
-            self._branch_margin)
         self._log = declare_context_log(self, "branch log", BranchLog)
         self._memo: tuple | None = None  # (state and inputs, evaluation) of the last evaluate()
         # the step-start events' "nothing changes" at a held frame (nf_step_events.QuietStep)
         self._quiet_replan, self._quiet_track = QuietStep(controller.branches), QuietStep(controller.branches)
-        # the derivative in one compiled call (loop_kernel.servo_derivative) when the planner and the law are compiled
-        self._compiled = bool(planner.compiled and controller.estimator.compiled)
+        # ẋ and the step-end evaluation in one compiled call each when the planner and the law are compiled
+        self._kernels = CompiledServo(planner, controller) if planner.compiled and controller.estimator.compiled else None
         deps = {self.all_state_ticket(), self._features.ticket(), self._valid.ticket()}
-        self.DeclareVectorOutputPort("camera_twist", 6, lambda c, o: o.SetFromVector(self.evaluate(c).applied),
+        # the outputs of one evaluation (twist, records), computed once per change of the state or the frame
+        self._outputs = declare_object_cache(self, "camera twist and log records", self._calc_outputs, deps)
+        self.DeclareVectorOutputPort("camera_twist", 6, lambda c, o: o.SetFromVector(self._outputs.Eval(c)[0]),
                                      prerequisites_of_calc=deps)
-        for prefix, record in (("planner", self._planner_record), ("controller", self._controller_record)):
+        for index, prefix in ((1, "planner"), (2, "controller")):
             layout = getattr(self, f"{prefix}_layout")
             self.DeclareVectorOutputPort(f"{prefix}.log_record", sum(size for _, size in layout),
-                                         lambda c, o, record=record: o.SetFromVector(record(self.evaluate(c))),
+                                         lambda c, o, i=index: o.SetFromVector(self._outputs.Eval(c)[i]),
                                          prerequisites_of_calc=deps)
             at = 0
             for name, size in layout:
                 self.DeclareVectorOutputPort(
                     f"{prefix}.{name}", size,
-                    lambda c, o, record=record, rows=slice(at, at + size): o.SetFromVector(record(self.evaluate(c))[rows]),
+                    lambda c, o, i=index, rows=slice(at, at + size): o.SetFromVector(self._outputs.Eval(c)[i][rows]),
                     prerequisites_of_calc=deps)
                 at += size
 
@@ -127,51 +129,49 @@ class FusedServoController(LeafSystem):
         x = context.get_continuous_state_vector().CopyToVector()
         xd = context.get_discrete_state()  # one handle for the three groups read
         d, held, samples = xd.value(0), xd.value(self._held), xd.value(self._samples)
-        p, valid = self._features.Eval(context), self._valid.Eval(context)
-        key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), p.tobytes(), valid.tobytes())
+        p, valid, frame_key = self._frame.Eval(context)
+        key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), frame_key)
         return key, x, d, held.copy() if samples[0] != 0 else None, p, valid
 
+    def _read_frame(self, context) -> tuple:
+        """(features (8, px), features_valid (1), their bytes): the inputs every evaluation reads."""
+        p, valid = self._features.Eval(context), self._valid.Eval(context)
+        return p, valid, p.tobytes() + valid.tobytes()
+
     def _evaluate(self, values) -> ServoEvaluation:
-        key, x, d, held, p, valid = values
-        n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
-        plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
-        y_d = held if held is not None else x[UPSILON_D]
-        law = self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]), reference_normal(branch, n_star))
-        e = ServoEvaluation(x, n_star, d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
+        key, x, d, _, _, valid = values
+        parts = self._kernels.evaluation(values) if self._kernels is not None else None
+        plan, law = parts if parts is not None else self._python_evaluation(values)
+        e = ServoEvaluation(x, d[N_STAR].copy(), d[NSTATE].copy(), plan, law, held_twist(law.twist, valid[0] > 0.5))
         self._memo = (key, e)
         return e
+
+    def _python_evaluation(self, values) -> tuple:
+        """(PlannerEvaluation, LawOutputs) from the planner's and the law's own methods (they
+        answer every case: the reference where a kernel does not)."""
+        _, x, d, held, p, _ = values
+        n_star = d[N_STAR].copy()
+        plan = self.planner.evaluate_memoised(x[UPSILON_D], n_star)
+        y_d = held if held is not None else x[UPSILON_D]
+        return plan, self.controller.law(p, y_d, plan.upsilon_d_dot, float(x[Z1_HAT]),
+                                         reference_normal(d[BRANCH].copy(), n_star))
 
     def DoCalcTimeDerivatives(self, context, derivatives):
         values = self._values(context)
         if self._memo is not None and self._memo[0] == values[0]:
             e = self._memo[1]
         else:
-            x_dot = self._compiled_derivative(values) if self._compiled else None
+            x_dot = self._kernels.derivative(values) if self._kernels is not None else None
             if x_dot is not None:
                 derivatives.get_mutable_vector().SetFromVector(x_dot)
                 return
             e = self._evaluate(values)
         derivatives.get_mutable_vector().SetFromVector(np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]]))
 
-    def _compiled_derivative(self, values) -> np.ndarray | None:
-        """ẋ in one call of ``loop_kernel.servo_derivative``: the compiled functions of
-        :meth:`evaluate`'s planner and law on the same arguments (the estimator's memoised
-        decomposition of the frame), so the same ẋ; None where a kernel leaves the case to the
-        Python path (which :meth:`DoCalcTimeDerivatives` then takes). An integrator stage is not
-        a state the outputs are read at, so only the derivative is computed, without the records."""
-        _, x, d, held, p, _ = values
-        dec = self.controller.estimator.decomposition(p)
-        k = dec.arrays
-        if k is None:  # the reference decomposed this image: the Python path
-            return None
-        n_star = d[N_STAR].copy()
-        y = x[UPSILON_D].copy()
-        status, x_dot = loop_kernel.servo_derivative(
-            *self.planner.kernel_arguments(n_star), y, self.controller.A, self.controller.estimator.A_inv,
-            np.array(p, dtype=float), dec.alphas, k.count, k.Rs, k.ns,
-            np.array(reference_normal(d[BRANCH].copy(), n_star), dtype=float),
-            y if held is None else held, float(x[Z1_HAT]), *self.controller.law_kernel_gains())
-        return x_dot if status == OK else None
+    def _calc_outputs(self, context) -> tuple:
+        """(camera twist (6), planner record, controller record) of :meth:`evaluate` at ``context``."""
+        e = self.evaluate(context)
+        return e.applied, self._planner_record(e), self._controller_record(e)
 
     def _planner_record(self, e) -> np.ndarray:
         return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)
@@ -195,7 +195,7 @@ class FusedServoController(LeafSystem):
 
     def _follow_branch(self, context, state):
         """The planner's re-plan (nf_step_events.replan)."""
-        d, p = context.get_discrete_state(0).value(), self._features.Eval(context)
+        d, p = context.get_discrete_state(0).value(), self._frame.Eval(context)[0]
         if self._quiet_replan.holds(p, d):
             return EventStatus.DidNothing()
         plan = replan(self.planner, self.controller, p, d, context.get_time())
@@ -211,7 +211,7 @@ class FusedServoController(LeafSystem):
 
     def _track_branch(self, context, discrete_state):
         """The controller's decision (nf_step_events.track_branch), on the state the re-plan left."""
-        d, p = context.get_discrete_state(0).value(), self._features.Eval(context)
+        d, p = context.get_discrete_state(0).value(), self._frame.Eval(context)[0]
         if self._quiet_track.holds(p, d):
             return EventStatus.DidNothing()
         rows = track_branch(self.controller, p, d, context.get_time(), lambda: context_log(self._log, context))
@@ -223,21 +223,9 @@ class FusedServoController(LeafSystem):
 
     def _record_reference(self, context, discrete_state):
         """ReferenceAtCapture's periodic update, on Υ_d after the re-plan."""
-        xd = context.get_discrete_state()
-        groups = {name: xd.value(index) for name, index in self._capture_groups.items()}
-        x = context.get_continuous_state_vector().CopyToVector()
-        out = self.capture.updated(groups, context.get_time(), x[UPSILON_D], self._stamp.Eval(context)[0],
-                                   lambda: self._age.Eval(context)[0])
-        for name, value in out.items():
-            discrete_state.get_mutable_vector(self._capture_groups[name]).SetFromVector(value)
-
-    def DoGetWitnessFunctions(self, context):
-        return [self._witness]
-
-    def _branch_margin(self, context) -> float:
-        """The controller's witness: the branch in use stays valid (BranchTracker.witness_value)."""
-        n_s = context.get_discrete_state(0).value()[BRANCH]
-        return self.controller.branches.witness_value(self._features.Eval(context), n_s) if finite_vector(n_s) else 1.0
+        self.capture.record(self.capture.writable_state(discrete_state, self._capture_groups), context.get_time(),
+                            context.get_continuous_state_vector().CopyToVector()[UPSILON_D],
+                            self._stamp.Eval(context)[0], lambda: self._age.Eval(context)[0])
 
 
 class ServoEvaluation:

@@ -97,6 +97,7 @@ class IiwaPositionCommander(LeafSystem):
         self.v_max = limits.velocity_radps * float(velocity_fraction)
         self.margin = float(margin_rad)
         self._inner_lower, self._inner_upper = limits.lower_rad + self.margin, limits.upper_rad - self.margin
+        self._reach = limits.velocity_radps * self.h * self.reach_periods  # rad: how far a command may lead the arm
         self.q_nominal = None if q_nominal is None else np.asarray(q_nominal, dtype=float).reshape(7)
         self.posture_gain = float(posture_gain)
         self._hold_request: HoldReason | None = None
@@ -179,7 +180,7 @@ class IiwaPositionCommander(LeafSystem):
         if mode != start:
             new["mode"] = [MODES.index(mode)]
         for name, value in new.items():
-            discrete_state.get_mutable_vector(groups[name]).SetFromVector(value)
+            discrete_state.set_value(groups[name], value)
 
     def _watchdog(self, link, now: float) -> HoldReason | None:
         # Ages at the latch, when the inbox had just drained the bus: a late computation in
@@ -203,7 +204,7 @@ class IiwaPositionCommander(LeafSystem):
         """(q_next, q̇, clamped, solution) of one control period of clock time ``dt`` (see the
         class docstring); ``V`` None: keep q̇ (between solves), only the clamps apply (solution None)."""
         lim = self.limits
-        reach = lim.velocity_radps * self.h * self.reach_periods
+        reach = self._reach
         if V is None:
             return (*self._clamp(q, q + dt * qdot_previous, q_meas, reach, dt), None)
         lo, hi = joint_velocity_bounds(q, lim.lower_rad, lim.upper_rad, self.v_max, self.margin, 0.25)

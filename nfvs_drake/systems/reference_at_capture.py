@@ -59,26 +59,30 @@ class ReferenceAtCapture(LeafSystem):
         return np.array([np.interp(t, ts, vs[:, k]) for k in range(self.n)])
 
     def _update(self, context, discrete_state):
-        groups = {name: self._value(context, name) for name in self._groups}
-        out = self.updated(groups, context.get_time(), self._u.Eval(context), self._stamp.Eval(context)[0],
-                           lambda: self._age.Eval(context)[0])
-        for name, value in out.items():
-            discrete_state.get_mutable_vector(self._groups[name]).SetFromVector(value)
+        self.record(self.writable_state(discrete_state, self._groups), context.get_time(), self._u.Eval(context),
+                    self._stamp.Eval(context)[0], lambda: self._age.Eval(context)[0])
 
-    def updated(self, groups: dict, t: float, u, stamp: float, age) -> dict:
-        """The periodic update at ``t`` as a function of values: ``groups`` (the state by group
-        name), the input ``u``, the ``frame_stamp`` and ``age()`` (the ``capture_age``, s, asked
-        only for a new frame) — the new values of the groups it changes (the hardware servo,
+    @staticmethod
+    def writable_state(discrete_state, groups: dict) -> dict:
+        """The update's own discrete state by group name: writable views (Drake hands a discrete
+        update the current values, so a group written in place changes only where written)."""
+        return {name: discrete_state.get_mutable_value(index) for name, index in groups.items()}
+
+    def record(self, state: dict, t: float, u, stamp: float, age) -> None:
+        """The periodic update at ``t`` on ``state`` (writable arrays by group name, holding the
+        current values): the input ``u`` into the ring and, when ``stamp`` (the
+        ``frame_stamp``) is a new frame's, u at its capture time t − ``age()`` (the
+        ``capture_age``, s, asked only then) — in place (the hardware servo,
         :class:`~nfvs_drake.systems.fused_servo_controller.FusedServoController`, calls it too)."""
-        times, values = groups["times"].copy(), groups["values"].copy()
-        i = int(groups["next"][0])
+        times, values = state["times"], state["values"]
+        i = int(state["next"][0])
         times[i], values[i * self.n:(i + 1) * self.n] = t, u
-        out = {"times": times, "values": values, "next": [(i + 1) % self.m]}
-        if stamp >= 0 and stamp != groups["stamp"][0]:
+        state["next"][0] = (i + 1) % self.m
+        if stamp >= 0 and stamp != state["stamp"][0]:
             age = float(np.clip(age(), 0.0, (self.m - 1) * self.period))
-            out["held"] = self.value_at(times, values, t - age)
-            out["stamp"], out["samples"] = [stamp], groups["samples"] + 1
-        return out
+            state["held"][:] = self.value_at(times, values, t - age)
+            state["stamp"][0] = stamp
+            state["samples"][0] += 1
 
     def initial_state(self) -> dict:
         """The state by group name before the first update (copies)."""

@@ -12,7 +12,7 @@ from helpers import OFFICIAL_URL, SHARED_MODELS_HINT, official_models_dir
 from nfvs_drake.cli import main
 from nfvs_drake.robot.camera_pose_ik import UnreachablePoseError, solve_camera_pose
 from nfvs_drake.robot.iiwa_model import DEFAULT_IIWA_URL, RobotModelError, add_iiwa, joint_limits
-from nfvs_drake.robot.joint_velocity import damped_pseudoinverse_solve, joint_velocity_bounds, solve_joint_velocity
+from nfvs_drake.robot.joint_velocity import _pinv, damped_pseudoinverse_solve, joint_velocity_bounds, solve_joint_velocity
 from nfvs_drake.systems import CameraTwistToJointVelocity
 
 
@@ -150,6 +150,18 @@ def test_damped_least_squares_stays_bounded_at_a_singularity():
     np.testing.assert_allclose(J @ damped_pseudoinverse_solve(J, np.ones(6)), np.ones(6), atol=1e-12)
     with pytest.raises(ValueError, match="NaN"):
         solve_joint_velocity(J, np.full(6, np.nan), -np.ones(7), np.ones(7))
+
+
+def test_the_null_space_projection_from_the_task_svd_is_numpys_pinv_bit_for_bit():
+    # the solver reuses the task's SVD for pinv(J): it must be numpy's matrix, not just close to it
+    rng = np.random.default_rng(7)
+    for k in range(2000):
+        J = rng.normal(size=(6, 7)) * rng.choice([1e-9, 1e-3, 1.0, 1e3])
+        if k % 5 == 0:
+            J[:, 3] = J[:, 2]  # rank-deficient: a singular value under the cutoff
+        if k % 9 == 0:
+            J[5] = 0.0
+        assert np.array_equal(_pinv(*np.linalg.svd(J, full_matrices=False), 1e-6), np.linalg.pinv(J, rcond=1e-6))
 
 
 def test_drakes_remote_package_without_a_local_folder_is_a_clear_error(capsys):

@@ -77,30 +77,51 @@ def test_fused_servo_has_the_ports_the_loop_uses():
         assert out_fused[name] == out_modular[name], name
 
 
-def test_the_compiled_servo_derivative_is_the_python_paths_bit_for_bit(monkeypatch):
-    """loop_kernel.servo_derivative (the planner and the law in one compiled call, at every
-    integrator stage) against the servo's Python evaluation at the same state and inputs, at
-    every stage of a re-planning run: the same ẋ, bit for bit, and the compiled path taken."""
+def test_the_compiled_servo_calls_are_the_python_paths_bit_for_bit(monkeypatch):
+    """loop_kernel.servo_derivative (at every integrator stage) and loop_kernel.servo_outputs
+    (the step-end evaluation behind the twist and the records) against the servo's Python path
+    (planner.evaluate_memoised, controller.law) at the same state and inputs, throughout a
+    re-planning run: the same ẋ, twist and log records, bit for bit, and the compiled path taken."""
     from nfvs_drake.systems.fused_servo_controller import FusedServoController
+    from nfvs_drake.systems.nf_step_events import N_STAR, NSTATE
+    from nfvs_drake.systems.servo_kernel_calls import UPSILON_D, Z1_HAT, CompiledServo
 
-    compiled = FusedServoController._compiled_derivative
-    seen = []
+    derivative, evaluation = CompiledServo.derivative, CompiledServo.evaluation
+    stages, ends, servos = [], [], []
 
-    def checked(self, values):
-        x_dot = compiled(self, values)
+    def checked_derivative(self, values):
+        x_dot = derivative(self, values)
         if x_dot is not None:
-            memo = self._memo
-            e = self._evaluate(values)  # the Python path (planner.evaluate_memoised, controller.law)
-            self._memo = memo
-            seen.append((x_dot, np.concatenate([e.plan.upsilon_d_dot, [e.law.z1_hat_dot]])))
+            plan, law = servos[0]._python_evaluation(values)
+            stages.append((x_dot, np.concatenate([plan.upsilon_d_dot, [law.z1_hat_dot]])))
         return x_dot
 
-    monkeypatch.setattr(FusedServoController, "_compiled_derivative", checked)
+    def checked_evaluation(self, values):
+        parts = evaluation(self, values)
+        if parts is not None:
+            servo, (_, x, d, _, _, _) = servos[0], values
+            records = [(servo.planner.record_of(plan, x[UPSILON_D], d[N_STAR]),
+                        servo.controller.record_of(law, x[Z1_HAT:], d[NSTATE]),
+                        law.twist) for plan, law in (parts, servo._python_evaluation(values))]
+            ends.append(records)
+        return parts
+
+    init = FusedServoController.__init__
+
+    def kept(self, *args):
+        init(self, *args)
+        servos.insert(0, self)
+
+    monkeypatch.setattr(FusedServoController, "__init__", kept)
+    monkeypatch.setattr(CompiledServo, "derivative", checked_derivative)
+    monkeypatch.setattr(CompiledServo, "evaluation", checked_evaluation)
     result = lockstep(tilted_board(), 2.6, True)
     assert result.metrics["branch_switches"]  # the re-plan path is in the run
-    assert len(seen) > 500
-    for fast, reference in seen:
+    assert len(stages) > 500 and len(ends) > 400
+    for fast, reference in stages:
         assert fast.tobytes() == reference.tobytes()
+    for fast, reference in ends:
+        assert all(a.tobytes() == b.tobytes() for a, b in zip(fast, reference))
 
 
 @pytest.mark.parametrize("name", ["iiwa_task4", "iiwa_apriltag"])

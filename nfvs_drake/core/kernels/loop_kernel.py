@@ -16,7 +16,8 @@ Any status other than ``OK`` from a kernel sends the caller to the Python path, 
 every case (the references, and their words for degenerate input).
 
 :func:`servo_derivative` is the hardware servo's (:class:`~nfvs_drake.systems.FusedServoController`):
-the planner and the law on a camera driver's frame, whose decomposition the estimator memoises.
+the planner and the law on a camera driver's frame, whose decomposition the estimator memoises;
+:func:`servo_outputs` the same two calls with all they return, for its outputs and records.
 """
 
 from __future__ import annotations
@@ -115,6 +116,22 @@ def servo_derivative(plan_A, plan_A_inv, m_star, n_star, K, kappa, scale, offset
     return OK, x_dot
 
 
+@njit
+def servo_outputs(plan_A, plan_A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star_max,
+                  v_max, w_max, y, law_A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, z1_hat, K_omega, K_v, k2,
+                  v_limit, omega_limit, normaliser):
+    """(the planner kernel's tuple, the tracking kernel's tuple) of the hardware servo at ``y``
+    — :func:`servo_derivative`'s two calls on the same arguments, with everything they return:
+    what the servo's outputs and log records show (the twist, the errors, Π(Υ_d), φ, …), so the
+    step-end evaluation is one compiled call too. The law runs on the planner's Υ̇_d even where
+    the planner's status is not OK (its zeros): the caller then takes the Python path."""
+    plan = _plan(plan_A, plan_A_inv, m_star, n_star, K, kappa, scale, offset, zeta_star, k1, phi_hold, z1_star_max,
+                 v_max, w_max, y)
+    law = _evaluate_branch(law_A, A_inv, p, alphas, count, Rs, ns, n_ref, y_d, plan[3], z1_hat, K_omega, K_v, k2,
+                           v_limit, omega_limit, normaliser)
+    return plan, law
+
+
 def warm(A, goal, m_star, goal_T, goal_x):
     """Compile / load :func:`nf_derivative` on a sample (continuous and held frames: one
     specialisation, ``held`` is an argument)."""
@@ -129,9 +146,10 @@ def warm(A, goal, m_star, goal_T, goal_x):
                   goal_T, goal_x, m_star, A, A_inv, n, 0.34, A, n, np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf,
                   0.0, goal.reshape(8) + 1.0, np.zeros(6), True)
     y = x[7:13].copy()
-    servo_derivative(A, A_inv, m_star, n, K, 8.0, scale, offset, zeta, 1e5, 0.0, 1.0, np.inf, np.inf, y, A, A_inv,
-                     goal.reshape(8) + 1.0, np.ones(1), 1, np.eye(3).reshape(1, 3, 3), n.reshape(1, 3), n, y, 0.4,
-                     np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf, 0.0)
+    for kernel in (servo_derivative, servo_outputs):
+        kernel(A, A_inv, m_star, n, K, 8.0, scale, offset, zeta, 1e5, 0.0, 1.0, np.inf, np.inf, y, A, A_inv,
+               goal.reshape(8) + 1.0, np.ones(1), 1, np.eye(3).reshape(1, 3, 3), n.reshape(1, 3), n, y, 0.4,
+               np.full(3, 0.3), np.ones(3), 0.04, np.inf, np.inf, 0.0)
 
 
-__all__ = ["nf_derivative", "servo_derivative", "warm"]
+__all__ = ["nf_derivative", "servo_derivative", "servo_outputs", "warm"]
