@@ -71,6 +71,9 @@ class FusedServoController(LeafSystem):
         # the frame and its validity, read once per change of them (not at every integrator stage)
         self._frame = declare_object_cache(self, "features, features_valid and their bytes", self._read_frame,
                                            {self._features.ticket(), self._valid.ticket()})
+        # ... and with the discrete state, read once per change of either (not at every integrator stage)
+        self._held_values = declare_object_cache(self, "the discrete state and the frame", self._read_held,
+                                                 {self.xd_ticket(), self._features.ticket(), self._valid.ticket()})
         self.DeclareInitializationUnrestrictedUpdateEvent(self._initialize_plan)
         self.DeclareInitializationDiscreteUpdateEvent(self._initialize_plan_seen)
         self.DeclarePerStepUnrestrictedUpdateEvent(self._follow_branch)
@@ -123,15 +126,20 @@ class FusedServoController(LeafSystem):
         return self._evaluate(values)
 
     def _values(self, context) -> tuple:
-        """(memo key, x, d, Υ_d at capture or None before the first frame, p, valid) of ``context``.
-        Υ_d at capture is a copy, not the Context's read-only view: numba would compile another
-        specialisation of the law for that (~20 ms, mid-run)."""
+        """(memo key, x, d, Υ_d at capture or None before the first frame, p, valid) of ``context``:
+        the memo key's first row the continuous state's bytes, the second the rest's."""
         x = context.get_continuous_state_vector().CopyToVector()
+        d, held, rest_key, p, valid = self._held_values.Eval(context)
+        return (x.tobytes(), rest_key), x, d, held, p, valid
+
+    def _read_held(self, context) -> tuple:
+        """(d, Υ_d at capture or None, their and the frame's bytes, p, valid): copies, not the
+        Context's read-only views (numba would compile another specialisation of the law for a
+        view, ~20 ms, mid-run; and the values outlive the state they were read from)."""
         xd = context.get_discrete_state()  # one handle for the three groups read
-        d, held, samples = xd.value(0), xd.value(self._held), xd.value(self._samples)
+        d, held, samples = xd.value(0).copy(), xd.value(self._held).copy(), xd.value(self._samples)
         p, valid, frame_key = self._frame.Eval(context)
-        key = (x.tobytes(), d.tobytes(), held.tobytes(), samples.tobytes(), frame_key)
-        return key, x, d, held.copy() if samples[0] != 0 else None, p, valid
+        return d, held if samples[0] != 0 else None, d.tobytes() + held.tobytes() + samples.tobytes() + frame_key, p, valid
 
     def _read_frame(self, context) -> tuple:
         """(features (8, px), features_valid (1), their bytes): the inputs every evaluation reads."""
