@@ -178,8 +178,10 @@ class FusedServoController(LeafSystem):
 
     def _calc_outputs(self, context) -> tuple:
         """(camera twist (6), planner record, controller record) of :meth:`evaluate` at ``context``."""
-        e = self.evaluate(context)
-        return e.applied, self._planner_record(e), self._controller_record(e)
+        e = self.evaluate(context)  # the same evaluation after another system's update: its outputs too
+        if e.outputs is None:
+            e.outputs = (e.applied, self._planner_record(e), self._controller_record(e))
+        return e.outputs
 
     def _planner_record(self, e) -> np.ndarray:
         return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)
@@ -239,12 +241,14 @@ class FusedServoController(LeafSystem):
 class ServoEvaluation:
     """One evaluation of :class:`FusedServoController`: the continuous state ``x``, the
     planner's n*, the n* estimator's state, the PlannerEvaluation, the LawOutputs and the
-    twist the TwistHold passes (``applied``: the law's, zero while the frame is not valid)."""
+    twist the TwistHold passes (``applied``: the law's, zero while the frame is not valid);
+    ``outputs``, once the ports asked, the twist and the two log records."""
 
-    __slots__ = ("x", "n_star", "nstate", "plan", "law", "applied")
+    __slots__ = ("x", "n_star", "nstate", "plan", "law", "applied", "outputs")
 
     def __init__(self, x, n_star, nstate, plan, law, applied):
         self.x, self.n_star, self.nstate, self.plan, self.law, self.applied = x, n_star, nstate, plan, law, applied
+        self.outputs = None  # (twist, planner record, controller record), once asked
 
 
 __all__ = ["FusedServoController", "ServoEvaluation"]
