@@ -83,7 +83,7 @@ def joint_velocity_bounds(q, lower, upper, v_max, margin: float, time_constant: 
 
 
 def _fits(qd, lo, hi, tol=1e-12):
-    return bool(np.all(qd >= lo - tol) and np.all(qd <= hi + tol))
+    return bool((qd >= lo - tol).all() and (qd <= hi + tol).all())  # the methods: np.all's wrapper costs µs
 
 
 def _max_uniform_scale(qd, lo, hi) -> float:
@@ -113,7 +113,7 @@ def solve_joint_velocity(J, V, lo, hi, epsilon: float = 0.02, lambda_max: float 
     keeps the redundant arm's self-motion from drifting into a joint limit."""
     J = np.asarray(J, dtype=float)
     V = np.asarray(V, dtype=float)
-    if not (np.all(np.isfinite(J)) and np.all(np.isfinite(V))):
+    if not (np.isfinite(J).all() and np.isfinite(V).all()):
         raise ValueError("joint velocity solver: the Jacobian or the commanded twist contains NaN/inf")
     n = J.shape[1]
     qd0 = _task_and_null(J, V, qdot_null, epsilon, lambda_max)

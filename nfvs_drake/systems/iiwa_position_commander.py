@@ -211,9 +211,9 @@ class IiwaPositionCommander(LeafSystem):
         # The reach rule as a velocity box, so that the solver keeps the twist's direction (it
         # scales the whole motion down) rather than a clip bending it joint by joint.
         lo_reach, hi_reach = (q_meas - reach - q) / self.h, (q_meas + reach - q) / self.h
-        if np.all(lo_reach <= 0.0) and np.all(hi_reach >= 0.0):  # 0 stays inside: the solver's premise
+        if (lo_reach <= 0.0).all() and (hi_reach >= 0.0).all():  # 0 stays inside: the solver's premise
             lo, hi = np.maximum(lo, lo_reach), np.minimum(hi, hi_reach)
-        moving = bool(np.any(V != 0.0))
+        moving = bool((V != 0.0).any())
         null = self.posture_gain * (self.q_nominal - q) if self.q_nominal is not None and moving else None
         sol = solve_joint_velocity(camera_jacobian(self.plant, self._plant_context, self.frame, q), V, lo, hi,
                                    qdot_null=null)
