@@ -32,32 +32,35 @@ class CompiledServo:
     def derivative(self, values) -> np.ndarray | None:
         """ẋ (7: Υ̇_d, ż1*) in one ``servo_derivative`` call (an integrator stage is not a state the
         outputs are read at: no records)."""
-        args = self._arguments(values)
-        if args is None:
+        called = self._call(loop_kernel.servo_derivative, values)
+        if called is None:
             return None
-        planner_args, law_args, gains, _ = args
-        _, x, _, held, _, _ = values
-        y = x[UPSILON_D].copy()
-        status, x_dot = loop_kernel.servo_derivative(*planner_args, y, *law_args, y if held is None else held,
-                                                     float(x[Z1_HAT]), *gains)
+        (status, x_dot), _, _ = called
         return x_dot if status == OK else None
 
     def evaluation(self, values) -> tuple | None:
         """(PlannerEvaluation, LawOutputs) of one ``servo_outputs`` call, as the Python path
         builds them from the same kernels' results."""
+        called = self._call(loop_kernel.servo_outputs, values)
+        if called is None:
+            return None
+        (k, r), y, dec = called
+        if k[0] != OK or r[0] != OK:
+            return None
+        plan = PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k[3], features=k[1], phi=k[2], scale=k[6], v_cd=k[4],
+                                 omega_cd=k[5], gamma_d=k[7], stall=k[8])
+        return plan, LawOutputs(r[5], r[3], r[4], r[2], float(dec.alphas[0]), dec.gamma, r[6], dec.arrays.ns[r[1]], r[7])
+
+    def _call(self, kernel, values) -> tuple | None:
+        """(``kernel``'s result, Υ_d, the decomposition) of ``servo_derivative`` or ``servo_outputs``
+        (the same arguments) at the values' Υ_d and ẑ1*; None where the reference decomposed the image."""
         args = self._arguments(values)
         if args is None:
             return None
         planner_args, law_args, gains, dec = args
         _, x, _, held, _, _ = values
         y = x[UPSILON_D].copy()
-        k, r = loop_kernel.servo_outputs(*planner_args, y, *law_args, y if held is None else held, float(x[Z1_HAT]),
-                                         *gains)
-        if k[0] != OK or r[0] != OK:
-            return None
-        plan = PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k[3], features=k[1], phi=k[2], scale=k[6], v_cd=k[4],
-                                 omega_cd=k[5], gamma_d=k[7], stall=k[8])
-        return plan, LawOutputs(r[5], r[3], r[4], r[2], float(dec.alphas[0]), dec.gamma, r[6], dec.arrays.ns[r[1]], r[7])
+        return kernel(*planner_args, y, *law_args, y if held is None else held, float(x[Z1_HAT]), *gains), y, dec
 
     def _arguments(self, values) -> tuple | None:
         """(the planner kernel's arguments for n*, the law's for the frame, its decomposition and
