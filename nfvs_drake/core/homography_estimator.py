@@ -132,12 +132,23 @@ class HomographyEstimator:
 
     def decomposition(self, pixels) -> Decomposition:
         """The :class:`Decomposition` of ``pixels``, memoised over the last few images. Read-only."""
+        return self._memoised(pixels)
+
+    def remember(self, pixels, kernel_result) -> Decomposition:
+        """:meth:`decomposition` of ``pixels`` (8, px) where the caller has run the decomposition
+        kernel on them itself: ``kernel_result`` is ``homography_kernel._decompose``'s tuple (status
+        OK) for these pixels and this estimator's :meth:`kernel_arguments` — the same
+        Decomposition, memoised alike (a compiled loop evaluation decomposes inside its own call)."""
+        return self._memoised(pixels, kernel_result)
+
+    def _memoised(self, pixels, kernel_result=None) -> Decomposition:
         key = np.asarray(pixels, dtype=float).tobytes()
         d = self._recent.get(key)
         if d is None:
             if len(self._recent) >= 4:  # a few images: integrator stages and events interleave
                 self._recent.pop(next(iter(self._recent)))
-            d = self._plausible(self._decompose(pixels))
+            d = self._plausible(self._decompose(pixels) if kernel_result is None
+                                else self._of_kernel(homography_kernel.HomographyDecomposition._make(kernel_result)))
             self._recent[key] = d
         return d
 
@@ -193,13 +204,17 @@ class HomographyEstimator:
             return d
         return Decomposition(d.G, d.H, d.alphas, kept or [_nearest_rotation_solution(d.H)], None)
 
+    @staticmethod
+    def _of_kernel(k) -> Decomposition:
+        return Decomposition(k.G, k.H, k.alphas, None, k)  # the kernel's HomographyDecomposition (status OK)
+
     def _decompose(self, pixels) -> Decomposition:
         p = np.asarray(pixels, dtype=float)
         if self._compiled and p.size == 8:  # the kernel is for 4 points; anything else goes to the reference
             p = np.ascontiguousarray(p.reshape(4, 2))
             k = homography_kernel.decompose(*self.kernel_arguments(), p)
             if k.status == OK:
-                return Decomposition(k.G, k.H, k.alphas, None, k)
+                return self._of_kernel(k)
             # Degenerate input (the reference raises with the words for it) or a case left to it.
         current = _prepare("pixels", pixels)
         G = _dlt(self._goal, current)

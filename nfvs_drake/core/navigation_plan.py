@@ -32,6 +32,13 @@ class PlannerEvaluation:
     gamma_d: float  # d_d / d* of the desired camera: det(H_d) = 1 + n*ᵀ R_dᵀ (x_fd/d*) (eq. 55)
     stall: float  # ‖L_Υdᵀ∇φ‖ / (‖L_Υd‖ ‖∇φ‖): 0 when ∇φ lies in the null space of L_Υdᵀ (Remark 2)
 
+    @classmethod
+    def of_kernel(cls, k, upsilon_d) -> PlannerEvaluation:
+        """The evaluation in the planner kernel's result ``k`` (``planner_kernel.PlanStep`` or its
+        plain tuple, status OK) at ``upsilon_d`` (6, copied) — the one place it is built from one."""
+        return cls(upsilon_d=upsilon_d.copy(), upsilon_d_dot=k[3], features=k[1], phi=k[2], scale=k[6], v_cd=k[4],
+                   omega_cd=k[5], gamma_d=k[7], stall=k[8])
+
 
 def plan_step(pim: PoseImageMap, nav: NavigationFunction, k1: float, phi_hold: float,
               speed_limits: SpeedLimits | None, upsilon_d) -> PlannerEvaluation:

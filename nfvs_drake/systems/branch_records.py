@@ -39,5 +39,13 @@ class LawOutputs:
         self.alpha1, self.gamma, self.saturation = alpha1, gamma, saturation  # α_1, d/d* (eq. 55), factor ≤ 1
         self.branch_normal, self.z1_hat_dot = branch_normal, z1_hat_dot  # n* of the branch (3), ż1* (m/s)
 
+    @classmethod
+    def of_kernel(cls, r, decomposition) -> LawOutputs:
+        """The outputs in the tracking kernel's result ``r`` (``tracking_kernel.BranchLaw`` or its
+        plain tuple, status OK) on ``decomposition`` (the estimator's Decomposition whose
+        solutions it chose from) — the one place they are built from one."""
+        return cls(r[5], r[3], r[4], r[2], float(decomposition.alphas[0]), decomposition.gamma, r[6],
+                   decomposition.arrays.ns[r[1]], r[7])
+
 
 __all__ = ["BranchLog", "BranchSwitchEvent", "LawOutputs"]

@@ -206,10 +206,7 @@ class AdaptiveHomographyController(LeafSystem):
             r = tracking_kernel.evaluate_branch(
                 self.A, self._estimator.A_inv, p, d.alphas, k.count, k.Rs, k.ns, np.array(n_ref, dtype=float), y_d,
                 yd_dot, z1_hat, *self.law_kernel_gains())
-            if r.status != OK:
-                return None
-            return LawOutputs(r.twist, r.e_v, r.e_omega, r.upsilon, float(d.alphas[0]), d.gamma, r.saturation,
-                              k.ns[r.branch], r.z1_hat_dot)
+            return LawOutputs.of_kernel(r, d) if r.status == OK else None
         # The reference decomposed this image (a case the decomposition kernel leaves to it): the
         # law still runs compiled, on the branch the estimator chose, and is saturated here.
         est = self._estimator.estimate(p, n_ref)

@@ -9,8 +9,9 @@ from pydrake.systems.framework import BasicVector, LeafSystem, WitnessFunctionDi
 from ..core.camera_pose import pose_to_vector
 from ..core.kernels import loop_kernel
 from ..core.kernels.status_codes import OK
+from ..core.navigation_plan import PlannerEvaluation
 from ..core.rotations import finite_vector
-from .branch_records import BranchLog
+from .branch_records import BranchLog, LawOutputs
 from .camera_kinematics import CameraKinematics
 from .context_log import context_log, declare_context_log
 from .controller import AdaptiveHomographyController
@@ -167,6 +168,10 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
         key = (x.tobytes(), d.tobytes())
         if self._memo is not None and self._memo[0] == key:
             return self._memo[1]
+        e = self._compiled_evaluation(x, d) if self._kernel_constants is not None else None
+        if e is not None:
+            self._memo = (key, e)
+            return e
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         points_C, features, measured, filtered = self._seen(x, d)
         y_d = x[UPSILON_D]
@@ -179,11 +184,12 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
                                           filtered))
         return self._memo[1]
 
-    def _seen(self, x, d):
+    def _seen(self, x, d, view=None):
         """(m̄_i (4, 3, m), p̄ (8, px, true), what the camera measures, what the servo reads) at
         the state (``x``, ``d``): the holds' last frame (frame 0 before it) when sampled, and the
-        feature filter's estimate (its input before its first update)."""
-        points_C, features = self.camera.view_of_state(x[CAMERA])
+        feature filter's estimate (its input before its first update). ``view``: the camera's
+        (m̄_i, p̄) at ``x`` when already computed."""
+        points_C, features = self.camera.view_of_state(x[CAMERA]) if view is None else view
         measured = features
         if self.frame_rate_hz:
             measured = d[FEATURES_HELD].copy() if d[FRAMES] > 0 else frame_value(features, 0, self._measurement)
@@ -200,6 +206,9 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
                     derivatives.get_mutable_vector().SetFromVector(x_dot)
                     return
         e = self.evaluate(context)
+        if e.x_dot is not None:  # the compiled evaluation's (nf_derivative's, bit for bit)
+            derivatives.get_mutable_vector().SetFromVector(e.x_dot)
+            return
         x_dot = np.empty(14)
         x_dot[CAMERA] = self.camera.state_derivative(e.x[CAMERA], e.applied)
         x_dot[UPSILON_D] = e.plan.upsilon_d_dot
@@ -210,21 +219,46 @@ class FreeFlyingServoLoop(ServoLoopEvents, LeafSystem):
         """ẋ at (``x``, ``d``) in one call of ``loop_kernel.nf_derivative``: the same compiled
         functions on the same arguments as :meth:`evaluate`, so the same ẋ; None when a kernel
         leaves the case to the Python path (which :meth:`DoCalcTimeDerivatives` then takes)."""
+        called = self._kernel_call(loop_kernel.nf_derivative, x, d)
+        return called[1] if called is not None and called[0] == OK else None
+
+    def _compiled_evaluation(self, x, d) -> LoopEvaluation | None:
+        """:meth:`evaluate`'s LoopEvaluation at (``x``, ``d``) from one ``loop_kernel.nf_evaluation``
+        call, built as the Python path builds it from the same kernels' results (the estimator's
+        memo gets the decomposition, for the witness and the step-start decision); None where the
+        Python path answers — a kernel's case for the references, or rows kept by the kernel's
+        plausibility filter that are not the estimator's own."""
+        called = self._kernel_call(loop_kernel.nf_evaluation, x, d)
+        if called is None or called[0] != OK:
+            return None
+        _, points_C, features, k, dec, kept, keep, r, x_dot = called
+        _, _, measured, filtered = self._seen(x, d, (points_C, features))
+        decomposition = self.controller.estimator.remember(filtered, dec)
+        a = decomposition.arrays
+        if a is None or a.count != kept or (kept < dec[4] and not np.array_equal(a.ns, dec[7][keep[:kept]])):
+            return None
+        n_star = d[N_STAR].copy()
+        e = LoopEvaluation(x, points_C, features, PlannerEvaluation.of_kernel(k, x[UPSILON_D]),
+                           LawOutputs.of_kernel(r, decomposition), n_star, measured, d[NSTATE].copy(), True, filtered)
+        e.x_dot = x_dot
+        return e
+
+    def _kernel_call(self, kernel, x, d):
+        """``nf_derivative``'s or ``nf_evaluation``'s result at (``x``, ``d``) (the same
+        arguments); None before the first frame (frame 0 is measured now: :meth:`evaluate` does it)
+        or at an invalid frame (the camera holds: the Python path stops its twist)."""
         n_star, branch = d[N_STAR].copy(), d[BRANCH].copy()
         held = bool(self.frame_rate_hz)
-        if held and not (d[FRAMES] > 0 and d[UPSILON_D_SAMPLES] > 0):
-            return None  # before the first frame, frame 0 is measured now (evaluate does it)
-        if held and d[VALID] < 0.5:
-            return None  # an invalid frame: the camera holds (the Python path stops its twist)
+        if held and not (d[FRAMES] > 0 and d[UPSILON_D_SAMPLES] > 0 and d[VALID] >= 0.5):
+            return None
         camera, estimator, law = self._kernel_constants
         n_ref = reference_normal(branch, n_star)
         features = d[FEATURES_HELD].copy() if held else NO_HOLD[0]
         if self.feature_filter is not None and d[UPDATES] > 0:
             features = d[ESTIMATE].copy()  # the law reads the filter's estimate (evaluate's ``filtered``)
         upsilon_d = d[UPSILON_D_HELD].copy() if held else NO_HOLD[1]
-        status, x_dot = loop_kernel.nf_derivative(x, *camera, *self.planner.kernel_arguments(n_star), *estimator, *law,
-                                                  n_ref, *self.controller.law_kernel_gains(), features, upsilon_d, held)
-        return x_dot if status == OK else None
+        return kernel(x, *camera, *self.planner.kernel_arguments(n_star), *estimator, *law, n_ref,
+                      *self.controller.law_kernel_gains(), features, upsilon_d, held)
 
     def _planner_record(self, e) -> np.ndarray:
         return self.planner.record_of(e.plan, e.x[UPSILON_D], e.n_star)

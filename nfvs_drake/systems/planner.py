@@ -198,9 +198,7 @@ class NavigationFunctionPlanner(LeafSystem):
             y = np.asarray(upsilon_d, dtype=float).reshape(6)
             k = planner_kernel.evaluate(*self.kernel_arguments(n_star), y)
             if k.status == OK:
-                return PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k.upsilon_d_dot, features=k.features,
-                                         phi=k.phi, scale=k.scale, v_cd=k.v_cd, omega_cd=k.omega_cd,
-                                         gamma_d=k.gamma_d, stall=k.stall)
+                return PlannerEvaluation.of_kernel(k, y)
         return plan_step(pim, self.nav, self.k1, self.phi_hold, self.speed_limits, upsilon_d)
 
     def evaluate_context(self, context) -> PlannerEvaluation:

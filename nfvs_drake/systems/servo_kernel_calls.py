@@ -47,9 +47,7 @@ class CompiledServo:
         (k, r), y, dec = called
         if k[0] != OK or r[0] != OK:
             return None
-        plan = PlannerEvaluation(upsilon_d=y.copy(), upsilon_d_dot=k[3], features=k[1], phi=k[2], scale=k[6], v_cd=k[4],
-                                 omega_cd=k[5], gamma_d=k[7], stall=k[8])
-        return plan, LawOutputs(r[5], r[3], r[4], r[2], float(dec.alphas[0]), dec.gamma, r[6], dec.arrays.ns[r[1]], r[7])
+        return PlannerEvaluation.of_kernel(k, y), LawOutputs.of_kernel(r, dec)
 
     def _call(self, kernel, values) -> tuple | None:
         """(``kernel``'s result, Υ_d, the decomposition) of ``servo_derivative`` or ``servo_outputs``

@@ -35,7 +35,7 @@ class LoopEvaluation:
     or zero while the frame is invalid — the TwistHold's output)."""
 
     __slots__ = ("x", "points_C", "features", "plan", "law", "n_star", "measured", "nstate", "valid", "applied",
-                 "filtered")
+                 "filtered", "x_dot")
 
     def __init__(self, x, points_C, features, plan, law, n_star, measured, nstate, valid=True, filtered=None):
         self.x, self.points_C, self.features, self.plan, self.law = x, points_C, features, plan, law
@@ -43,6 +43,7 @@ class LoopEvaluation:
         self.filtered = measured if filtered is None else filtered  # what the servo reads (the filter's output)
         self.nstate = nstate  # the n* estimator's state
         self.valid, self.applied = valid, held_twist(law.twist, valid)
+        self.x_dot = None  # ẋ (14) when the compiled evaluation computed it (else the caller derives it)
 
     def pose(self) -> np.ndarray:
         """camera.pose: the unit quaternion (w, x, y, z) of R_WC, then p_WC (m)."""

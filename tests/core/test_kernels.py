@@ -334,8 +334,9 @@ def test_logging_costs_no_second_law_evaluation(monkeypatch, build):
     monkeypatch.setattr(controller_module, "tracking_law", counting(controller_module.tracking_law))
     monkeypatch.setattr(controller_module.tracking_kernel, "evaluate_branch",
                         counting(controller_module.tracking_kernel.evaluate_branch))
-    # The fused loop's derivative kernel evaluates the law inside (core/kernels/loop_kernel.py).
+    # The fused loop's derivative and evaluation kernels evaluate the law inside (core/kernels/loop_kernel.py).
     monkeypatch.setattr(loop_kernel, "nf_derivative", counting(loop_kernel.nf_derivative))
+    monkeypatch.setattr(loop_kernel, "nf_evaluation", counting(loop_kernel.nf_evaluation))
     r = run(get_scenario("task4"), progress=False, duration=2.0, build=build)
     evals, steps = r.metrics["derivative_evaluations"], r.metrics["integrator_steps"]
     assert r.status.value in ("converged", "timeout")

@@ -231,3 +231,60 @@ def test_the_fused_and_modular_states_agree_at_every_instant_around_a_re_plan(sa
         witness = [loops[0].system._branch_margin(loops[0].system.GetMyContextFromRoot(sims[0].get_context())),
                    loops[1].controller._branch_margin(loops[1].controller.GetMyContextFromRoot(sims[1].get_context()))]
         assert witness[0] == witness[1] and (t == 0.0 or sampled or witness[0] != 1.0), t
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray) or isinstance(b, np.ndarray):
+        return np.asarray(a).shape == np.asarray(b).shape and np.array_equal(a, b, equal_nan=True)
+    return a == b or (a != a and b != b)
+
+
+@pytest.mark.parametrize("case", ["branch switch and re-plan", "sampled noisy camera, branch switches",
+                                  "nf, noisy camera with the Kalman filter, branch switches",
+                                  "nf, noisy board with tag dropout"])
+def test_the_compiled_step_end_evaluation_is_the_python_one_bit_for_bit(monkeypatch, case):
+    """At every evaluation of a run that the compiled path answers (``loop_kernel.nf_evaluation``):
+    the same LoopEvaluation as the Python path (each kernel called from Python, the decomposition
+    made afresh) — every field, the planner's and the law's, the two records, ẋ — and the
+    decomposition it leaves in the estimator's memo for the witness and the decision."""
+    from nfvs_drake.systems.free_flying_servo_loop import FreeFlyingServoLoop
+    from nfvs_drake.systems.servo_loop_state import CAMERA
+    evaluate, checked = FreeFlyingServoLoop.evaluate, []
+
+    def checking(self, context):
+        before = self._memo
+        e = evaluate(self, context)
+        if e.x_dot is None or (before is not None and before[1] is e):
+            return e
+        constants, memo, recent = self._kernel_constants, self._memo, dict(self.controller.estimator._recent)
+        self._kernel_constants, self._memo = None, None
+        self.controller.estimator._recent.clear()
+        try:
+            py = evaluate(self, context)
+        finally:
+            self._kernel_constants, self._memo = constants, memo
+            self.controller.estimator._recent.update(recent)
+        for name in ("x", "points_C", "features", "measured", "filtered", "nstate", "valid", "applied", "n_star"):
+            assert _same(getattr(e, name), getattr(py, name)), name
+        for field in ("upsilon_d", "upsilon_d_dot", "features", "phi", "scale", "v_cd", "omega_cd", "gamma_d", "stall"):
+            assert _same(getattr(e.plan, field), getattr(py.plan, field)), field
+        for field in type(e.law).__slots__:
+            assert _same(getattr(e.law, field), getattr(py.law, field)), field
+        assert _same(self._planner_record(e), self._planner_record(py))
+        assert _same(self._controller_record(e), self._controller_record(py))
+        x_dot = np.concatenate([self.camera.state_derivative(py.x[CAMERA], py.applied), py.plan.upsilon_d_dot,
+                                [py.law.z1_hat_dot]])
+        assert _same(e.x_dot, x_dot)
+        memo, fresh = self.controller.estimator.decomposition(e.filtered), \
+            self.controller.estimator.plausible_decomposition(e.filtered)
+        for field in ("G", "H", "alphas", "gamma"):
+            assert _same(getattr(memo, field), getattr(fresh, field)), field
+        assert len(memo.solutions) == len(fresh.solutions)
+        for a, b in zip(memo.solutions, fresh.solutions):
+            assert all(_same(getattr(a, f), getattr(b, f)) for f in ("R", "t", "n_star", "margin"))
+        checked.append(context.get_time())
+        return e
+
+    monkeypatch.setattr(FreeFlyingServoLoop, "evaluate", checking)
+    r = run(CASES[case](), progress=False)
+    assert r.status.value in ("converged", "timeout") and len(checked) > 100, r.message

@@ -51,7 +51,7 @@ NOTE = "nfvs-drake: compiling kernels, first run only ..."
 
 _KERNELS = (homography_kernel._decompose, planner_kernel._evaluate, tracking_kernel._evaluate_branch, camera_kernel.view,
             camera_kernel.body_view, marker_kernel.coarse_boxes, board_fit_kernel.fit, loop_kernel.nf_derivative,
-            loop_kernel.servo_derivative, loop_kernel.servo_outputs,
+            loop_kernel.nf_evaluation, loop_kernel.servo_derivative, loop_kernel.servo_outputs,
             candidates_kernel.frame_candidates, blas_products.blas_matvec3, baseline_kernel.ibvs_twist,
             board_view_kernel.corner_pixels, feature_rate_kernel.feature_rate)
 
