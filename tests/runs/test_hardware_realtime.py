@@ -243,7 +243,10 @@ def test_a_pause_of_the_whole_machine_is_not_the_robots_silence(rehearsal):
     # comes back first. Its first tick finds no new status and looks once more; the robot's
     # arrives, and the run goes on (without the look-again: hardware_timeout).
     r = rehearsal()
-    ctl = r.controller("--set", "hardware.image_timeout_frames: 12", duration=10)  # the camera stops too
+    # The camera stops too, for the pause (240 ms) and the robot's lead, and then takes its time to
+    # send again: its watchdog (2 s) out of the way. With 12 frames (400 ms) a busy host left the
+    # controller 403 ms without an image (features_lost in 3 of 17 runs; not what this test is about).
+    ctl = r.controller("--set", "hardware.image_timeout_frames: 60", duration=10)
     _wait_for_commands(r, 150, ctl)
     pause = 2 * WATCHDOG_PERIODS * 0.005
     os.killpg(r.sim.pid, signal.SIGSTOP)  # the robot and its camera
