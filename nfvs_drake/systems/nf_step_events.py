@@ -41,10 +41,11 @@ def decision(controller, p, d, time_s: float):
                                       d[PLAN_SEEN].copy(), d[NSTATE].copy(), time_s)
 
 
-def replan(planner, controller, p, d, time_s: float):
+def replan(planner, controller, p, d, time_s: float, dec=None):
     """The planner's re-plan at a step start: (Υ_d (6), n* (3), switches seen) when the
-    controller's switch count, a switch seen now included, exceeds the switches seen; else None."""
-    dec = decision(controller, p, d, time_s)
+    controller's switch count, a switch seen now included, exceeds the switches seen; else None.
+    ``dec``: the :func:`decision` at these values when the caller has it."""
+    dec = decision(controller, p, d, time_s) if dec is None else dec
     count = d[SWITCHES] + dec.switch
     if count <= d[SEEN]:
         return None
@@ -52,15 +53,16 @@ def replan(planner, controller, p, d, time_s: float):
     return planner.replanned_pose(p, n_branch), n_branch, count
 
 
-def track_branch(controller, p, d, time_s: float, log) -> np.ndarray | None:
+def track_branch(controller, p, d, time_s: float, log, dec=None) -> np.ndarray | None:
     """The controller's step-start decision on the rows ``d`` the re-plan left: the new rows
     (``NF_ROWS``), or None when nothing changes. ``log()`` gives the BranchLog a switch is
-    appended to."""
-    dec = decision(controller, p, d, time_s)
+    appended to; ``dec``: the :func:`decision` at these rows when the caller has it (a step
+    start that did not re-plan asks for the one its re-plan saw)."""
+    dec = decision(controller, p, d, time_s) if dec is None else dec
     n_old, plan_seen, count, nstate = d[BRANCH].copy(), d[PLAN_SEEN].copy(), d[SWITCHES], d[NSTATE].copy()
     n_new, new_count = controller.branches.update(dec, n_old, plan_seen, count, time_s, log)
-    if (new_count == count and n_new is n_old and np.array_equal(d[N_STAR], plan_seen)
-            and np.array_equal(dec.nstate, nstate)):
+    # (a == b).all() is np.array_equal for arrays of one shape (NaN unequal), without its wrapper
+    if new_count == count and n_new is n_old and (d[N_STAR] == plan_seen).all() and (dec.nstate == nstate).all():
         return None
     rows = np.array(d[NF_ROWS], dtype=float)
     rows[SWITCHES], rows[BRANCH], rows[PLAN_SEEN], rows[NSTATE] = new_count, n_new, d[N_STAR], dec.nstate

@@ -13,7 +13,7 @@ from pydrake.systems.framework import EventStatus
 
 from .context_log import context_log
 from .frame_sample_hold import frame_sample, frame_value
-from .nf_step_events import N_STAR, NF_ROWS, PLAN_SEEN, SEEN, replan, track_branch
+from .nf_step_events import N_STAR, NF_ROWS, PLAN_SEEN, SEEN, decision, replan, track_branch
 from .servo_loop_state import (
     CAMERA,
     ESTIMATE,
@@ -51,15 +51,17 @@ class ServoLoopEvents:
         call a step); the filter's update needs the twist in between: then :meth:`_track_branch`."""
         d = context.get_discrete_state(0).value()
         p, t = self.evaluate(context).filtered, context.get_time()
-        plan = replan(self.planner, self.controller, p, d, t)
+        dec = decision(self.controller, p, d, t)
+        plan = replan(self.planner, self.controller, p, d, t, dec)
         x = None
         if plan is not None:
             x = context.get_continuous_state_vector().CopyToVector()
             d = d.copy()
             x[UPSILON_D], d[N_STAR], d[SEEN] = plan
         rows = None
-        if self.feature_filter is None:
-            rows = track_branch(self.controller, p, d, t, lambda: context_log(self._log, context))
+        if self.feature_filter is None:  # without a re-plan, on the rows the decision saw
+            rows = track_branch(self.controller, p, d, t, lambda: context_log(self._log, context),
+                                dec if plan is None else None)
         if plan is None and rows is None:
             return EventStatus.DidNothing()
         if x is not None:
