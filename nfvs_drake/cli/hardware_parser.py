@@ -66,7 +66,8 @@ def add_hardware_sim(sub, formatter, positive_finite) -> None:
     p.add_argument("--duration", type=positive_finite("--duration"), metavar="S",
                    help="stop after S s of simulated time (default: run until stopped)")
     p.add_argument("--stop-images-at", type=positive_finite("--stop-images-at"), metavar="S",
-                   help="rehearse a camera fault: publish no image from simulated time S on")
+                   help="rehearse a camera fault: publish no image from S s (simulated time) after the controller's "
+                        "first command on")
     p.add_argument("--camera", dest="sim_camera", choices=SIM_CAMERAS, default=SIM_CAMERAS[0],
                    help="how the camera makes its frames: 'synthetic' draws the target from the true pose with OpenCV "
                         "(cheap: the robot, its camera and the controller fit a 2-core laptop at full rate); "

@@ -41,7 +41,12 @@ from .simulation import logs_of
 from .truth_store import CommandLog, TruthStore, load_truth, write_info
 
 TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: 1.3-1.8 ms, measured)
-CAMERA_NICENESS = 10  # the camera process yields the CPU to the robot's loop and to the controller
+# The camera process's niceness, by rig. A rendered frame costs most of a core at 30 frames/s:
+# that camera yields the CPU to the robot's loop and to the controller. A synthetic frame costs
+# about a millisecond, as a real camera's frames cost the controller's machine nothing: at the
+# default niceness it is not starved where the robot and the controller run under SCHED_OTHER
+# (no CAP_SYS_NICE: a container), which left a loaded 2-core CI machine 200 ms without an image.
+CAMERA_NICENESS = {"rendered": 10, "synthetic": 0}
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
 
@@ -196,13 +201,15 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
     """The camera of :func:`serve_hardware_sim`: every frame period, when a newer status has
     arrived, render the arm at its measured posture and publish the frame with the status's
     utime; ends on ``stop_event``, when the parent is gone, or after CAMERA_GIVES_UP_S
-    without a new status; from robot time ``stop_images_at`` on (a rehearsed camera fault)
-    it publishes nothing. It runs at niceness CAMERA_NICENESS; ``camera`` names its rig in
-    ``CAMERA_RIGS``."""
+    without a new status; ``stop_images_at`` s of robot time after the controller's first
+    command (a rehearsed camera fault; counted from the controller's start, not the robot's,
+    so a controller slow to start on a loaded machine still sees the camera first) it stops
+    publishing. ``camera`` names its rig in ``CAMERA_RIGS``; it runs at that rig's
+    niceness, CAMERA_NICENESS."""
     try:  # rendering may wait; the robot's 5 ms status and the controller must not
         if hasattr(os, "sched_setscheduler"):  # never the parent's real-time class
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        os.nice(CAMERA_NICENESS - os.nice(0))
+        os.nice(CAMERA_NICENESS[camera] - os.nice(0))
     except OSError:
         pass
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe: render on one core, not on all of them
@@ -217,6 +224,11 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         except Rejected:
             pass
     lcm.Subscribe(s.hardware.status_channel, on_status)
+    if stop_images_at is not None:
+        def on_command(data: bytes) -> None:  # the robot time of the controller's first command
+            if "fault_at" not in latest and "status" in latest:
+                latest["fault_at"] = latest["status"].utime + int(round(1e6 * stop_images_at))
+        lcm.Subscribe(s.hardware.command_channel, on_command)
     period = 1.0 / s.camera.frame_rate_hz
     next_frame, last_utime, last_new = time.monotonic(), None, time.monotonic()
     while not stop_event.is_set() and os.getppid() == parent_pid:
@@ -236,7 +248,7 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         lcm.HandleSubscriptions(int(2e3 * s.hardware.command_period_s) + 1)
         status = latest["status"]
         last_utime = status.utime
-        if stop_images_at is not None and status.utime * 1e-6 >= stop_images_at:
+        if status.utime >= latest.get("fault_at", status.utime + 1):
             continue
         lcm.Publish(s.hardware.image_channel, rig.image_message(status.joint_position_measured, status.utime))
 

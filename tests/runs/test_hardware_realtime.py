@@ -34,14 +34,16 @@ URL = f"udpm://{GROUP}:20185?ttl=0"
 # on a loaded VM. The watchdogs: hardware-sim's simulated robot and the controller, sharing 2
 # cores with the camera, stall now and then (measured on the 2-core VM: robot status gaps of
 # 15-31 ms a few times a minute, and 60-120 ms pauses of either process about once in ten
-# rehearsals: a fresh-clone CI run failed on a 121 ms image gap at t = 0.32 s, another on a
-# status gap over 60 ms). These tests are about the two processes and their faults (a kill, a
-# 0.5 s freeze, the images stopped, junk, SIGINT), all far beyond these limits, so the
-# rehearsal's watchdogs are 24 periods (120 ms) and 6 frames (200 ms); the defaults (3 and 3)
-# are tested exactly in lockstep (tests/runs/test_hardware_lockstep.py), and docs/hardware.md
-# reports full-rate rehearsals with them.
-WATCHDOG_PERIODS = 24
-IMAGE_WATCHDOG_FRAMES = 6
+# rehearsals). Where SCHED_FIFO is not permitted (a container without CAP_SYS_NICE, as CI may
+# be) everything runs at niceness 0 and it is worse: a CI run saw status gaps of 125 ms and, with
+# the camera then at niceness 10, image gaps over 200 ms; on the VM without CAP_SYS_NICE and with
+# a busy loop beside, status gaps of 139-146 ms. These tests are about the two processes and
+# their faults (a kill, a 0.5 s freeze, the images stopped, junk, SIGINT), all far beyond these
+# limits, so the rehearsal's watchdogs are 40 periods (200 ms) and 15 frames (500 ms); the
+# defaults (3 and 3) are tested exactly in lockstep (tests/runs/test_hardware_lockstep.py), and
+# docs/hardware.md reports full-rate rehearsals with them.
+WATCHDOG_PERIODS = 40
+IMAGE_WATCHDOG_FRAMES = 15
 RIG = ["--set", "hardware.first_message_timeout_s: 40", "--set", f"hardware.status_timeout_periods: {WATCHDOG_PERIODS}",
        "--set", f"hardware.image_timeout_frames: {IMAGE_WATCHDOG_FRAMES}"]
 # Task 2 (translation along the optical axis). Task 4 over two processes converged in 16 of 20
@@ -169,7 +171,7 @@ def test_killing_hardware_sim_ends_the_run_with_hardware_timeout(rehearsal):
 
 
 def test_stopping_only_the_images_holds_the_arm_features_lost(rehearsal):
-    r = rehearsal(sim_args=["--stop-images-at", "4"])
+    r = rehearsal(sim_args=["--stop-images-at", "3"])  # 3 s after the controller's first command
     ctl = r.controller(duration=30)
     out, _ = ctl.communicate(timeout=120)
     m = r.metrics()
@@ -243,7 +245,7 @@ def test_a_pause_of_the_whole_machine_is_not_the_robots_silence(rehearsal):
     # comes back first. Its first tick finds no new status and looks once more; the robot's
     # arrives, and the run goes on (without the look-again: hardware_timeout).
     r = rehearsal()
-    # The camera stops too, for the pause (240 ms) and the robot's lead, and then takes its time to
+    # The camera stops too, for the pause (400 ms) and the robot's lead, and then takes its time to
     # send again: its watchdog (2 s) out of the way. With 12 frames (400 ms) a busy host left the
     # controller 403 ms without an image (features_lost in 3 of 17 runs; not what this test is about).
     ctl = r.controller("--set", "hardware.image_timeout_frames: 60", duration=10)
