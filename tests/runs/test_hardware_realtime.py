@@ -6,9 +6,10 @@ Marked ``realtime``: they run in the second phase of the README's test command
 (`pytest -m realtime -n 0`), alone on the machine, since another test sharing the 2 CPUs
 would make the 5 ms periods late. They skip with the reason where the multicast group is
 not routed to ``lo``, and each checks with the interface counters that its traffic stayed
-on ``lo``. The rehearsal runs at full rate (200 Hz, 30 frames/s, the default watchdogs)
-with hardware-sim's synthetic camera, on task 2; hardware-sim's robot and the controller
-under SCHED_FIFO where permitted."""
+on ``lo``. The rehearsal runs at full rate (200 Hz, 30 frames/s; its watchdogs wider than
+the defaults, see RIG) with hardware-sim's synthetic camera, on task 2; hardware-sim's robot
+and the controller under SCHED_FIFO where permitted, else at niceness 0 (they pass either
+way: a container without CAP_SYS_NICE, as CI may be, is the second)."""
 
 import json
 import os
