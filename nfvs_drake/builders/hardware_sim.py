@@ -135,6 +135,10 @@ class CameraRig:
     renders the view from posture ``q`` (rad) and returns the serialised ``lcmt_image_array``
     with ``header.utime`` = ``utime`` (µs)."""
 
+    # The camera process's niceness: a rendered frame costs most of a core at 30 frames/s, so
+    # this camera yields the CPU to the robot's loop and to the controller.
+    niceness = 10
+
     def __init__(self, scenario: Scenario):
         s = validate(scenario)
         builder = DiagramBuilder()
@@ -164,6 +168,12 @@ class SyntheticCameraRig:
     Drake's ImageToLcmImageArrayT sends an RgbdSensor's colour image, as :class:`CameraRig`
     does, and the one the controller's LcmImageArrayToImages unpacks without a per-pixel
     conversion (0.6 ms a frame against 1.5 ms for RGB, measured)."""
+
+    # The default niceness: a frame costs about a millisecond, as a real camera's frames cost
+    # the controller's machine nothing. At 10 it was starved where the robot and the controller
+    # run under SCHED_OTHER (no CAP_SYS_NICE: a container): a loaded 2-core CI machine went
+    # 200 ms without an image.
+    niceness = 0
 
     def __init__(self, scenario: Scenario):
         s = validate(scenario)

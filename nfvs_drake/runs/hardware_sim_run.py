@@ -41,12 +41,6 @@ from .simulation import logs_of
 from .truth_store import CommandLog, TruthStore, load_truth, write_info
 
 TRUTH_FLUSH_S = 2.0  # s of robot time between truth writes (each the rows since the last: 1.3-1.8 ms, measured)
-# The camera process's niceness, by rig. A rendered frame costs most of a core at 30 frames/s:
-# that camera yields the CPU to the robot's loop and to the controller. A synthetic frame costs
-# about a millisecond, as a real camera's frames cost the controller's machine nothing: at the
-# default niceness it is not starved where the robot and the controller run under SCHED_OTHER
-# (no CAP_SYS_NICE: a container), which left a loaded 2-core CI machine 200 ms without an image.
-CAMERA_NICENESS = {"rendered": 10, "synthetic": 0}
 CAMERA_GIVES_UP_S = 1.0  # the camera process ends after this long without a new status (robot gone)
 
 
@@ -205,11 +199,11 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
     command (a rehearsed camera fault; counted from the controller's start, not the robot's,
     so a controller slow to start on a loaded machine still sees the camera first) it stops
     publishing. ``camera`` names its rig in ``CAMERA_RIGS``; it runs at that rig's
-    niceness, CAMERA_NICENESS."""
+    ``niceness``."""
     try:  # rendering may wait; the robot's 5 ms status and the controller must not
         if hasattr(os, "sched_setscheduler"):  # never the parent's real-time class
             os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
-        os.nice(CAMERA_NICENESS[camera] - os.nice(0))
+        os.nice(CAMERA_RIGS[camera].niceness - os.nice(0))
     except OSError:
         pass
     os.environ.setdefault("LP_NUM_THREADS", "1")  # Mesa's llvmpipe: render on one core, not on all of them
@@ -248,7 +242,7 @@ def camera_process_main(scenario_path: str, lcm_url: str, stop_event, stop_image
         lcm.HandleSubscriptions(int(2e3 * s.hardware.command_period_s) + 1)
         status = latest["status"]
         last_utime = status.utime
-        if status.utime >= latest.get("fault_at", status.utime + 1):
+        if "fault_at" in latest and status.utime >= latest["fault_at"]:
             continue
         lcm.Publish(s.hardware.image_channel, rig.image_message(status.joint_position_measured, status.utime))
 
